@@ -1,0 +1,7 @@
+add_library(cuetrack_core STATIC
+  box.cc
+  hungarian.cc
+  mot_format.cc
+  seqinfo.cc
+)
+target_link_libraries(cuetrack_core PUBLIC Threads::Threads)

@@ -1,0 +1,10 @@
+# One library per stage, in the order frames flow; the runner wires them.
+add_library(cuetrack_frame STATIC frame.cc)
+target_link_libraries(cuetrack_frame PUBLIC cuetrack_core opencv_core)
+
+add_subdirectory(capture)
+add_subdirectory(detection)
+add_subdirectory(features)
+add_subdirectory(scoring)
+add_subdirectory(association)
+add_subdirectory(output)

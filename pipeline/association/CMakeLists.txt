@@ -1,0 +1,1 @@
+# association stage: sources added by its owner

@@ -1,0 +1,1 @@
+# capture stage: sources added by its owner

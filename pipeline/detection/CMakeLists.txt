@@ -1,0 +1,1 @@
+# detection stage: sources added by its owner

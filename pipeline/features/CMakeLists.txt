@@ -1,0 +1,1 @@
+# features stage: sources added by its owner

@@ -1,0 +1,1 @@
+# output stage: sources added by its owner

@@ -1,0 +1,1 @@
+# scoring stage: sources added by its owner

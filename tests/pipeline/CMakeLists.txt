@@ -1,0 +1,6 @@
+add_subdirectory(capture)
+add_subdirectory(detection)
+add_subdirectory(features)
+add_subdirectory(scoring)
+add_subdirectory(association)
+add_subdirectory(output)
