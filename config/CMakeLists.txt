@@ -1,1 +1,4 @@
-# config loader
+add_library(cuetrack_config STATIC config.cc)
+target_link_libraries(cuetrack_config
+  PUBLIC cuetrack_pipeline cuetrack_net
+  PRIVATE yaml-cpp)

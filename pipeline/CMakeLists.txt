@@ -8,3 +8,10 @@ add_subdirectory(features)
 add_subdirectory(scoring)
 add_subdirectory(association)
 add_subdirectory(output)
+
+# The runner: wires the stages into a oneTBB parallel_pipeline.
+add_library(cuetrack_pipeline STATIC pipeline.cc latency_stats.cc)
+target_link_libraries(cuetrack_pipeline
+  PUBLIC cuetrack_frame cuetrack_capture cuetrack_output
+         cuetrack_detection cuetrack_features cuetrack_association
+  PRIVATE TBB::tbb)

@@ -1,1 +1,2 @@
-# capture stage: sources added by its owner
+add_library(cuetrack_capture STATIC source.cc)
+target_link_libraries(cuetrack_capture PUBLIC cuetrack_frame PRIVATE opencv_videoio opencv_imgcodecs)

@@ -1,1 +1,2 @@
-# features stage: sources added by its owner
+add_library(cuetrack_features STATIC appearance.cc)
+target_link_libraries(cuetrack_features PUBLIC cuetrack_frame PRIVATE opencv_imgproc TBB::tbb)

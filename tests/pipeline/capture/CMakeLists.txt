@@ -1,1 +1,1 @@
-# tests of pipeline/capture
+cuetrack_add_test(capture_test SOURCES source_test.cc LIBS cuetrack_capture opencv_imgcodecs)

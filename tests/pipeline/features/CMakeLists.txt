@@ -1,1 +1,1 @@
-# tests of pipeline/features
+cuetrack_add_test(features_test SOURCES appearance_test.cc LIBS cuetrack_features opencv_imgproc)

@@ -1,1 +1,1 @@
-# tests of pipeline/output
+cuetrack_add_test(output_test SOURCES sink_test.cc LIBS cuetrack_output)

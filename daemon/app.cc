@@ -1,0 +1,78 @@
+#include "daemon/app.h"
+
+#include <cstdio>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "pipeline/association/tracker.h"
+#include "pipeline/detection/detector.h"
+#include "pipeline/features/appearance.h"
+
+namespace cuetrack {
+namespace fs = std::filesystem;
+
+std::string resolve_detections(Config& cfg) {
+  if (cfg.source.name.empty()) {
+    fs::path p(cfg.source.uri);
+    if (p.filename().empty()) p = p.parent_path();
+    cfg.source.name = p.has_stem() ? p.stem().string() : cfg.source.uri;
+  }
+  if (cfg.detector.kind == "file") return "detections from " + cfg.detector.det_file;
+  const std::string kind = cfg.source.kind == "auto" ? resolve_source_kind(cfg.source.uri) : cfg.source.kind;
+  if (kind == "mot") {
+    const fs::path det = fs::path(cfg.source.uri) / "det" / "det.txt";
+    std::error_code ec;
+    if (fs::is_regular_file(det, ec)) {
+      cfg.detector.kind = "file";
+      cfg.detector.det_file = det.string();
+      return "detections from " + det.string();
+    }
+  }
+  return "detections from the " + cfg.detector.kind + " detector";
+}
+
+std::unique_ptr<Pipeline> build_pipeline(const Config& cfg, std::vector<FrameSink*> sinks) {
+  validate_config(cfg);
+  PipelineStages st;
+  st.name = cfg.source.name;
+  st.source = open_source(cfg.source);
+  st.detector = make_detector(cfg.detector);
+  st.features = make_appearance_extractor(cfg.features);
+  st.tracker = make_tracker(cfg.tracker);
+  st.sinks = std::move(sinks);
+  return std::make_unique<Pipeline>(cfg.pipeline, std::move(st));
+}
+
+void print_summary(std::ostream& out, const RunSummary& s) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "frames %d in %.2f s: %.1f Hz", s.frames, s.seconds, s.hz);
+  out << buf;
+  if (s.dropped) out << " (" << s.dropped << " live frames dropped)";
+  out << "\nlatency ms         p50       p95       p99\n";
+  auto row = [&](const char* name, const LatencyHistogram& h) {
+    std::snprintf(buf, sizeof buf, "  %-12s %9.3f %9.3f %9.3f\n", name, h.quantile(0.5), h.quantile(0.95), h.quantile(0.99));
+    out << buf;
+  };
+  for (int i = 0; i < kStageCount; ++i) row(stage_name(i), s.latency.stage[std::size_t(i)]);
+  row("total", s.latency.total);
+}
+
+std::string summary_json(const RunSummary& s, const std::string& source) {
+  nlohmann::json j;
+  j["source"] = source;
+  j["frames"] = s.frames;
+  j["seconds"] = s.seconds;
+  j["hz"] = s.hz;
+  j["dropped"] = s.dropped;
+  auto hist = [](const LatencyHistogram& h) {
+    return nlohmann::json{{"p50", h.quantile(0.5)}, {"p95", h.quantile(0.95)}, {"p99", h.quantile(0.99)},
+                          {"mean", h.mean()}, {"max", h.max()}};
+  };
+  for (int i = 0; i < kStageCount; ++i) j["latency_ms"][stage_name(i)] = hist(s.latency.stage[std::size_t(i)]);
+  j["latency_ms"]["total"] = hist(s.latency.total);
+  return j.dump();
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,182 @@
+#include "pipeline/capture/source.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "core/error.h"
+#include "core/seqinfo.h"
+
+namespace cuetrack {
+namespace fs = std::filesystem;
+namespace {
+
+void stamp(FramePacket& p) {
+  using namespace std::chrono;
+  p.capture_unix_ns = duration_cast<nanoseconds>(system_clock::now().time_since_epoch()).count();
+  p.capture_steady_ns = duration_cast<nanoseconds>(steady_clock::now().time_since_epoch()).count();
+}
+
+bool is_image_file(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".bmp" || ext == ".ppm" || ext == ".tif" ||
+         ext == ".tiff" || ext == ".webp";
+}
+
+std::vector<fs::path> list_images(const fs::path& dir) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file() && is_image_file(e.path())) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Video files, RTSP/HTTP streams and V4L2 devices through OpenCV's videoio.
+class VideoSource final : public FrameSource {
+ public:
+  VideoSource(const SourceConfig& cfg, int api, bool live) : uri_(cfg.uri), live_(live), loop_(cfg.loop) {
+    cap_.open(cfg.uri, api);
+    if (!cap_.isOpened()) throw InputError(cfg.uri + ": cannot open " + (live ? "stream or device" : "video file"));
+    if (cfg.width > 0) cap_.set(cv::CAP_PROP_FRAME_WIDTH, cfg.width);
+    if (cfg.height > 0) cap_.set(cv::CAP_PROP_FRAME_HEIGHT, cfg.height);
+    if (cfg.fps > 0) cap_.set(cv::CAP_PROP_FPS, cfg.fps);
+    fps_ = cap_.get(cv::CAP_PROP_FPS);
+    if (!live_) length_ = int(cap_.get(cv::CAP_PROP_FRAME_COUNT));
+  }
+  bool read(FramePacket& p) override {
+    cv::Mat img;
+    if (!cap_.read(img) || img.empty()) {
+      if (!loop_ || live_ || next_ == 1) return false;
+      cap_.set(cv::CAP_PROP_POS_FRAMES, 0);
+      if (!cap_.read(img) || img.empty()) return false;
+      next_ = 1;  // as for image sequences: numbering restarts with the loop
+    }
+    stamp(p);
+    p.frame = next_++;
+    p.image = std::move(img);
+    p.width = p.image.cols;
+    p.height = p.image.rows;
+    return true;
+  }
+  bool live() const override { return live_; }
+  double fps() const override { return fps_; }
+  int length() const override { return loop_ ? -1 : length_; }
+  std::string describe() const override { return (live_ ? "stream " : "video ") + uri_; }
+
+ private:
+  cv::VideoCapture cap_;
+  std::string uri_;
+  bool live_;
+  bool loop_;
+  double fps_ = 0;
+  int length_ = -1;
+  int next_ = 1;
+};
+
+// A folder of images in name order; frame i is the i-th image (1-based).
+// Also serves MOTChallenge folders, with or without images.
+class ImageSequenceSource final : public FrameSource {
+ public:
+  ImageSequenceSource(std::vector<fs::path> files, std::string what, double fps, bool loop, int length, int w, int h,
+                      std::string seq_dir)
+      : files_(std::move(files)), what_(std::move(what)), fps_(fps), loop_(loop), length_(length), width_(w),
+        height_(h), seq_dir_(std::move(seq_dir)) {}
+
+  bool read(FramePacket& p) override {
+    int index = next_ - 1;
+    if (index >= length_) {
+      if (!loop_ || length_ == 0) return false;
+      index = 0;
+      // Loop restarts numbering too, so det.txt lookups stay aligned.
+      next_ = 1;
+    }
+    stamp(p);
+    p.frame = next_++;
+    if (!files_.empty()) {
+      p.image = cv::imread(files_[std::size_t(index)].string(), cv::IMREAD_COLOR);
+      if (p.image.empty()) throw InputError(files_[std::size_t(index)].string() + ": cannot decode image");
+      p.width = p.image.cols;
+      p.height = p.image.rows;
+    } else {
+      p.image.release();
+      p.width = width_;
+      p.height = height_;
+    }
+    return true;
+  }
+  bool live() const override { return false; }
+  double fps() const override { return fps_; }
+  int length() const override { return loop_ ? -1 : length_; }
+  std::string sequence_dir() const override { return seq_dir_; }
+  std::string describe() const override { return what_; }
+
+ private:
+  std::vector<fs::path> files_;
+  std::string what_;
+  double fps_;
+  bool loop_;
+  int length_;
+  int width_, height_;
+  std::string seq_dir_;
+  int next_ = 1;
+};
+
+std::unique_ptr<FrameSource> open_mot(const SourceConfig& cfg) {
+  const fs::path dir(cfg.uri);
+  SeqInfo info = read_seqinfo((dir / "seqinfo.ini").string());
+  std::vector<fs::path> files = list_images(dir / info.im_dir);
+  int length = info.length;
+  if (!files.empty()) {
+    if (length <= 0 || std::size_t(length) > files.size()) length = int(files.size());
+    files.resize(std::size_t(length));
+  } else if (length <= 0) {
+    throw InputError((dir / "seqinfo.ini").string() + ": no images in " + info.im_dir +
+                     "/ and no seqLength to run on detections alone");
+  }
+  std::string what = "MOTChallenge sequence " + info.name + (files.empty() ? " (no images)" : "");
+  return std::make_unique<ImageSequenceSource>(std::move(files), what, info.frame_rate, cfg.loop, length, info.width,
+                                               info.height, dir.string());
+}
+
+}  // namespace
+
+std::string resolve_source_kind(const std::string& uri) {
+  if (uri.find("://") != std::string::npos) return "stream";
+  if (uri.rfind("/dev/video", 0) == 0) return "v4l2";
+  std::error_code ec;
+  if (fs::is_directory(uri, ec)) return is_mot_sequence(uri) ? "mot" : "images";
+  if (fs::is_character_file(uri, ec)) return "v4l2";
+  return "video";
+}
+
+std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
+  if (cfg.uri.empty()) throw InputError("source.uri: no input given");
+  const std::string kind = cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
+  std::error_code ec;
+  if (kind == "stream") return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true);
+  if (kind == "v4l2") {
+    if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such device");
+    return std::make_unique<VideoSource>(cfg, cv::CAP_V4L2, true);
+  }
+  if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
+  if (kind == "video") {
+    if (fs::is_directory(cfg.uri, ec)) throw InputError(cfg.uri + ": is a directory, not a video file");
+    return std::make_unique<VideoSource>(cfg, cv::CAP_ANY, false);
+  }
+  if (kind == "mot") return open_mot(cfg);
+  if (kind == "images") {
+    auto files = list_images(cfg.uri);
+    if (files.empty()) throw InputError(cfg.uri + ": no images (.jpg, .png, ...) in folder");
+    const int n = int(files.size());
+    return std::make_unique<ImageSequenceSource>(std::move(files), "image folder " + cfg.uri, 0.0, cfg.loop, n, 0, 0,
+                                                 std::string());
+  }
+  throw InputError("source.kind: unknown value '" + cfg.kind + "' (expected auto|video|images|mot|v4l2|stream)");
+}
+
+}  // namespace cuetrack

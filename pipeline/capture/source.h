@@ -1,0 +1,55 @@
+// Capture stage: where frames come from.
+//
+//   video file | image folder | MOTChallenge folder | V4L2 device | RTSP/HTTP URL
+//        \__________________________ FrameSource::read() ______________/
+//                                         |
+//                                    FramePacket (frame number, timestamps, BGR image)
+//
+// Frame numbers are 1-based as in MOTChallenge files: video frame k-1 is
+// frame k (PETS09-S2L1's det.txt against vtest.avi relies on this). A
+// MOTChallenge folder without images yields pixel-less packets of the size
+// in its seqinfo.ini, so trackers can run on detections alone.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "pipeline/frame.h"
+
+namespace cuetrack {
+
+struct SourceConfig {
+  std::string name;            // shown in the stream; defaults to the input's file name
+  std::string uri;             // path, device (/dev/video0) or rtsp:// / http:// URL
+  std::string kind = "auto";   // auto | video | images | mot | v4l2 | stream
+  bool loop = false;           // restart a finite source at its end (daemon demos)
+  int width = 0, height = 0;   // requested capture size for devices (0 = driver default)
+  double fps = 0;              // requested device rate (0 = driver default)
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // Fills frame, timestamps, image, width and height. Returns false at the end.
+  virtual bool read(FramePacket& p) = 0;
+  // Live sources (cameras, network streams) produce frames whether or not
+  // the pipeline keeps up; the runner drops their oldest frames when behind.
+  virtual bool live() const = 0;
+  // Nominal frame rate, 0 when unknown.
+  virtual double fps() const = 0;
+  // Number of frames when known in advance, else -1.
+  virtual int length() const { return -1; }
+  // MOTChallenge folder the source came from, when any ("" otherwise): lets
+  // callers find its det/det.txt.
+  virtual std::string sequence_dir() const { return {}; }
+  virtual std::string describe() const = 0;
+};
+
+// Resolves `kind` ("auto" looks at the URI) and opens the source.
+// Throws InputError naming the path and reason when it cannot be opened.
+std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg);
+
+// The kind "auto" resolves to, for a URI.
+std::string resolve_source_kind(const std::string& uri);
+
+}  // namespace cuetrack

@@ -1,0 +1,76 @@
+#include "pipeline/features/appearance.h"
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/error.h"
+
+namespace cuetrack {
+
+ColorHistogramExtractor::ColorHistogramExtractor(const FeaturesConfig& cfg) : cfg_(cfg) {
+  auto check = [](int v, const char* key) {
+    if (v < 1 || v > 64) throw InputError(std::string("features.") + key + ": must be in 1..64, got " + std::to_string(v));
+  };
+  check(cfg.hue_bins, "hue_bins");
+  check(cfg.sat_bins, "sat_bins");
+  check(cfg.val_bins, "val_bins");
+  if (cfg.grain < 1) throw InputError("features.grain: must be >= 1");
+}
+
+std::size_t ColorHistogramExtractor::dimension() const {
+  return std::size_t(2 * cfg_.hue_bins * cfg_.sat_bins * cfg_.val_bins);
+}
+
+void ColorHistogramExtractor::compute(const cv::Mat& bgr, const Box& box, std::vector<float>& out) const {
+  const std::size_t half = dimension() / 2;
+  out.assign(dimension(), 0.f);
+  const cv::Rect r = cv::Rect(int(std::floor(box.x)), int(std::floor(box.y)), int(std::ceil(box.w)), int(std::ceil(box.h))) &
+                     cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if (r.width < 2 || r.height < 2) return;  // off-image: an all-zero feature matches nothing
+  cv::Mat hsv;
+  cv::cvtColor(bgr(r), hsv, cv::COLOR_BGR2HSV);
+  const int hb = cfg_.hue_bins, sb = cfg_.sat_bins, vb = cfg_.val_bins;
+  // Direct binning is cheaper than cv::calcHist for two small histograms.
+  const int split = hsv.rows / 2;
+  for (int y = 0; y < hsv.rows; ++y) {
+    float* hist = out.data() + (y < split ? 0 : half);
+    const cv::Vec3b* row = hsv.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < hsv.cols; ++x) {
+      const int h = row[x][0] * hb / 180, s = row[x][1] * sb / 256, v = row[x][2] * vb / 256;
+      hist[(std::min(h, hb - 1) * sb + s) * vb + v] += 1.f;
+    }
+  }
+  // L1-normalise each half, take square roots, then L2-normalise the whole.
+  for (int part = 0; part < 2; ++part) {
+    float* hist = out.data() + part * half;
+    double sum = 0;
+    for (std::size_t i = 0; i < half; ++i) sum += hist[i];
+    if (sum <= 0) continue;
+    for (std::size_t i = 0; i < half; ++i) hist[i] = float(std::sqrt(hist[i] / sum));
+  }
+  double norm = 0;
+  for (float f : out) norm += double(f) * f;
+  if (norm > 0) {
+    const float inv = float(1.0 / std::sqrt(norm));
+    for (float& f : out) f *= inv;
+  }
+}
+
+void ColorHistogramExtractor::extract(const cv::Mat& bgr, std::vector<Detection>& dets) const {
+  if (bgr.empty() || dets.empty()) return;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dets.size(), std::size_t(cfg_.grain)),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) compute(bgr, dets[i].box, dets[i].feature);
+                    });
+}
+
+std::unique_ptr<AppearanceExtractor> make_appearance_extractor(const FeaturesConfig& cfg) {
+  if (cfg.kind == "none") return nullptr;
+  if (cfg.kind == "histogram") return std::make_unique<ColorHistogramExtractor>(cfg);
+  throw InputError("features.kind: unknown value '" + cfg.kind + "' (expected histogram|none)");
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,202 @@
+#include "pipeline/pipeline.h"
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <thread>
+
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include "core/error.h"
+#include "pipeline/association/tracker.h"
+#include "pipeline/detection/detector.h"
+#include "pipeline/features/appearance.h"
+
+namespace cuetrack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+// Reads a live source on its own thread; keeps the newest `capacity` frames.
+class LiveQueue {
+ public:
+  LiveQueue(FrameSource& src, std::size_t capacity) : src_(src), capacity_(capacity) {
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~LiveQueue() {
+    {
+      std::lock_guard lk(mu_);
+      closing_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  // Blocks until a frame is ready or the source ended; false at the end.
+  bool pop(FramePacket& p, const std::atomic<bool>& stop) {
+    std::unique_lock lk(mu_);
+    while (q_.empty() && !ended_ && !stop.load()) cv_.wait_for(lk, std::chrono::milliseconds(50));
+    if (q_.empty()) return false;
+    p = std::move(q_.front());
+    q_.pop_front();
+    return true;
+  }
+  std::uint64_t dropped() const {
+    std::lock_guard lk(mu_);
+    return dropped_;
+  }
+  void rethrow_if_failed() {
+    std::lock_guard lk(mu_);
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  void loop() {
+    try {
+      while (true) {
+        {
+          std::lock_guard lk(mu_);
+          if (closing_) break;
+        }
+        FramePacket p;
+        if (!src_.read(p)) break;
+        std::lock_guard lk(mu_);
+        if (q_.size() >= capacity_) {
+          q_.pop_front();
+          ++dropped_;
+        }
+        q_.push_back(std::move(p));
+        cv_.notify_one();
+      }
+    } catch (...) {
+      std::lock_guard lk(mu_);
+      error_ = std::current_exception();
+    }
+    std::lock_guard lk(mu_);
+    ended_ = true;
+    cv_.notify_all();
+  }
+
+  FrameSource& src_;
+  std::size_t capacity_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<FramePacket> q_;
+  std::uint64_t dropped_ = 0;
+  bool ended_ = false, closing_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
+};
+
+}  // namespace
+
+void validate(const PipelineConfig& cfg) {
+  if (cfg.max_in_flight < 1 || cfg.max_in_flight > 1024)
+    throw InputError("pipeline.max_in_flight: must be in 1..1024, got " + std::to_string(cfg.max_in_flight));
+  if (cfg.live_queue < 1 || cfg.live_queue > 1024)
+    throw InputError("pipeline.live_queue: must be in 1..1024, got " + std::to_string(cfg.live_queue));
+  if (cfg.threads < 1 || cfg.threads > 256)
+    throw InputError("pipeline.threads: must be in 1..256, got " + std::to_string(cfg.threads));
+}
+
+Pipeline::Pipeline(const PipelineConfig& cfg, PipelineStages stages) : cfg_(cfg), st_(std::move(stages)) {
+  validate(cfg_);
+  if (!st_.source || !st_.detector || !st_.tracker) throw std::invalid_argument("Pipeline: source, detector and tracker are required");
+}
+
+Pipeline::~Pipeline() = default;
+
+RunSummary Pipeline::run(const std::atomic<bool>& stop) {
+  RunSummary sum;
+  std::unique_ptr<LiveQueue> live;
+  if (st_.source->live()) live = std::make_unique<LiveQueue>(*st_.source, std::size_t(cfg_.live_queue));
+  const std::string& source_name = st_.name;
+  const auto t0 = Clock::now();
+  int last_frame = 0;
+
+  auto input = [&](tbb::flow_control& fc) -> FramePacket* {
+    if (stop.load()) {
+      fc.stop();
+      return nullptr;
+    }
+    auto p = std::make_unique<FramePacket>();
+    const auto t = Clock::now();
+    bool ok;
+    if (live) {
+      ok = live->pop(*p, stop);
+      if (!ok) live->rethrow_if_failed();
+    } else {
+      ok = st_.source->read(*p);
+    }
+    if (!ok) {
+      fc.stop();
+      return nullptr;
+    }
+    p->source = st_.name;
+    // Live frames: from the moment the frame was grabbed, queue wait included.
+    p->stage_ms[int(Stage::Capture)] =
+        live ? double(steady_ns() - p->capture_steady_ns) / 1e6 : ms_since(t);
+    return p.release();
+  };
+  auto detect = [&](FramePacket* p) -> FramePacket* {
+    const auto t = Clock::now();
+    p->detections = st_.detector->detect(p->image, p->frame);
+    p->stage_ms[int(Stage::Detection)] = ms_since(t);
+    return p;
+  };
+  auto features = [&](FramePacket* p) -> FramePacket* {
+    const auto t = Clock::now();
+    if (st_.features && p->has_pixels()) st_.features->extract(p->image, p->detections);
+    p->stage_ms[int(Stage::Features)] = ms_since(t);
+    return p;
+  };
+  auto track = [&](FramePacket* p) -> FramePacket* {
+    st_.tracker->update(*p);  // records scoring and association times itself
+    return p;
+  };
+  auto output = [&](FramePacket* p) {
+    std::unique_ptr<FramePacket> own(p);
+    const auto t = Clock::now();
+    own->stage_ms[int(Stage::Output)] = 0;
+    for (FrameSink* s : st_.sinks) s->consume(*own);
+    own->stage_ms[int(Stage::Output)] = ms_since(t);
+    sum.latency.add(*own);
+    last_frame = own->frame;
+    ++sum.frames;
+    frames_done_.fetch_add(1);
+  };
+
+  tbb::task_arena arena(cfg_.threads);
+  arena.execute([&] {
+    tbb::parallel_pipeline(
+        std::size_t(cfg_.max_in_flight),
+        tbb::make_filter<void, FramePacket*>(tbb::filter_mode::serial_in_order, input) &
+            tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, detect) &
+            tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::parallel, features) &
+            tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, track) &
+            tbb::make_filter<FramePacket*, void>(tbb::filter_mode::serial_in_order, output));
+  });
+
+  // End of stream: every target still alive ends now.
+  FramePacket last;
+  last.frame = last_frame;
+  st_.tracker->finish(last);
+  for (FrameSink* s : st_.sinks) s->finish(source_name, last_frame, sum.frames, last.ended);
+
+  sum.last_frame = last_frame;
+  sum.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  sum.hz = sum.seconds > 0 ? sum.frames / sum.seconds : 0;
+  if (live) sum.dropped = live->dropped();
+  return sum;
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,76 @@
+// The stage pipeline on oneTBB, one instance per source.
+//
+//   capture --> detection --> features --> scoring+association --> output
+//   (serial)    (serial)      (parallel)   (serial, tracker)         (serial)
+//
+// At most `max_in_flight` frames are inside the pipeline at once. Policy
+// for a consumer slower than the feed:
+//   * finite sources (files, folders) are read on demand: nothing is dropped;
+//   * live sources (cameras, streams) are read by their own thread into a
+//     queue of `live_queue` frames; when it is full the oldest frame is
+//     dropped and counted, so the pipeline always works on recent frames.
+// Every packet records the milliseconds spent in each stage; "capture"
+// includes the time a live frame waited in the queue.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pipeline/capture/source.h"
+#include "pipeline/latency_stats.h"
+#include "pipeline/output/sink.h"
+
+namespace cuetrack {
+
+class Detector;
+class AppearanceExtractor;
+class Tracker;
+
+struct PipelineConfig {
+  int max_in_flight = 4;  // frames inside the pipeline at once (>= 1)
+  int live_queue = 2;     // frames buffered from a live source before dropping the oldest (>= 1)
+  int threads = 2;        // worker threads of this pipeline's task arena (>= 1)
+};
+
+struct PipelineStages {
+  std::string name;  // source name carried by every packet
+  std::unique_ptr<FrameSource> source;
+  std::unique_ptr<Detector> detector;
+  std::unique_ptr<AppearanceExtractor> features;  // may be null (appearance off)
+  std::unique_ptr<Tracker> tracker;
+  std::vector<FrameSink*> sinks;  // not owned; called in order from the output stage
+};
+
+struct RunSummary {
+  int frames = 0;
+  int last_frame = 0;
+  double seconds = 0;
+  double hz = 0;
+  std::uint64_t dropped = 0;  // live frames dropped because the pipeline was behind
+  LatencyStats latency;
+};
+
+class Pipeline {
+ public:
+  // Throws InputError for out-of-range config values (naming pipeline.<key>).
+  Pipeline(const PipelineConfig& cfg, PipelineStages stages);
+  ~Pipeline();
+  // Runs until the source ends or `stop` becomes true, then drains the
+  // frames in flight, ends the remaining tracks and finishes the sinks.
+  // Exceptions from stages (bad input, write failures) propagate.
+  RunSummary run(const std::atomic<bool>& stop);
+  // Frames processed so far (safe to read from another thread).
+  int frames_done() const { return frames_done_.load(); }
+
+ private:
+  PipelineConfig cfg_;
+  PipelineStages st_;
+  std::atomic<int> frames_done_{0};
+};
+
+void validate(const PipelineConfig& cfg);
+
+}  // namespace cuetrack

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package cuetrack needs to build, test and run its
+# demo (idempotent: apt-get runs only when something is missing), then
+# configures and builds into build/.
+#   scripts/setup.sh            # packages + build
+#   CUETRACK_SKIP_BUILD=1 scripts/setup.sh   # packages only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  build-essential cmake ninja-build ccache pkg-config git
+  libopencv-dev opencv-doc libtbb-dev libeigen3-dev libv4l-dev libsystemd-dev
+  nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
+  netcat-openbsd
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+[ "${CUETRACK_SKIP_BUILD:-0}" = 1 ] && exit 0
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
+cmake --build build -j"$(nproc)"

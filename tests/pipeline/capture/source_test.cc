@@ -1,0 +1,114 @@
+#include "pipeline/capture/source.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/error.h"
+
+using namespace cuetrack;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kMot = std::string(CUETRACK_SHARED_DIR) + "/data/mot";
+}
+
+TEST(Source, ResolvesKinds) {
+  EXPECT_EQ(resolve_source_kind("rtsp://127.0.0.1:8554/x"), "stream");
+  EXPECT_EQ(resolve_source_kind("/dev/video0"), "v4l2");
+  EXPECT_EQ(resolve_source_kind("clip.mp4"), "video");
+}
+
+TEST(Source, MissingInputNamesThePath) {
+  SourceConfig c;
+  c.uri = "/nonexistent/clip.avi";
+  try {
+    open_source(c);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/clip.avi"), std::string::npos);
+  }
+  c.uri = "";
+  EXPECT_THROW(open_source(c), InputError);
+  c.uri = "/tmp";
+  c.kind = "bogus";
+  EXPECT_THROW(open_source(c), InputError);
+}
+
+TEST(Source, MotSequenceWithoutImagesYieldsPixellessFrames) {
+  const std::string dir = kMot + "/MOT17-04-DPM";
+  if (!fs::exists(dir)) GTEST_SKIP() << "shared data not found: " << dir;
+  SourceConfig c;
+  c.uri = dir;
+  auto src = open_source(c);
+  EXPECT_FALSE(src->live());
+  EXPECT_EQ(src->length(), 1050);
+  FramePacket p;
+  ASSERT_TRUE(src->read(p));
+  EXPECT_EQ(p.frame, 1);
+  EXPECT_FALSE(p.has_pixels());
+  EXPECT_EQ(p.width, 1920);
+  EXPECT_EQ(p.height, 1080);
+  int n = 1;
+  while (src->read(p)) ++n;
+  EXPECT_EQ(n, 1050);
+  EXPECT_EQ(p.frame, 1050);
+}
+
+TEST(Source, MotSequenceWithImages) {
+  const std::string dir = kMot + "/TUD-Campus";
+  if (!fs::exists(dir)) GTEST_SKIP() << "shared data not found: " << dir;
+  SourceConfig c;
+  c.uri = dir;
+  auto src = open_source(c);
+  FramePacket p;
+  ASSERT_TRUE(src->read(p));
+  EXPECT_TRUE(p.has_pixels());
+  EXPECT_EQ(p.image.cols, 640);
+  EXPECT_EQ(p.image.rows, 480);
+  EXPECT_EQ(src->sequence_dir(), dir);
+}
+
+TEST(Source, VideoFileNumbersFramesFromOne) {
+  if (!fs::exists(CUETRACK_VTEST)) GTEST_SKIP() << "default feed not found: " << CUETRACK_VTEST;
+  SourceConfig c;
+  c.uri = CUETRACK_VTEST;
+  auto src = open_source(c);
+  EXPECT_FALSE(src->live());
+  FramePacket p;
+  ASSERT_TRUE(src->read(p));
+  EXPECT_EQ(p.frame, 1);
+  EXPECT_EQ(p.image.cols, 768);
+  EXPECT_EQ(p.image.rows, 576);
+  ASSERT_TRUE(src->read(p));
+  EXPECT_EQ(p.frame, 2);
+  EXPECT_GT(p.capture_unix_ns, 0);
+}
+
+TEST(Source, ImageFolderInNameOrderAndCorruptImageIsAnError) {
+  const fs::path dir = fs::temp_directory_path() / "cuetrack_source_test_images";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int i = 0; i < 3; ++i)
+    cv::imwrite((dir / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i * 50, 0, 0)));
+  SourceConfig c;
+  c.uri = dir.string();
+  auto src = open_source(c);
+  FramePacket p;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(src->read(p));
+    EXPECT_EQ(p.frame, i + 1);
+    EXPECT_EQ(p.image.at<cv::Vec3b>(0, 0)[0], i * 50);
+  }
+  EXPECT_FALSE(src->read(p));
+
+  std::FILE* f = std::fopen((dir / "f3.png").string().c_str(), "wb");
+  std::fputs("not a png", f);
+  std::fclose(f);
+  auto again = open_source(c);
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(again->read(p));
+  EXPECT_THROW(again->read(p), InputError);
+  fs::remove_all(dir);
+}
