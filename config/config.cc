@@ -81,6 +81,8 @@ void read_source(Section s, SourceConfig& c) {
   s.get("uri", c.uri);
   s.get("kind", c.kind);
   s.get("loop", c.loop);
+  s.get("max_frames", c.max_frames);
+  s.get("realtime", c.realtime);
   s.get("width", c.width);
   s.get("height", c.height);
   s.get("fps", c.fps);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -143,6 +144,43 @@ std::unique_ptr<FrameSource> open_mot(const SourceConfig& cfg) {
                                                info.height, dir.string());
 }
 
+// Decorates a source: stops after max_frames and/or paces it at its fps.
+class ShapedSource final : public FrameSource {
+ public:
+  ShapedSource(std::unique_ptr<FrameSource> inner, int max_frames, bool realtime)
+      : inner_(std::move(inner)), max_frames_(max_frames), realtime_(realtime) {}
+  bool read(FramePacket& p) override {
+    if (max_frames_ > 0 && count_ >= max_frames_) return false;
+    if (realtime_ && inner_->fps() > 0) {
+      using namespace std::chrono;
+      const auto period = duration_cast<steady_clock::duration>(duration<double>(1.0 / inner_->fps()));
+      if (count_ == 0) next_ = steady_clock::now();
+      std::this_thread::sleep_until(next_);
+      next_ += period;
+    }
+    if (!inner_->read(p)) return false;
+    ++count_;
+    return true;
+  }
+  bool live() const override { return inner_->live(); }
+  double fps() const override { return inner_->fps(); }
+  int length() const override {
+    const int n = inner_->length();
+    return max_frames_ > 0 && (n < 0 || n > max_frames_) ? max_frames_ : n;
+  }
+  std::string sequence_dir() const override { return inner_->sequence_dir(); }
+  std::string describe() const override { return inner_->describe(); }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+  int max_frames_;
+  bool realtime_;
+  int count_ = 0;
+  std::chrono::steady_clock::time_point next_;
+};
+
+std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg);
+
 }  // namespace
 
 std::string resolve_source_kind(const std::string& uri) {
@@ -155,6 +193,14 @@ std::string resolve_source_kind(const std::string& uri) {
 }
 
 std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
+  if (cfg.max_frames < 0) throw InputError("source.max_frames: must be >= 0, got " + std::to_string(cfg.max_frames));
+  auto src = open_unshaped(cfg);
+  if (cfg.max_frames == 0 && !cfg.realtime) return src;
+  return std::make_unique<ShapedSource>(std::move(src), cfg.max_frames, cfg.realtime && !src->live());
+}
+
+namespace {
+std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg) {
   if (cfg.uri.empty()) throw InputError("source.uri: no input given");
   const std::string kind = cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
   std::error_code ec;
@@ -178,5 +224,6 @@ std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
   }
   throw InputError("source.kind: unknown value '" + cfg.kind + "' (expected auto|video|images|mot|v4l2|stream)");
 }
+}  // namespace
 
 }  // namespace cuetrack

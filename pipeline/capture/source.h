@@ -23,6 +23,8 @@ struct SourceConfig {
   std::string uri;             // path, device (/dev/video0) or rtsp:// / http:// URL
   std::string kind = "auto";   // auto | video | images | mot | v4l2 | stream
   bool loop = false;           // restart a finite source at its end (daemon demos)
+  int max_frames = 0;          // stop after this many frames (0 = no limit)
+  bool realtime = false;       // pace a finite source at its frame rate, as a camera would deliver it
   int width = 0, height = 0;   // requested capture size for devices (0 = driver default)
   double fps = 0;              // requested device rate (0 = driver default)
 };

@@ -112,3 +112,36 @@ TEST(Source, ImageFolderInNameOrderAndCorruptImageIsAnError) {
   EXPECT_THROW(again->read(p), InputError);
   fs::remove_all(dir);
 }
+
+TEST(Source, MaxFramesStopsEarly) {
+  const std::string dir = kMot + "/TUD-Stadtmitte";
+  if (!fs::exists(dir)) GTEST_SKIP() << "shared data not found: " << dir;
+  SourceConfig c;
+  c.uri = dir;
+  c.max_frames = 5;
+  auto src = open_source(c);
+  EXPECT_EQ(src->length(), 5);
+  FramePacket p;
+  int n = 0;
+  while (src->read(p)) ++n;
+  EXPECT_EQ(n, 5);
+  c.max_frames = -1;
+  EXPECT_THROW(open_source(c), InputError);
+}
+
+TEST(Source, RealtimePacesAtTheFrameRate) {
+  const std::string dir = kMot + "/TUD-Stadtmitte";  // 25 fps
+  if (!fs::exists(dir)) GTEST_SKIP() << "shared data not found: " << dir;
+  SourceConfig c;
+  c.uri = dir;
+  c.max_frames = 6;
+  c.realtime = true;
+  auto src = open_source(c);
+  FramePacket p;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (src->read(p)) {
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(s, 5 / 25.0 - 0.005);  // 6 frames span 5 periods
+  EXPECT_LT(s, 1.0);
+}
