@@ -128,6 +128,31 @@ void read_features(Section s, FeaturesConfig& c) {
   s.done();
 }
 
+void read_tracker(Section s, TrackerConfig& c) {
+  s.get("lifecycle", c.lifecycle);
+  s.get("similarity", c.similarity);
+  s.get("min_hits", c.min_hits);
+  s.get("max_age", c.max_age);
+  s.get("second_stage", c.second_stage);
+  s.get("second_stage_min_iou", c.second_stage_min_iou);
+  s.get("kill_outside_frame", c.kill_outside_frame);
+  s.get("report_filtered_box", c.report_filtered_box);
+  s.get("lost_score_decay", c.lost_score_decay);
+  s.get("history_length", c.history_length);
+  s.get("feature_momentum", c.feature_momentum);
+  s.get("kalman_std_position", c.kalman_std_position);
+  s.get("kalman_std_velocity", c.kalman_std_velocity);
+  s.get("iou_weight", c.iou_weight);
+  s.get("center_weight", c.center_weight);
+  s.get("appearance_weight", c.appearance_weight);
+  s.get("gate_min_iou", c.gate_min_iou);
+  s.get("gate_max_center_dist", c.gate_max_center_dist);
+  s.get("gate_center_growth", c.gate_center_growth);
+  s.get("gate_max_height_ratio", c.gate_max_height_ratio);
+  s.get("gate_min_appearance", c.gate_min_appearance);
+  s.done();
+}
+
 void read_pipeline(Section s, PipelineConfig& c) {
   s.get("max_in_flight", c.max_in_flight);
   s.get("live_queue", c.live_queue);
@@ -141,6 +166,7 @@ void read_server(Section s, ServerConfig& c) {
   s.get("client_queue", c.client_queue);
   s.get("slow_client_policy", c.slow_client_policy);
   s.get("max_clients", c.max_clients);
+  s.get("send_buffer_bytes", c.send_buffer_bytes);
   s.done();
 }
 

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "config/config.h"
@@ -102,6 +103,8 @@ int main(int argc, char** argv) {
   app.add_option("--wait-timeout", wait_timeout, "seconds to wait for those clients (then start anyway)");
   CLI11_PARSE(app, argc, argv);
 
+  // Logs go to stderr (journald keeps them under systemd); stdout stays free.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("cuetrackd"));
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

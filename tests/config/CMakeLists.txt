@@ -1,1 +1,1 @@
-# tests of config
+cuetrack_add_test(config_test SOURCES config_test.cc LIBS cuetrack_config)

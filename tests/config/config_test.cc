@@ -1,0 +1,76 @@
+#include "config/config.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+using namespace cuetrack;
+
+namespace {
+std::string error_of(const std::string& yaml) {
+  try {
+    parse_config(yaml, "test.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Config, EmptyFileGivesDefaults) {
+  Config c = parse_config("", "test.yaml");
+  EXPECT_EQ(c.detector.kind, "builtin");
+  EXPECT_EQ(c.tracker.similarity, "handcrafted");
+  EXPECT_EQ(c.server.host, "127.0.0.1");
+  EXPECT_EQ(c.pipeline.max_in_flight, 4);
+}
+
+TEST(Config, ShippedDefaultConfigLoads) {
+  Config c = load_config(std::string(CUETRACK_SOURCE_DIR) + "/config/cuetrackd.yaml");
+  EXPECT_EQ(c.source.name, "vtest");
+  EXPECT_EQ(c.server.port, 7878);
+}
+
+TEST(Config, ReadsNestedValues) {
+  Config c = parse_config(
+      "source: {uri: /x.avi, max_frames: 10}\n"
+      "detector: {kind: file, det_file: /d.txt, min_score: 0.5, builtin: {scale: 0.25}}\n"
+      "tracker: {max_age: 12, second_stage: false}\n",
+      "t");
+  EXPECT_EQ(c.source.max_frames, 10);
+  EXPECT_EQ(c.detector.kind, "file");
+  EXPECT_DOUBLE_EQ(c.detector.min_score, 0.5);
+  EXPECT_DOUBLE_EQ(c.detector.builtin.scale, 0.25);
+  EXPECT_EQ(c.tracker.max_age, 12);
+  EXPECT_FALSE(c.tracker.second_stage);
+}
+
+TEST(Config, UnknownKeyIsNamedWithItsPath) {
+  EXPECT_EQ(error_of("tracker:\n  max_agee: 3\n"), "test.yaml: tracker.max_agee: unknown key");
+  EXPECT_EQ(error_of("trackr: {}\n"), "test.yaml: trackr: unknown key");
+}
+
+TEST(Config, WrongTypeNamesKey) {
+  EXPECT_EQ(error_of("tracker: {max_age: lots}\n"), "test.yaml: tracker.max_age: must be a number, got 'lots'");
+  EXPECT_EQ(error_of("tracker: {max_age: 2.5}\n"), "test.yaml: tracker.max_age: must be an integer, got '2.5'");
+  EXPECT_EQ(error_of("source: {loop: maybe}\n"), "test.yaml: source.loop: must be true or false, got 'maybe'");
+  EXPECT_EQ(error_of("tracker: [1, 2]\n"), "test.yaml: tracker: must be a mapping of keys to values");
+}
+
+TEST(Config, OutOfRangeValueNamesKey) {
+  const std::string e = error_of("tracker: {max_age: 0}\n");
+  EXPECT_NE(e.find("tracker.max_age"), std::string::npos) << e;
+  EXPECT_NE(error_of("pipeline: {threads: 0}\n").find("pipeline.threads"), std::string::npos);
+  EXPECT_NE(error_of("server: {slow_client_policy: wait}\n").find("server.slow_client_policy"), std::string::npos);
+  EXPECT_NE(error_of("detector: {kind: file}\n").find("detector.det_file"), std::string::npos);
+  EXPECT_NE(error_of("detector: {kind: magic}\n").find("detector.kind"), std::string::npos);
+  EXPECT_NE(error_of("log: {level: loud}\n").find("log.level"), std::string::npos);
+}
+
+TEST(Config, SyntaxErrorNamesLine) {
+  const std::string e = error_of("source:\n  uri: [unclosed\n");
+  EXPECT_EQ(e.rfind("test.yaml:", 0), 0u) << e;
+  EXPECT_NE(e.find("YAML syntax error"), std::string::npos) << e;
+}
+
+TEST(Config, MissingFile) { EXPECT_THROW(load_config("/nonexistent/cuetrackd.yaml"), InputError); }

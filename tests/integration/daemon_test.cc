@@ -1,0 +1,236 @@
+// End to end, as a user runs it: cuetrackd on recorded video and on a
+// MOTChallenge folder, a real TCP client, and `cuetrack track` on the same
+// input and config for comparison.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <tuple>
+
+#include <nlohmann/json.hpp>
+
+#include "core/mot_format.h"
+#include "net/messages.h"
+#include "tests/integration/process.h"
+
+namespace fs = std::filesystem;
+using testing_util::LineClient;
+using testing_util::Process;
+
+namespace {
+
+const std::string kBin = CUETRACK_BIN_DIR;
+const std::string kMot = std::string(CUETRACK_SHARED_DIR) + "/data/mot";
+
+struct Row {
+  int frame, id;
+  double x, y, w, h;
+};
+
+fs::path scratch(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("cuetrack_it_" + std::to_string(getpid())) / name;
+  fs::create_directories(d);
+  return d;
+}
+
+struct Streamed {
+  std::vector<Row> rows;  // "tracked" tracks of every frame message
+  int frames = 0;
+  int end_frames = -1;  // from the "end" message
+  int track_ends = 0;
+  std::string error;
+};
+
+// Reads the whole stream, checking every message against the schema,
+// contiguous seq from 0 and increasing frame numbers.
+Streamed read_stream(LineClient& c) {
+  Streamed s;
+  long expect_seq = 0;
+  int last_frame = 0;
+  while (auto line = c.next(60)) {
+    if (auto err = cuetrack::validate_message(*line)) {
+      s.error = "schema: " + *err + " in " + *line;
+      return s;
+    }
+    auto j = nlohmann::json::parse(*line);
+    if (j["seq"].get<long>() != expect_seq) {
+      s.error = "seq " + std::to_string(j["seq"].get<long>()) + " where " + std::to_string(expect_seq) + " was due";
+      return s;
+    }
+    ++expect_seq;
+    const std::string type = j["type"];
+    if (type == "frame") {
+      const int f = j["frame"];
+      if (f <= last_frame) {
+        s.error = "frame " + std::to_string(f) + " after " + std::to_string(last_frame);
+        return s;
+      }
+      last_frame = f;
+      ++s.frames;
+      for (const auto& t : j["tracks"])
+        if (t["state"] == "tracked")
+          s.rows.push_back({f, t["id"].get<int>(), t["box"][0], t["box"][1], t["box"][2], t["box"][3]});
+    } else if (type == "track_end") {
+      ++s.track_ends;
+    } else if (type == "end") {
+      s.end_frames = j["frames"];
+      return s;
+    }
+  }
+  s.error = "stream ended without an 'end' message";
+  return s;
+}
+
+std::vector<Row> rows_of(const std::string& path) {
+  std::vector<Row> out;
+  for (const auto& r : cuetrack::read_mot_file(path)) out.push_back({r.frame, r.id, r.box.x, r.box.y, r.box.w, r.box.h});
+  return out;
+}
+
+void expect_same_tracks(std::vector<Row> a, std::vector<Row> b) {
+  auto key = [](const Row& r) { return std::tie(r.frame, r.id); };
+  auto less = [&](const Row& l, const Row& r) { return key(l) < key(r); };
+  std::sort(a.begin(), a.end(), less);
+  std::sort(b.begin(), b.end(), less);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].frame, b[i].frame) << "row " << i;
+    ASSERT_EQ(a[i].id, b[i].id) << "row " << i << " frame " << a[i].frame;
+    EXPECT_NEAR(a[i].x, b[i].x, 0.011);
+    EXPECT_NEAR(a[i].y, b[i].y, 0.011);
+    EXPECT_NEAR(a[i].w, b[i].w, 0.011);
+    EXPECT_NEAR(a[i].h, b[i].h, 0.011);
+  }
+}
+
+int port_from_log(Process& p, double timeout_s) {
+  const std::regex re("serving tracks on [^ ]+:([0-9]+)");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::smatch m;
+    const std::string err = p.err();
+    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return -1;
+}
+
+// Runs cuetrackd on `config_yaml` with one client, then `cuetrack track`
+// with the same config, and compares.
+void daemon_matches_cli(const std::string& name, const std::string& config_yaml, int expect_frames) {
+  const fs::path dir = scratch(name);
+  const std::string cfg = (dir / "cuetrackd.yaml").string();
+  std::ofstream(cfg) << config_yaml << "server: {host: 127.0.0.1, port: 0}\noutput: {mot_file: "
+                     << (dir / "daemon.txt").string() << "}\n";
+
+  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "d.out").string(),
+            (dir / "d.err").string());
+  ASSERT_TRUE(d.started());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient client(port);
+  ASSERT_TRUE(client.connected());
+  Streamed s = read_stream(client);
+  ASSERT_EQ(s.error, "") << d.err();
+  auto rc = d.wait(60);
+  ASSERT_TRUE(rc.has_value()) << "daemon did not exit after its feed ended";
+  EXPECT_EQ(*rc, 0) << d.err();
+  EXPECT_EQ(s.frames, expect_frames);
+  EXPECT_EQ(s.end_frames, expect_frames);
+  EXPECT_GT(s.rows.size(), 0u);
+  EXPECT_GT(s.track_ends, 0);
+
+  // The same input and config through the command-line tool.
+  const std::string uri = cuetrack::parse_config(config_yaml, "x").source.uri;
+  std::string out, err;
+  const std::string res = (dir / "cli.txt").string();
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrack", "track", uri, "--config", cfg, "--out", res, "--quiet"}, &out, &err), 0)
+      << err;
+  EXPECT_NE(out.find("Hz"), std::string::npos) << out;
+  EXPECT_NE(out.find("p99"), std::string::npos) << out;
+  expect_same_tracks(s.rows, rows_of(res));
+  expect_same_tracks(rows_of((dir / "daemon.txt").string()), rows_of(res));
+}
+
+}  // namespace
+
+TEST(Daemon, StreamsVtestWithBuiltinDetectorLikeTheCli) {
+  if (!fs::exists(CUETRACK_VTEST)) GTEST_SKIP() << "default feed not found: " << CUETRACK_VTEST << " (apt-get install opencv-doc)";
+  daemon_matches_cli("vtest",
+                     "source: {name: vtest, uri: " + std::string(CUETRACK_VTEST) + ", max_frames: 120}\n"
+                     "detector: {kind: builtin}\n",
+                     120);
+}
+
+TEST(Daemon, StreamsMotSequenceWithItsDetectionsLikeTheCli) {
+  const std::string seq = kMot + "/TUD-Campus";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  daemon_matches_cli("tud", "source: {name: TUD-Campus, uri: " + seq + "}\n", 71);
+}
+
+TEST(Daemon, RunsMotSequenceWithoutImages) {
+  const std::string seq = kMot + "/MOT17-05-DPM";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  const fs::path dir = scratch("noimg");
+  std::string out, err;
+  const std::string res = (dir / "res.txt").string();
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrack", "track", seq, "--out", res, "--quiet"}, &out, &err), 0) << err;
+  const auto rows = rows_of(res);
+  EXPECT_GT(rows.size(), 1000u);
+  std::set<int> frames;
+  for (const auto& r : rows) frames.insert(r.frame);
+  EXPECT_GT(frames.size(), 500u);  // MOT17-05 has 837 frames
+}
+
+TEST(Cli, MissingInputIsAClearError) {
+  std::string out, err;
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", "/nonexistent/video.avi", "--quiet"}, &out, &err), 1);
+  EXPECT_NE(err.find("/nonexistent/video.avi"), std::string::npos) << err;
+}
+
+TEST(Cli, MalformedDetFileNamesFileAndLine) {
+  const std::string seq = kMot + "/TUD-Campus";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  const fs::path dir = scratch("baddet");
+  const std::string det = (dir / "det.txt").string();
+  std::ofstream(det) << "1,-1,10,10,20,40,1\n2,-1,10,ten,20,40,1\n";
+  std::string out, err;
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", seq, "--det", det, "--quiet"}, &out, &err), 1);
+  EXPECT_NE(err.find(det + ":2:"), std::string::npos) << err;
+}
+
+TEST(Cli, BadConfigValueNamesKey) {
+  const fs::path dir = scratch("badcfg");
+  const std::string cfg = (dir / "bad.yaml").string();
+  std::ofstream(cfg) << "tracker:\n  max_age: -3\n";
+  std::string out, err;
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", CUETRACK_VTEST, "--config", cfg, "--quiet"}, &out, &err), 1);
+  EXPECT_NE(err.find("tracker.max_age"), std::string::npos) << err;
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrackd", "--check-config", cfg}, &out, &err), 1);
+  EXPECT_NE(err.find("tracker.max_age"), std::string::npos) << err;
+  std::ofstream(cfg) << "pipeline: {threads: 2}\n";
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrackd", "--check-config", cfg}, &out, &err), 0) << err;
+}
+
+TEST(Daemon, SigtermDrainsAndKeepsResults) {
+  const std::string seq = kMot + "/MOT17-04-DPM";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  const fs::path dir = scratch("sigterm");
+  const std::string cfg = (dir / "c.yaml").string(), res = (dir / "res.txt").string();
+  std::ofstream(cfg) << "source: {uri: " << seq << ", realtime: true}\nserver: {port: 0}\noutput: {mot_file: " << res << "}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
+  ASSERT_GT(port_from_log(d, 30), 0) << d.err();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  d.signal(SIGTERM);
+  auto rc = d.wait(20);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+  // Every line is complete and frames are whole: the file parses.
+  const auto rows = rows_of(res);
+  ASSERT_GT(rows.size(), 0u);
+  EXPECT_LT(rows.back().frame, 1050);
+}
