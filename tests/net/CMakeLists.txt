@@ -1,1 +1,5 @@
-# tests of net
+# The track stream: encoding/schema, the TCP server (real loopback clients),
+# and `cuetrack watch`. Loopback only, ephemeral ports, bounded waits.
+cuetrack_add_test(test_net
+  SOURCES messages_test.cc server_test.cc watch_test.cc
+  LIBS cuetrack_net nlohmann_json::nlohmann_json)

@@ -1,0 +1,81 @@
+// The track stream server: serves newline-delimited JSON messages over TCP
+// to any number of clients (docs/stream.md).
+//
+// The pipeline calls publish() once per message; the server numbers each
+// message per client ("seq", from 0 for every client, contiguous unless the
+// drop_oldest policy dropped some) and writes it from its own I/O thread.
+// What must hold: publish never blocks on the network, and a slow or stalled
+// client never slows the publisher or the other clients. Each client has a
+// bounded queue; when it is full the configured policy applies.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+namespace cuetrack {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";  // address (or name) to listen on
+  int port = 7878;                 // 0 = ephemeral (tests); see TrackServer::port()
+  std::size_t client_queue = 1024;  // messages queued per client before the policy applies
+  // "disconnect": close a client whose queue is full (it sees a clean prefix
+  // of the stream, then EOF). "drop_oldest": drop its oldest queued messages
+  // (it stays connected and sees a seq gap).
+  std::string slow_client_policy = "disconnect";
+  int max_clients = 64;  // further connections get one error line and are closed
+  // Kernel send buffer per client in bytes (SO_SNDBUF); 0 keeps the OS
+  // default. Smaller values make the policy act sooner on a stalled client
+  // instead of letting the kernel buffer megabytes for it.
+  int send_buffer_bytes = 0;
+};
+
+class TrackServer {
+ public:
+  // Binds and starts listening. Throws InputError naming the config key:
+  // server.host / server.port when the address cannot be resolved or bound
+  // (with the OS reason), server.slow_client_policy for an unknown policy,
+  // server.client_queue / server.max_clients / server.send_buffer_bytes for
+  // out-of-range values.
+  explicit TrackServer(const ServerConfig& config);
+  // Closes every connection without draining (call flush() first to deliver
+  // what is queued) and joins the I/O thread.
+  ~TrackServer();
+  TrackServer(const TrackServer&) = delete;
+  TrackServer& operator=(const TrackServer&) = delete;
+
+  // The bound port (the real one when config.port was 0).
+  int port() const;
+
+  // Queues one message for every connected client. `object_without_seq` is
+  // one JSON object "{...}" on a single line (an encoder's output). Thread
+  // safe; never blocks on I/O. Throws std::invalid_argument when the text is
+  // not brace-delimited or contains a newline.
+  void publish(std::string_view object_without_seq);
+
+  // Clients currently connected and being served (rejected ones excluded).
+  std::size_t client_count() const;
+
+  struct Stats {
+    std::uint64_t messages_published = 0;         // publish() calls
+    std::uint64_t messages_dropped = 0;           // dropped from queues by drop_oldest
+    std::uint64_t clients_accepted = 0;
+    std::uint64_t clients_rejected = 0;           // over max_clients
+    std::uint64_t clients_disconnected_slow = 0;  // closed by the disconnect policy
+  };
+  Stats stats() const;
+
+  // Waits until every connected client's queue has been handed to the
+  // kernel, or until `timeout`. Returns true when drained. Used at end of
+  // stream, before destruction.
+  bool flush(std::chrono::milliseconds timeout);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cuetrack

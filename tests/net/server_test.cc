@@ -1,0 +1,316 @@
+// TrackServer against real TCP clients on 127.0.0.1 (ephemeral ports).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "net/messages.h"
+#include "net/track_server.h"
+#include "tests/net/test_client.h"
+
+namespace cuetrack {
+namespace {
+
+using cuetrack::testing::TestClient;
+using cuetrack::testing::wait_until;
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+ServerConfig test_config() {
+  ServerConfig c;
+  c.port = 0;
+  return c;
+}
+
+std::string test_message(int n, std::size_t pad = 0) {
+  return R"({"type":"test","n":)" + std::to_string(n) + R"(,"pad":")" + std::string(pad, 'x') + "\"}";
+}
+
+// seq and n of one received line; (-1,-1) when it does not parse.
+std::pair<long, long> seq_n(const std::string& line) {
+  json m = json::parse(line, nullptr, false);
+  if (!m.is_object() || !m.contains("seq") || !m.contains("n")) return {-1, -1};
+  return {m["seq"].get<long>(), m["n"].get<long>()};
+}
+
+TEST(TrackServer, EveryClientGetsEveryMessageWithContiguousSeq) {
+  TrackServer server(test_config());
+  ASSERT_GT(server.port(), 0);
+  std::vector<std::unique_ptr<TestClient>> clients;
+  for (int i = 0; i < 3; ++i) {
+    clients.push_back(std::make_unique<TestClient>(server.port()));
+    ASSERT_TRUE(clients.back()->connected());
+  }
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 3; }));
+  const int n = 300;
+  for (int i = 0; i < n; ++i) server.publish(test_message(i, 100));
+  for (auto& c : clients) {
+    for (int i = 0; i < n; ++i) {
+      auto line = c->read_line();
+      ASSERT_TRUE(line) << "message " << i;
+      // Exactly the published object with "seq" first.
+      EXPECT_EQ(*line, insert_seq(test_message(i, 100), i));
+    }
+  }
+  EXPECT_TRUE(server.flush(1s));
+  auto s = server.stats();
+  EXPECT_EQ(s.messages_published, static_cast<std::uint64_t>(n));
+  EXPECT_EQ(s.clients_accepted, 3u);
+  EXPECT_EQ(s.messages_dropped, 0u);
+}
+
+TEST(TrackServer, LateClientStartsAtSeqZeroWithLaterMessages) {
+  TrackServer server(test_config());
+  TestClient early(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  for (int i = 0; i < 10; ++i) server.publish(test_message(i));
+  TestClient late(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+  for (int i = 10; i < 20; ++i) server.publish(test_message(i));
+  for (int i = 0; i < 20; ++i) {
+    auto line = early.read_line();
+    ASSERT_TRUE(line);
+    EXPECT_EQ(seq_n(*line), std::make_pair(long(i), long(i)));
+  }
+  for (int i = 0; i < 10; ++i) {
+    auto line = late.read_line();
+    ASSERT_TRUE(line);
+    EXPECT_EQ(seq_n(*line), std::make_pair(long(i), long(i + 10)));
+  }
+  EXPECT_FALSE(late.read_line(50ms)) << "late client must not get earlier messages";
+}
+
+TEST(TrackServer, EmptyObjectGetsSeqWithoutComma) {
+  TrackServer server(test_config());
+  TestClient c(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  server.publish("{}");
+  server.publish(R"({"a":1})");
+  EXPECT_EQ(c.read_line(), std::optional<std::string>(R"({"seq":0})"));
+  EXPECT_EQ(c.read_line(), std::optional<std::string>(R"({"seq":1,"a":1})"));
+}
+
+// One stalled client (never reads, tiny buffers) and one fast client. The
+// publisher is paced by the fast client only (it stays <= 4 messages ahead
+// of it, below the queue of 8), so the fast client can never trip the
+// policy; the stalled one must.
+struct StallRun {
+  std::vector<long> fast_seqs;
+  double max_publish_ms = 0;
+  bool paced_ok = true;
+};
+
+StallRun run_with_stalled_client(TrackServer& server, TestClient& fast, int n, std::size_t pad) {
+  StallRun run;
+  std::atomic<int> received{0};
+  std::thread reader([&] {
+    for (int i = 0; i < n; ++i) {
+      auto line = fast.read_line(5s);
+      if (!line) break;
+      run.fast_seqs.push_back(seq_n(*line).first);
+      received.store(i + 1);
+    }
+  });
+  for (int i = 0; i < n; ++i) {
+    if (!wait_until([&] { return received.load() >= i - 4; }, 5s)) {
+      run.paced_ok = false;
+      break;
+    }
+    auto t0 = std::chrono::steady_clock::now();
+    server.publish(test_message(i, pad));
+    double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    run.max_publish_ms = std::max(run.max_publish_ms, ms);
+  }
+  reader.join();
+  return run;
+}
+
+TEST(TrackServer, StalledClientIsDisconnectedFastClientUnaffected) {
+  ServerConfig cfg = test_config();
+  cfg.client_queue = 8;
+  cfg.send_buffer_bytes = 4096;
+  cfg.slow_client_policy = "disconnect";
+  TrackServer server(cfg);
+  TestClient stalled(server.port(), 4096);
+  TestClient fast(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+
+  const int n = 400;  // 400 x 2 KB: far beyond what the stalled path can buffer
+  StallRun run = run_with_stalled_client(server, fast, n, 2000);
+  ASSERT_TRUE(run.paced_ok) << "fast client stopped receiving";
+  ASSERT_EQ(run.fast_seqs.size(), static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) ASSERT_EQ(run.fast_seqs[i], i);
+  EXPECT_LT(run.max_publish_ms, 250.0) << "publish blocked";
+
+  ASSERT_TRUE(wait_until([&] { return server.stats().clients_disconnected_slow == 1; }));
+  EXPECT_EQ(server.client_count(), 1u);
+  // The stalled client sees a clean, contiguous prefix of the stream, then EOF.
+  long k = 0;
+  while (auto line = stalled.read_line(2s)) {
+    ASSERT_EQ(seq_n(*line).first, k) << *line;
+    ++k;
+  }
+  EXPECT_TRUE(stalled.at_eof());
+  EXPECT_GT(k, 0);
+  EXPECT_LT(k, n);
+  EXPECT_EQ(server.stats().messages_dropped, 0u);
+  EXPECT_TRUE(server.flush(1s));
+}
+
+TEST(TrackServer, StalledClientSeesGapsWithDropOldest) {
+  ServerConfig cfg = test_config();
+  cfg.client_queue = 8;
+  cfg.send_buffer_bytes = 4096;
+  cfg.slow_client_policy = "drop_oldest";
+  TrackServer server(cfg);
+  TestClient stalled(server.port(), 4096);
+  TestClient fast(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+
+  const int n = 400;
+  StallRun run = run_with_stalled_client(server, fast, n, 2000);
+  ASSERT_TRUE(run.paced_ok);
+  ASSERT_EQ(run.fast_seqs.size(), static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) ASSERT_EQ(run.fast_seqs[i], i);
+  EXPECT_LT(run.max_publish_ms, 250.0) << "publish blocked";
+  EXPECT_EQ(server.client_count(), 2u) << "drop_oldest keeps the client";
+  EXPECT_FALSE(server.flush(20ms)) << "the stalled client's queue cannot drain";
+
+  // Now it reads: a prefix from seq 0, at least one gap, and the newest
+  // messages (the oldest were dropped), ending with the last one published.
+  std::vector<long> seqs;
+  while (seqs.empty() || seqs.back() != n - 1) {
+    auto line = stalled.read_line(2s);
+    ASSERT_TRUE(line) << "after " << seqs.size() << " messages";
+    auto [seq, num] = seq_n(*line);
+    ASSERT_EQ(seq, num) << "seq numbers the messages published since connect";
+    seqs.push_back(seq);
+  }
+  EXPECT_EQ(seqs.front(), 0);
+  int gaps = 0;
+  for (std::size_t i = 1; i < seqs.size(); ++i) {
+    ASSERT_GT(seqs[i], seqs[i - 1]);
+    gaps += seqs[i] != seqs[i - 1] + 1;
+  }
+  EXPECT_GE(gaps, 1);
+  EXPECT_TRUE(server.flush(2s));
+  auto s = server.stats();
+  // Every message for the stalled client was either delivered or dropped.
+  EXPECT_EQ(s.messages_dropped, static_cast<std::uint64_t>(n) - seqs.size());
+  EXPECT_EQ(s.clients_disconnected_slow, 0u);
+}
+
+TEST(TrackServer, MaxClientsEnforced) {
+  ServerConfig cfg = test_config();
+  cfg.max_clients = 2;
+  TrackServer server(cfg);
+  auto a = std::make_unique<TestClient>(server.port());
+  TestClient b(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+  TestClient extra(server.port());
+  auto line = extra.read_line();
+  ASSERT_TRUE(line);
+  EXPECT_EQ(validate_message(*line), std::nullopt) << *line;
+  json m = json::parse(*line);
+  EXPECT_EQ(m["type"], "error");
+  EXPECT_NE(m["message"].get<std::string>().find("too many clients"), std::string::npos);
+  EXPECT_FALSE(extra.read_line(1s));
+  EXPECT_TRUE(extra.at_eof());
+  EXPECT_EQ(server.stats().clients_rejected, 1u);
+  EXPECT_EQ(server.client_count(), 2u);
+
+  // A slot frees when a client leaves (not counted as slow).
+  a.reset();
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  TestClient c(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+  server.publish(test_message(0));
+  EXPECT_EQ(seq_n(c.read_line().value_or("")).first, 0);
+  EXPECT_EQ(seq_n(b.read_line().value_or("")).first, 0);
+  EXPECT_EQ(server.stats().clients_disconnected_slow, 0u);
+  EXPECT_EQ(server.stats().clients_accepted, 3u);
+}
+
+TEST(TrackServer, ClientInputIsIgnored) {
+  TrackServer server(test_config());
+  TestClient c(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  ASSERT_TRUE(c.send_text(std::string(200000, 'z') + "\nhello\n"));
+  for (int i = 0; i < 5; ++i) server.publish(test_message(i));
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(seq_n(c.read_line().value_or("")).first, i);
+  EXPECT_EQ(server.client_count(), 1u);
+}
+
+TEST(TrackServer, BindFailureNamesThePort) {
+  TrackServer first(test_config());
+  ServerConfig cfg = test_config();
+  cfg.port = first.port();
+  try {
+    TrackServer second(cfg);
+    FAIL() << "bound a port already in use";
+  } catch (const InputError& e) {
+    std::string what = e.what();
+    EXPECT_NE(what.find("server.port"), std::string::npos) << what;
+    EXPECT_NE(what.find(std::to_string(first.port())), std::string::npos) << what;
+    EXPECT_NE(what.find("in use"), std::string::npos) << what;
+  }
+}
+
+TEST(TrackServer, BadConfigNamesTheKey) {
+  auto expect_key = [](ServerConfig cfg, const std::string& key) {
+    try {
+      TrackServer s(cfg);
+      ADD_FAILURE() << "accepted bad " << key;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(key + ":", 0), 0u) << e.what();
+    }
+  };
+  ServerConfig c = test_config();
+  c.slow_client_policy = "block";
+  expect_key(c, "server.slow_client_policy");
+  c = test_config();
+  c.host = "192.0.2.1";  // TEST-NET-1: a valid address that is not local
+  expect_key(c, "server.host");
+  c = test_config();
+  c.port = 70000;
+  expect_key(c, "server.port");
+  c = test_config();
+  c.client_queue = 0;
+  expect_key(c, "server.client_queue");
+  c = test_config();
+  c.max_clients = 0;
+  expect_key(c, "server.max_clients");
+}
+
+TEST(TrackServer, PublishRejectsNonObjects) {
+  TrackServer server(test_config());
+  EXPECT_THROW(server.publish("not json"), std::invalid_argument);
+  EXPECT_THROW(server.publish("{\"a\":1}\n{\"b\":2}"), std::invalid_argument);
+  EXPECT_THROW(server.publish(""), std::invalid_argument);
+  server.publish(test_message(1));  // no clients: fine
+  EXPECT_EQ(server.stats().messages_published, 1u);
+  EXPECT_TRUE(server.flush(10ms));
+}
+
+TEST(TrackServer, DestructionWithStalledClientIsPrompt) {
+  ServerConfig cfg = test_config();
+  cfg.client_queue = 4;
+  cfg.send_buffer_bytes = 4096;
+  cfg.slow_client_policy = "drop_oldest";
+  auto t0 = std::chrono::steady_clock::now();
+  {
+    TrackServer server(cfg);
+    TestClient stalled(server.port(), 4096);
+    ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+    for (int i = 0; i < 100; ++i) server.publish(test_message(i, 4000));
+    EXPECT_FALSE(server.flush(10ms));
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 2s);
+}
+
+}  // namespace
+}  // namespace cuetrack
