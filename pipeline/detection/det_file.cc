@@ -1,0 +1,35 @@
+#include "pipeline/detection/det_file.h"
+
+#include <algorithm>
+
+#include "core/mot_format.h"
+
+namespace cuetrack {
+
+DetFileDetector::DetFileDetector(const std::string& path, double min_score) : path_(path) {
+  std::vector<MotRow> rows = read_mot_file(path);  // throws InputError file:line
+  // Stable: within a frame keep file order, so output is reproducible.
+  std::stable_sort(rows.begin(), rows.end(), [](const MotRow& a, const MotRow& b) { return a.frame < b.frame; });
+  int last = rows.empty() ? 0 : rows.back().frame;
+  offsets_.assign(std::size_t(last) + 1, 0);
+  boxes_.reserve(rows.size());
+  std::size_t r = 0;
+  for (int f = 1; f <= last; ++f) {
+    for (; r < rows.size() && rows[r].frame == f; ++r) {
+      if (!(rows[r].conf >= min_score)) continue;  // NaN scores never pass a set threshold
+      if (rows[r].box.area() <= 0) continue;       // zero-size boxes carry nothing to track
+      Detection d;
+      d.box = rows[r].box;
+      d.score = rows[r].conf;
+      boxes_.push_back(std::move(d));
+    }
+    offsets_[f] = boxes_.size();
+  }
+}
+
+std::vector<Detection> DetFileDetector::detect(const cv::Mat&, int frame) {
+  if (frame < 1 || frame > last_frame()) return {};
+  return {boxes_.begin() + std::ptrdiff_t(offsets_[frame - 1]), boxes_.begin() + std::ptrdiff_t(offsets_[frame])};
+}
+
+}  // namespace cuetrack
