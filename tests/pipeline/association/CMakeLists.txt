@@ -1,1 +1,3 @@
-# tests of pipeline/association
+cuetrack_add_test(association_test
+  SOURCES tracker_test.cc
+  LIBS cuetrack_association)

@@ -1,0 +1,265 @@
+#include "pipeline/association/baseline_tracker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "core/error.h"
+
+namespace cuetrack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// Running mean of L2-normalised features, renormalised (in place, no allocation once sized).
+void blend_feature(std::vector<float>& mean, const std::vector<float>& f, double momentum) {
+  if (f.empty()) return;
+  if (mean.empty()) {
+    mean = f;
+    return;
+  }
+  if (mean.size() != f.size())
+    throw InputError("tracker: appearance features differ in size (" + std::to_string(mean.size()) + " vs " +
+                     std::to_string(f.size()) + "); the features stage must keep one layout per source");
+  double norm = 0;
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    mean[k] = float(momentum * mean[k] + (1.0 - momentum) * f[k]);
+    norm += double(mean[k]) * mean[k];
+  }
+  if (norm > 0) {
+    const float inv = float(1.0 / std::sqrt(norm));
+    for (float& v : mean) v *= inv;
+  }
+}
+
+bool outside(const Box& b, int width, int height) {
+  if (width <= 0 || height <= 0) return false;  // frame size unknown: never kill for it
+  return b.right() <= 0 || b.bottom() <= 0 || b.x >= width || b.y >= height;
+}
+
+}  // namespace
+
+BaselineTracker::BaselineTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity)
+    : cfg_(cfg),
+      kf_(KalmanParams{cfg.kalman_std_position, cfg.kalman_std_velocity}),
+      sim_(std::move(similarity)) {}
+
+BaselineTracker::~BaselineTracker() = default;
+
+void BaselineTracker::match_group() {
+  for (std::size_t j = 0; j < cost_.cols; ++j)
+    if (target_of_det_[j] >= 0)
+      for (std::size_t i = 0; i < cost_.rows; ++i) cost_.at(i, j) = CostMatrix::kForbidden;
+  const std::vector<int>& r2c = solver_.solve(cost_);
+  for (std::size_t i = 0; i < r2c.size(); ++i) {
+    if (r2c[i] < 0) continue;
+    det_of_target_[std::size_t(group_idx_[i])] = r2c[i];
+    target_of_det_[std::size_t(r2c[i])] = group_idx_[i];
+  }
+}
+
+Target& BaselineTracker::spawn(const Detection& d, int frame) {
+  std::unique_ptr<Target> t;
+  if (!spare_.empty()) {
+    t = std::move(spare_.back());
+    spare_.pop_back();
+  } else {
+    t = std::make_unique<Target>(std::size_t(cfg_.history_length));
+  }
+  // Reset every field but keep the buffers' capacity.
+  t->id = next_id_++;
+  t->status = cfg_.min_hits <= 1 ? TargetStatus::Confirmed : TargetStatus::Tentative;
+  t->kalman = kf_.initiate(d.box);
+  t->predicted = d.box;
+  t->history.clear();
+  t->feature.clear();
+  t->birth_frame = frame;
+  t->hits = 0;
+  t->hit_streak = 0;
+  t->age = 0;
+  t->first_tracked_frame = t->last_tracked_frame = t->tracked_frames = 0;
+  TargetObservation& o = t->history.push();
+  o.frame = frame;
+  o.box = d.box;
+  o.score = d.score;
+  o.feature = d.feature;
+  blend_feature(t->feature, d.feature, cfg_.feature_momentum);
+  t->last_seen_frame = frame;
+  t->hits = t->hit_streak = 1;
+  t->time_since_update = 0;
+  t->score = d.score;
+  live_.push_back(std::move(t));
+  return *live_.back();
+}
+
+void BaselineTracker::absorb(Target& t, const Detection& d, int frame) {
+  kf_.update(t.kalman, d.box);
+  TargetObservation& o = t.history.push();
+  o.frame = frame;
+  o.box = d.box;
+  o.score = d.score;
+  o.feature = d.feature;  // assignment into a warm slot reuses its capacity
+  blend_feature(t.feature, d.feature, cfg_.feature_momentum);
+  ++t.hits;
+  ++t.hit_streak;
+  t.time_since_update = 0;
+  t.last_seen_frame = frame;
+  t.score = d.score;
+  if (t.status == TargetStatus::Tentative && t.hit_streak >= cfg_.min_hits) t.status = TargetStatus::Confirmed;
+}
+
+void BaselineTracker::end_target(Target& t, FramePacket& p) {
+  // Only targets that were ever reported as Tracked have a track to end; a
+  // tentative target that never got there ends silently.
+  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
+  sim_->on_target_removed(t.id);
+}
+
+void BaselineTracker::update(FramePacket& p) {
+  const auto t_start = Clock::now();
+  double scoring_ms = 0;
+  if (frames_seen_ > 0 && p.frame <= last_frame_)
+    throw InputError(p.source + ": frame " + std::to_string(p.frame) + " after frame " + std::to_string(last_frame_) +
+                     ": the tracker needs increasing frame numbers");
+  // Frames without a packet (a gap in the numbering) still advance the motion model.
+  const int steps = frames_seen_ > 0 ? p.frame - last_frame_ : 1;
+  const int prev_frame = last_frame_;
+  ++frames_seen_;
+  last_frame_ = p.frame;
+  p.tracks.clear();
+  p.ended.clear();
+  const std::vector<Detection>& dets = p.detections;
+
+  {
+    const auto t0 = Clock::now();
+    sim_->begin_frame(p);
+    scoring_ms += ms_since(t0);
+  }
+
+  // 1. Predict every target to this frame. Beyond max_age + 1 steps the
+  //    target dies anyway, so the loop is bounded.
+  const int predict_steps = std::min(steps, cfg_.max_age + 1);
+  for (auto& t : live_) {
+    for (int s = 0; s < predict_steps; ++s) kf_.predict(t->kalman);
+    t->predicted = t->kalman.box();
+    t->time_since_update += steps;
+    t->age += steps;
+  }
+
+  const std::size_t n = live_.size();
+  det_of_target_.assign(n, -1);
+  target_of_det_.assign(dets.size(), -1);
+
+  // 2. Match in groups, so that a target seen in the previous frame gets
+  //    first claim on its detection and a coasting target (whose gate is
+  //    wider) cannot take it away: (a) targets matched at the previous
+  //    frame, (b) coasting targets, both with the similarity; (c) what is
+  //    left of both, by IoU with the last observed box.
+  for (int pass = 0; pass < 3; ++pass) {
+    if (pass == 2 && !cfg_.second_stage) break;
+    group_.clear();
+    group_idx_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Target& t = *live_[i];
+      const bool recent = t.last_seen_frame == prev_frame;
+      const bool take = pass == 0 ? recent : pass == 1 ? !recent : det_of_target_[i] < 0;
+      if (!take) continue;
+      group_.push_back(&t);
+      group_idx_.push_back(int(i));
+    }
+    if (group_.empty() || dets.empty()) continue;
+    const auto t0 = Clock::now();
+    if (pass < 2) sim_->score(group_, dets, cost_);
+    else last_box_iou_cost(group_, dets, cfg_.second_stage_min_iou, cost_);
+    scoring_ms += ms_since(t0);
+    match_group();
+  }
+
+  // 3. Lifecycle: correct matched targets, let the others coast or die.
+  dead_.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    Target& t = *live_[i];
+    if (det_of_target_[i] >= 0) {
+      absorb(t, dets[std::size_t(det_of_target_[i])], p.frame);
+      continue;
+    }
+    t.hit_streak = 0;
+    const bool die = t.status == TargetStatus::Tentative || t.time_since_update > cfg_.max_age ||
+                     (cfg_.kill_outside_frame && outside(t.predicted, p.width, p.height));
+    if (die) dead_[i] = 1;
+  }
+
+  // 4. Report the survivors (creation order), then end the dead.
+  for (std::size_t i = 0; i < n; ++i) {
+    Target& t = *live_[i];
+    if (dead_[i]) continue;
+    TrackOutput out;
+    out.id = t.id;
+    if (t.time_since_update == 0) {
+      const Detection& d = dets[std::size_t(det_of_target_[i])];
+      // As SORT: in the first min_hits frames of a stream targets are
+      // reported at once, or the start of every sequence would be lost.
+      const bool tracked = t.status == TargetStatus::Confirmed || frames_seen_ <= cfg_.min_hits;
+      out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
+      out.box = cfg_.report_filtered_box ? t.kalman.box() : d.box;
+      out.score = d.score;
+    } else {
+      out.state = TrackState::Lost;
+      out.box = t.predicted;
+      out.score = t.score * std::pow(cfg_.lost_score_decay, t.time_since_update);
+    }
+    if (out.state == TrackState::Tracked) {
+      if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
+      t.last_tracked_frame = p.frame;
+      ++t.tracked_frames;
+    }
+    p.tracks.push_back(out);
+    const int di = det_of_target_[i];
+    sim_->on_target_updated(t, di >= 0 ? &dets[std::size_t(di)] : nullptr);
+  }
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (dead_[i]) {
+      end_target(*live_[i], p);
+      spare_.push_back(std::move(live_[i]));
+    } else {
+      if (w != i) live_[w] = std::move(live_[i]);
+      ++w;
+    }
+  }
+  live_.resize(w);
+
+  // 5. Births: every unmatched usable detection starts a target.
+  for (std::size_t j = 0; j < dets.size(); ++j) {
+    if (target_of_det_[j] >= 0 || !usable_box(dets[j].box)) continue;
+    Target& t = spawn(dets[j], p.frame);
+    sim_->on_target_created(t, dets[j]);
+    TrackOutput out;
+    out.id = t.id;
+    out.box = dets[j].box;
+    out.score = dets[j].score;
+    const bool tracked = t.status == TargetStatus::Confirmed || frames_seen_ <= cfg_.min_hits;
+    out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
+    if (tracked) {
+      t.first_tracked_frame = t.last_tracked_frame = p.frame;
+      t.tracked_frames = 1;
+    }
+    p.tracks.push_back(out);
+  }
+
+  const double total_ms = ms_since(t_start);
+  p.stage_ms[int(Stage::Scoring)] = scoring_ms;
+  p.stage_ms[int(Stage::Association)] = std::max(0.0, total_ms - scoring_ms);
+}
+
+void BaselineTracker::finish(FramePacket& last) {
+  for (auto& t : live_) {
+    end_target(*t, last);
+    spare_.push_back(std::move(t));
+  }
+  live_.clear();
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,96 @@
+#include "pipeline/association/tracker.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "core/error.h"
+#include "pipeline/association/baseline_tracker.h"
+#include "pipeline/scoring/similarity.h"
+
+namespace cuetrack {
+namespace {
+
+[[noreturn]] void bad(const char* key, const std::string& why) {
+  throw InputError(std::string("tracker.") + key + ": " + why);
+}
+
+template <class T>
+std::string str(T v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+void at_least(const char* key, int v, int lo) {
+  if (v < lo) bad(key, "must be >= " + str(lo) + ", got " + str(v));
+}
+
+// [lo, hi] (or [lo, hi) when open_hi); NaN fails every comparison and is rejected.
+void in_range(const char* key, double v, double lo, double hi, bool open_hi = false) {
+  const bool ok = std::isfinite(v) && v >= lo && (open_hi ? v < hi : v <= hi);
+  if (!ok) bad(key, "must be in [" + str(lo) + ", " + str(hi) + (open_hi ? ")" : "]") + ", got " + str(v));
+}
+
+void non_negative(const char* key, double v) {
+  if (!(std::isfinite(v) && v >= 0)) bad(key, "must be a finite number >= 0, got " + str(v));
+}
+
+void positive(const char* key, double v) {
+  if (!(std::isfinite(v) && v > 0)) bad(key, "must be a finite number > 0, got " + str(v));
+}
+
+}  // namespace
+
+Tracker::~Tracker() = default;
+
+void validate(const TrackerConfig& c) {
+  if (c.lifecycle != "baseline") bad("lifecycle", "unknown '" + c.lifecycle + "' (known: baseline)");
+  // Keep the two names below in sync with make_similarity / make_tracker.
+  if (c.similarity != "handcrafted") bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted)");
+  at_least("min_hits", c.min_hits, 1);
+  at_least("max_age", c.max_age, 1);
+  in_range("second_stage_min_iou", c.second_stage_min_iou, 0.0, 1.0);
+  if (!(c.second_stage_min_iou > 0)) bad("second_stage_min_iou", "must be > 0, got " + str(c.second_stage_min_iou));
+  in_range("lost_score_decay", c.lost_score_decay, 0.0, 1.0);
+  at_least("history_length", c.history_length, 1);
+  if (c.history_length > 10000) bad("history_length", "must be <= 10000, got " + str(c.history_length));
+  in_range("feature_momentum", c.feature_momentum, 0.0, 1.0, true);
+  positive("kalman_std_position", c.kalman_std_position);
+  positive("kalman_std_velocity", c.kalman_std_velocity);
+  non_negative("iou_weight", c.iou_weight);
+  non_negative("center_weight", c.center_weight);
+  non_negative("appearance_weight", c.appearance_weight);
+  if (!(c.iou_weight + c.center_weight > 0))
+    bad("iou_weight", "iou_weight + center_weight must be > 0 (without features only these terms remain)");
+  in_range("gate_min_iou", c.gate_min_iou, 0.0, 1.0);
+  non_negative("gate_max_center_dist", c.gate_max_center_dist);
+  non_negative("gate_center_growth", c.gate_center_growth);
+  if (!(std::isfinite(c.gate_max_height_ratio) && c.gate_max_height_ratio >= 1))
+    bad("gate_max_height_ratio", "must be a finite number >= 1, got " + str(c.gate_max_height_ratio));
+  in_range("gate_min_appearance", c.gate_min_appearance, 0.0, 1.0);
+}
+
+std::unique_ptr<Similarity> make_similarity(const TrackerConfig& c) {
+  // Issue 3 adds the learned similarity here ("lstm"), keyed by c.similarity.
+  if (c.similarity == "handcrafted") {
+    HandcraftedParams p;
+    p.iou_weight = c.iou_weight;
+    p.center_weight = c.center_weight;
+    p.appearance_weight = c.appearance_weight;
+    p.gate_min_iou = c.gate_min_iou;
+    p.gate_max_center_dist = c.gate_max_center_dist;
+    p.gate_center_growth = c.gate_center_growth;
+    p.gate_max_height_ratio = c.gate_max_height_ratio;
+    p.gate_min_appearance = c.gate_min_appearance;
+    return std::make_unique<HandcraftedSimilarity>(p);
+  }
+  bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted)");
+}
+
+std::unique_ptr<Tracker> make_tracker(const TrackerConfig& c) {
+  validate(c);
+  // Issue 4 adds the MDP lifecycle here ("mdp"), keyed by c.lifecycle.
+  return std::make_unique<BaselineTracker>(c, make_similarity(c));
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,77 @@
+// The association stage: a Tracker turns each frame's detections into
+// identities (p.tracks) and reports the tracks that ended (p.ended).
+//
+// Seams: make_tracker() picks the lifecycle (`lifecycle`: the baseline now,
+// the paper's MDP later) and the similarity (`similarity`: hand-crafted now,
+// the learned LSTM model later). Both are plain string keys so a config file
+// can switch them without code changes elsewhere.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "pipeline/frame.h"
+
+namespace cuetrack {
+
+class Similarity;
+
+// Every threshold and duration of the tracker; durations are in frames.
+// Keys are named "tracker.<field>" in errors and in config files; the
+// defaults are documented in docs/tracker.md.
+struct TrackerConfig {
+  std::string lifecycle = "baseline";     // Tracker implementation: "baseline"
+  std::string similarity = "handcrafted";  // Similarity implementation: "handcrafted"
+
+  // Lifecycle.
+  int min_hits = 3;   // consecutive matches before a target is born (>= 1)
+  int max_age = 30;   // frames a born target may coast unmatched before it dies (>= 1)
+  bool second_stage = true;          // match leftovers by IoU with the last observed box
+  double second_stage_min_iou = 0.5;  // IoU a second-stage pair needs, in (0, 1]
+  bool kill_outside_frame = true;     // a coasting target whose predicted box left the image dies
+  bool report_filtered_box = true;    // Tracked box: Kalman-corrected (true) or the raw detection
+  double lost_score_decay = 0.9;      // reported score of a Lost target: last score * decay^frames missed, in [0, 1]
+
+  // Target memory.
+  int history_length = 30;        // observations kept per target (>= 1)
+  double feature_momentum = 0.9;  // running mean feature: m * old + (1 - m) * new, in [0, 1)
+
+  // Motion (Kalman), noise relative to the box height.
+  double kalman_std_position = 1.0 / 20.0;   // > 0
+  double kalman_std_velocity = 1.0 / 160.0;  // > 0
+
+  // Hand-crafted similarity (see pipeline/scoring/similarity.h).
+  double iou_weight = 1.0;             // >= 0
+  double center_weight = 0.5;          // >= 0
+  double appearance_weight = 1.0;      // >= 0; iou_weight + center_weight > 0
+  double gate_min_iou = 0.3;           // [0, 1]
+  double gate_max_center_dist = 0.2;   // >= 0, in predicted box heights
+  double gate_center_growth = 0.1;     // >= 0, per extra missed frame
+  double gate_max_height_ratio = 1.6;  // >= 1
+  double gate_min_appearance = 0.5;    // [0, 1]
+};
+
+// Throws InputError naming the first bad key ("tracker.max_age: must be >= 1, got 0").
+void validate(const TrackerConfig& cfg);
+
+class Tracker {
+ public:
+  virtual ~Tracker();
+  // One frame, in increasing frame order, from one thread at a time. Reads
+  // p.detections (filtered by the detector stage; `feature` filled when the
+  // frame has pixels); replaces p.tracks and p.ended; records the time spent
+  // into p.stage_ms[Scoring] and p.stage_ms[Association]. Throws InputError
+  // when frame numbers do not increase.
+  virtual void update(FramePacket& p) = 0;
+  // End of stream: every remaining track ends, appended to last.ended
+  // (`last` is the packet of the last frame, already passed to update()).
+  virtual void finish(FramePacket& last) = 0;
+};
+
+// The similarity named by cfg.similarity. Throws InputError on an unknown name.
+std::unique_ptr<Similarity> make_similarity(const TrackerConfig& cfg);
+
+// Validates cfg and builds the tracker named by cfg.lifecycle.
+std::unique_ptr<Tracker> make_tracker(const TrackerConfig& cfg);
+
+}  // namespace cuetrack

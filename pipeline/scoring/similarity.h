@@ -1,0 +1,85 @@
+// The similarity seam: how well each target explains each detection.
+//
+// The tracker (association stage) owns the targets; once a frame it calls
+//   begin_frame(p) -> score(targets, dets, cost) [one or more times]
+//   -> on_target_created / on_target_updated / on_target_removed
+// A learned similarity (issue 3: appearance, motion and interaction LSTMs
+// combined by a target LSTM) keeps its per-target recurrent state keyed by
+// Target::id, advances it in on_target_updated and frees it in
+// on_target_removed; score() sees all targets at once, so an interaction
+// model can build each target's occupancy grid from the others.
+#pragma once
+
+#include <vector>
+
+#include "core/hungarian.h"
+#include "pipeline/frame.h"
+#include "pipeline/scoring/target.h"
+
+namespace cuetrack {
+
+class Similarity {
+ public:
+  virtual ~Similarity();
+
+  // Start of a frame, before any score(): the packet gives frame number,
+  // size and pixels (when present). Default: nothing.
+  virtual void begin_frame(const FramePacket& p) {}
+
+  // Fills `cost` as targets.size() x dets.size() (resizing it; its buffer is
+  // reused). cost(i, j): lower = more similar, finite values in [0, 1] for
+  // the baseline; +inf = gated out, never assigned. Targets carry their
+  // Kalman prediction for the current frame. Must be deterministic.
+  virtual void score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                     CostMatrix& cost) = 0;
+
+  // A target was born from `det` (its history holds that one observation).
+  virtual void on_target_created(const Target& t, const Detection& det) {}
+  // End of the frame for a live target: matched to `det`, or missed (nullptr).
+  virtual void on_target_updated(const Target& t, const Detection* det) {}
+  // The target died; its id is never used again.
+  virtual void on_target_removed(int id) {}
+};
+
+// Appearance similarity of two L2-normalised features: their dot product,
+// clamped to [0, 1]. Features are sqrt of L1-normalised histograms, so this
+// is the Bhattacharyya coefficient. Returns a negative value when either is
+// empty; throws InputError when their sizes differ.
+double appearance_similarity(const std::vector<float>& a, const std::vector<float>& b);
+
+// Hand-crafted baseline: a weighted mean of box overlap, centre proximity
+// and appearance, behind hard gates.
+struct HandcraftedParams {
+  double iou_weight = 1.0;         // weight of IoU(predicted box, detection)
+  double center_weight = 0.5;      // weight of 1 - d / gate distance (d: centre distance / predicted height)
+  double appearance_weight = 1.0;  // weight of the Bhattacharyya coefficient; dropped without features
+  double gate_min_iou = 0.3;       // a pair passes the position gate with this IoU ...
+  double gate_max_center_dist = 0.2;  // ... or with d below this (in predicted heights)
+  double gate_center_growth = 0.1;    // the centre gate widens by this fraction per extra missed frame
+  double gate_max_height_ratio = 1.6;  // max(h_det / h_pred, h_pred / h_det) allowed
+  double gate_min_appearance = 0.5;    // minimum Bhattacharyya coefficient when both have features
+};
+
+class HandcraftedSimilarity final : public Similarity {
+ public:
+  explicit HandcraftedSimilarity(const HandcraftedParams& p = {}) : p_(p) {}
+  void score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+             CostMatrix& cost) override;
+  // The cost of one pair (what score() writes at (i, j)).
+  double pair_cost(const Target& t, const Detection& d) const;
+  const HandcraftedParams& params() const { return p_; }
+
+ private:
+  HandcraftedParams p_;
+};
+
+// Pure IoU cost between the target's last observed box and the detection:
+// 1 - IoU, +inf below min_iou. The baseline's second-stage (leftover) match,
+// which recovers targets whose Kalman extrapolation went astray.
+void last_box_iou_cost(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                       double min_iou, CostMatrix& cost);
+
+// True when the box can seed or correct a Kalman state: finite, w > 0, h > 0.
+bool usable_box(const Box& b);
+
+}  // namespace cuetrack
