@@ -1,0 +1,141 @@
+// Reproduces every value of /work/shared/data/metrics-reference/README.md,
+// to the digits given there: the MOTChallenge devkit table (one decimal of
+// percent), py-motmetrics' 1e-3 assertions, TrackEval's HOTA table (three
+// decimals of percent) and EvalDeT/TrackEval on MOT20-01.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "core/mot_format.h"
+#include "eval/metrics.h"
+
+using namespace cuetrack;
+
+namespace {
+
+const std::string kRef = std::string(CUETRACK_SHARED_DIR) + "/data/metrics-reference";
+
+bool have(const std::string& p) { return std::filesystem::exists(p); }
+
+#define REQUIRE_REF(path) \
+  if (!have(path)) GTEST_SKIP() << "reference data not found: " << (path) << " (set CUETRACK_SHARED_DIR)"
+
+SequenceEval tud(const std::string& seq) {
+  const std::string dir = kRef + "/TUD/" + seq;
+  auto gt = read_mot_file(dir + "/gt.txt");
+  auto res = read_mot_file(dir + "/test.txt");
+  EXPECT_EQ(detect_rules(gt, dir + "/gt.txt"), EvalRules::Mot15);
+  return evaluate(seq, gt, res, EvalRules::Mot15, dir + "/gt.txt", dir + "/test.txt");
+}
+
+// Value v rounded to `decimals` decimals equals the printed reference.
+::testing::AssertionResult Rounds(double v, double ref, int decimals) {
+  const double s = std::pow(10.0, decimals);
+  if (std::llround(v * s) == std::llround(ref * s)) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << v << " does not round to " << ref << " at " << decimals << " decimals";
+}
+
+struct Devkit {
+  double idf1, idp, idr, rcll, prcn;
+  long long gt, mt, pt, ml, fp, fn, ids, fm;
+  double mota, motp;
+};
+
+void expect_devkit(const EvalMetrics& m, const Devkit& d) {
+  EXPECT_TRUE(Rounds(100 * m.idf1, d.idf1, 1));
+  EXPECT_TRUE(Rounds(100 * m.idp, d.idp, 1));
+  EXPECT_TRUE(Rounds(100 * m.idr, d.idr, 1));
+  EXPECT_TRUE(Rounds(100 * m.recall, d.rcll, 1));
+  EXPECT_TRUE(Rounds(100 * m.precision, d.prcn, 1));
+  EXPECT_EQ(m.gt_ids, d.gt);
+  EXPECT_EQ(m.mt, d.mt);
+  EXPECT_EQ(m.pt, d.pt);
+  EXPECT_EQ(m.ml, d.ml);
+  EXPECT_EQ(m.fp, d.fp);
+  EXPECT_EQ(m.fn, d.fn);
+  EXPECT_EQ(m.idsw, d.ids);
+  EXPECT_EQ(m.frag, d.fm);
+  EXPECT_TRUE(Rounds(100 * m.mota, d.mota, 1));
+  EXPECT_TRUE(Rounds(100 * m.motp, d.motp, 1));
+}
+
+struct Motmetrics {
+  double idf1, idp, idr, recall, precision, mota, motp_dist;
+};
+
+void expect_motmetrics(const EvalMetrics& m, const Motmetrics& r) {
+  // py-motmetrics asserts with atol 1e-3; we hold ourselves to 1e-6, the
+  // digits printed in the reference.
+  EXPECT_NEAR(m.idf1, r.idf1, 1e-6);
+  EXPECT_NEAR(m.idp, r.idp, 1e-6);
+  EXPECT_NEAR(m.idr, r.idr, 1e-6);
+  EXPECT_NEAR(m.recall, r.recall, 1e-6);
+  EXPECT_NEAR(m.precision, r.precision, 1e-6);
+  EXPECT_NEAR(m.mota, r.mota, 1e-6);
+  EXPECT_NEAR(1.0 - m.motp, r.motp_dist, 1e-6);  // its motp is mean 1-IoU
+}
+
+void expect_hota(const EvalMetrics& m, double hota, double deta, double assa, double loca) {
+  EXPECT_TRUE(Rounds(100 * m.hota, hota, 3));
+  EXPECT_TRUE(Rounds(100 * m.deta, deta, 3));
+  EXPECT_TRUE(Rounds(100 * m.assa, assa, 3));
+  EXPECT_TRUE(Rounds(100 * m.loca, loca, 3));
+}
+
+}  // namespace
+
+TEST(EvalReference, TudCampus) {
+  REQUIRE_REF(kRef + "/TUD/TUD-Campus/gt.txt");
+  const auto s = tud("TUD-Campus");
+  expect_devkit(s.metrics, {55.8, 73.0, 45.1, 58.2, 94.1, 8, 1, 6, 1, 13, 150, 7, 7, 52.6, 72.3});
+  expect_motmetrics(s.metrics, {0.557659, 0.729730, 0.451253, 0.582173, 0.941441, 0.526462, 0.277201});
+  expect_hota(s.metrics, 39.140, 41.805, 36.912, 77.005);
+}
+
+TEST(EvalReference, TudStadtmitte) {
+  REQUIRE_REF(kRef + "/TUD/TUD-Stadtmitte/gt.txt");
+  const auto s = tud("TUD-Stadtmitte");
+  expect_devkit(s.metrics, {64.5, 82.0, 53.1, 60.9, 94.0, 10, 5, 4, 1, 45, 452, 7, 6, 56.4, 65.4});
+  expect_motmetrics(s.metrics, {0.644619, 0.819760, 0.531142, 0.608997, 0.939920, 0.564014, 0.345904});
+  expect_hota(s.metrics, 39.785, 39.227, 40.884, 73.752);
+}
+
+TEST(EvalReference, TudBothCombined) {
+  REQUIRE_REF(kRef + "/TUD/TUD-Stadtmitte/gt.txt");
+  const auto m = combine({tud("TUD-Campus"), tud("TUD-Stadtmitte")});
+  expect_motmetrics(m, {0.624296, 0.799176, 0.512211, 0.602640, 0.940268, 0.555116, 0.330177});
+  EXPECT_EQ(m.gt_ids, 18);
+  EXPECT_EQ(m.mt, 6);
+  EXPECT_EQ(m.pt, 10);
+  EXPECT_EQ(m.ml, 2);
+  EXPECT_EQ(m.fp, 58);
+  EXPECT_EQ(m.fn, 602);
+  EXPECT_EQ(m.idsw, 14);
+  EXPECT_EQ(m.frag, 13);
+  expect_hota(m, 39.996, 39.768, 41.245, 73.248);
+}
+
+TEST(EvalReference, Mot20_01WithMot20Preprocessing) {
+  const std::string gtp = kRef + "/MOT20-01/MOT20-01_gt.csv", resp = kRef + "/MOT20-01/MOT20-01_MPNTrack_hyp.csv";
+  REQUIRE_REF(gtp);
+  const auto gt = read_mot_file(gtp);
+  const auto res = read_mot_file(resp);
+  ASSERT_EQ(detect_rules(gt, gtp), EvalRules::Mot20);
+  const auto m = evaluate("MOT20-01", gt, res, EvalRules::Mot20, gtp, resp).metrics;
+  // EvalDeT, 3 decimals.
+  EXPECT_TRUE(Rounds(m.mota, 0.659, 3));
+  EXPECT_TRUE(Rounds(100 * m.motp, 83.3, 1));
+  EXPECT_EQ(m.fp, 391);
+  EXPECT_EQ(m.fn, 6338);
+  EXPECT_EQ(m.idsw, 53);
+  EXPECT_TRUE(Rounds(m.idp, 0.822, 3));
+  EXPECT_TRUE(Rounds(m.idr, 0.576, 3));
+  EXPECT_TRUE(Rounds(m.idf1, 0.677, 3));
+  // TrackEval, 4 decimals.
+  EXPECT_TRUE(Rounds(m.hota, 0.5468, 4));
+  EXPECT_TRUE(Rounds(m.deta, 0.5546, 4));
+  EXPECT_TRUE(Rounds(m.assa, 0.5411, 4));
+  EXPECT_TRUE(Rounds(m.loca, 0.8505, 4));
+}
