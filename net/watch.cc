@@ -167,7 +167,8 @@ int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err
         out << "\n";
       } else if (type == "track_end") {
         out << "track " << m.value("id", 0L) << " ended (frames " << m.value("first_frame", 0L) << "-"
-            << m.value("last_frame", 0L) << ", " << m.value("length", 0L) << " frames)\n";
+            << m.value("last_frame", 0L) << ", " << m.value("length", 0L)
+            << (m.value("length", 0L) == 1 ? " frame)\n" : " frames)\n");
       } else if (type == "end") {
         out << "end of stream (" << m.value("source", std::string()) << ", " << m.value("frames", 0L)
             << " frames)\n";

@@ -112,7 +112,7 @@ TEST(Watch, StopsAfterMaxMessages) {
   for (int i = 1; i <= 4; ++i) server.publish(encode_track_end("v", i + 1, TrackEnd{i, 1, i, i}));
   WatchResult r = finish(f);
   EXPECT_EQ(r.rc, 0);
-  EXPECT_EQ(r.out, "track 1 ended (frames 1-1, 1 frames)\ntrack 2 ended (frames 1-2, 2 frames)\n");
+  EXPECT_EQ(r.out, "track 1 ended (frames 1-1, 1 frame)\ntrack 2 ended (frames 1-2, 2 frames)\n");
 }
 
 TEST(Watch, ReportsGapsAndSchemaViolations) {
