@@ -32,14 +32,24 @@ bool is_file(const std::string& p) {
 }
 
 // A readable name for a single gt file: ".../SEQ/gt/gt.txt" and
-// ".../SEQ/gt.txt" give SEQ, anything else its stem.
+// ".../SEQ/gt.txt" give SEQ, "SEQ_gt.csv" gives SEQ, anything else its stem.
 std::string name_from_gt_file(const fs::path& p) {
-  fs::path dir = p.parent_path();
+  fs::path dir = fs::absolute(p).lexically_normal().parent_path();
   if (p.stem() == "gt") {
     if (dir.filename() == "gt") dir = dir.parent_path();
     if (!dir.filename().empty()) return dir.filename().string();
   }
-  return p.stem().string();
+  std::string stem = p.stem().string();
+  if (stem.size() > 3 && stem.ends_with("_gt")) stem.resize(stem.size() - 3);
+  return stem;
+}
+
+// The gt file of sequence folder `seq`: SEQ/gt/gt.txt (MOTChallenge), or
+// SEQ/gt.txt (py-motmetrics' data layout); empty when it has neither.
+std::string gt_file_in(const fs::path& seq) {
+  for (const fs::path& p : {seq / "gt" / "gt.txt", seq / "gt.txt"})
+    if (is_file(p.string())) return p.string();
+  return {};
 }
 
 std::vector<SeqFiles> discover(const EvalOptions& opt) {
@@ -57,24 +67,24 @@ std::vector<SeqFiles> discover(const EvalOptions& opt) {
   std::vector<SeqFiles> seqs;
   const fs::path root(opt.gt), res(opt.res);
   // The root may itself be one sequence folder.
-  if (is_file((root / "gt" / "gt.txt").string())) {
+  if (const std::string gt = gt_file_in(root); !gt.empty()) {
     fs::path p = fs::absolute(root).lexically_normal();
     if (p.filename().empty()) p = p.parent_path();  // "SEQ/" ends in an empty name
     const std::string name = p.filename().string();
-    seqs.push_back({name, (root / "gt" / "gt.txt").string(), (res / (name + ".txt")).string()});
+    seqs.push_back({name, gt, (res / (name + ".txt")).string()});
   } else {
     std::error_code ec;
     for (const auto& e : fs::directory_iterator(root, ec)) {
       if (!e.is_directory()) continue;
-      const fs::path gt = e.path() / "gt" / "gt.txt";
-      if (!is_file(gt.string())) continue;  // e.g. test sequences without gt
+      const std::string gt = gt_file_in(e.path());
+      if (gt.empty()) continue;  // e.g. test sequences without gt
       const std::string name = e.path().filename().string();
-      seqs.push_back({name, gt.string(), (res / (name + ".txt")).string()});
+      seqs.push_back({name, gt, (res / (name + ".txt")).string()});
     }
     if (ec) throw InputError(opt.gt + ": cannot list folder: " + ec.message());
     std::sort(seqs.begin(), seqs.end(), [](const SeqFiles& a, const SeqFiles& b) { return a.name < b.name; });
   }
-  if (seqs.empty()) throw InputError(opt.gt + ": no SEQ/gt/gt.txt found under this folder");
+  if (seqs.empty()) throw InputError(opt.gt + ": no SEQ/gt/gt.txt (or SEQ/gt.txt) found under this folder");
   // Decision: a missing result file is an error, as in TrackEval, rather than
   // a silently perfect-recall-zero row that would drag the combined scores.
   for (const auto& s : seqs)

@@ -9,9 +9,10 @@
 namespace cuetrack {
 
 struct EvalOptions {
-  // Either a gt file and a result file, or a gt root (SEQ/gt/gt.txt under
-  // it, SEQ being every sub-folder that has one) and a folder of SEQ.txt
-  // result files. A sequence without its result file is an error.
+  // Either a gt file and a result file, or a gt root (SEQ/gt/gt.txt, or
+  // SEQ/gt.txt, under it, SEQ being every sub-folder that has one; or the
+  // root is itself one SEQ folder) and a folder of SEQ.txt result files.
+  // A sequence without its result file is an error.
   std::string gt;
   std::string res;
   bool json = false;       // machine-readable JSON instead of the table

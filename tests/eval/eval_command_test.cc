@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <unistd.h>
 
@@ -130,8 +131,9 @@ TEST_F(EvalCommand, MissingFilesAndBadOptionsAreClearErrors) {
   EXPECT_NE(err_.str().find("nope.txt: no such file"), std::string::npos) << err_.str();
   EXPECT_EQ(run({(dir_ / "absent").string(), gt}), 1);
   EXPECT_NE(err_.str().find("absent: no such file or folder"), std::string::npos) << err_.str();
-  EXPECT_EQ(run({dir_.string(), dir_.string()}), 1);
-  EXPECT_NE(err_.str().find("no SEQ/gt/gt.txt found"), std::string::npos) << err_.str();
+  fs::create_directories(dir_ / "empty");
+  EXPECT_EQ(run({(dir_ / "empty").string(), dir_.string()}), 1);
+  EXPECT_NE(err_.str().find("no SEQ/gt/gt.txt (or SEQ/gt.txt) found"), std::string::npos) << err_.str();
   EXPECT_EQ(run({gt, gt, false, "mot16"}), 1);
   EXPECT_NE(err_.str().find("--rules: unknown value 'mot16'"), std::string::npos) << err_.str();
   EXPECT_EQ(run({gt, dir_.string()}), 1);
@@ -143,4 +145,38 @@ TEST_F(EvalCommand, DuplicateIdIsAnErrorNotACrash) {
   const auto res = write("res.txt", "1,5,0,0,10,10,1\n1,5,20,0,10,10,1\n");
   EXPECT_EQ(run({gt, res}), 1);
   EXPECT_NE(err_.str().find(res + ":2: id 5 occurs twice in frame 1 (also line 1)"), std::string::npos) << err_.str();
+}
+
+TEST_F(EvalCommand, ReferenceLayoutFolderGivesTheCombinedRow) {
+  // py-motmetrics' layout: ROOT/SEQ/gt.txt; results copied to RES/SEQ.txt.
+  if (!fs::exists(kTud + "/TUD-Campus/gt.txt")) GTEST_SKIP() << "reference data not found under " << kTud;
+  for (const char* seq : {"TUD-Campus", "TUD-Stadtmitte"}) {
+    fs::create_directories(dir_ / "res");
+    fs::copy_file(kTud + "/" + seq + "/test.txt", dir_ / "res" / (std::string(seq) + ".txt"));
+  }
+  ASSERT_EQ(run({kTud, (dir_ / "res").string()}), 0) << err_.str();
+  const std::string t = out_.str();
+  EXPECT_LT(t.find("TUD-Campus"), t.find("TUD-Stadtmitte")) << t;
+  // COMBINED row: name, HOTA, DetA, AssA, LocA, MOTA, ... (no rules column).
+  const auto at = t.find("\nCOMBINED");
+  ASSERT_NE(at, std::string::npos) << t;
+  std::istringstream row(t.substr(at + 1, t.find('\n', at + 1) - at - 1));
+  std::vector<std::string> cells;
+  for (std::string c; row >> c;) cells.push_back(c);
+  ASSERT_GE(cells.size(), 6u) << t;
+  EXPECT_EQ(cells[1], "39.996");  // HOTA
+  EXPECT_EQ(cells[2], "39.768");  // DetA
+  EXPECT_EQ(cells[3], "41.245");  // AssA
+  EXPECT_EQ(cells[4], "73.248");  // LocA
+  EXPECT_EQ(cells[5], "55.512");  // MOTA 0.555116
+}
+
+TEST_F(EvalCommand, Mot20FileNameSelectsMot20Rules) {
+  const auto gt = write("MOT20-01_gt.csv", "1,1,0,0,10,10,1,1,1\n1,2,50,0,10,10,0,6,1\n");
+  const auto res = write("MOT20-01.txt", "1,1,0,0,10,10,1,-1,-1,-1\n1,2,50,0,10,10,1,-1,-1,-1\n");
+  ASSERT_EQ(run({gt, res, true}), 0) << err_.str();
+  const auto j = nlohmann::json::parse(out_.str());
+  EXPECT_EQ(j["sequences"][0]["name"], "MOT20-01");
+  EXPECT_EQ(j["sequences"][0]["rules"], "mot20");
+  EXPECT_EQ(j["combined"]["FP"], 0);
 }
