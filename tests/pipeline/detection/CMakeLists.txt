@@ -1,1 +1,4 @@
 # tests of pipeline/detection
+cuetrack_add_test(detection_test
+  SOURCES detection_test.cc builtin_test.cc
+  LIBS cuetrack_detection opencv_imgcodecs opencv_imgproc opencv_videoio)

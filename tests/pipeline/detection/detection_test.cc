@@ -1,0 +1,181 @@
+// det.txt input, configuration errors and the detection matcher.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include <unistd.h>
+
+#include "core/error.h"
+#include "pipeline/detection/det_file.h"
+#include "pipeline/detection/detection_eval.h"
+#include "pipeline/detection/detector.h"
+
+using namespace cuetrack;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A file in the test's temp folder, removed when the test ends.
+struct TempFile {
+  fs::path path;
+  explicit TempFile(const std::string& name, const std::string& text) {
+    path = fs::temp_directory_path() / ("cuetrack_det_" + std::to_string(::getpid()) + "_" + name);
+    std::ofstream(path) << text;
+  }
+  ~TempFile() { fs::remove(path); }
+  std::string str() const { return path.string(); }
+};
+
+std::string error_of(const auto& fn) {
+  try {
+    fn();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no InputError>";
+}
+
+}  // namespace
+
+TEST(DetFileDetector, ReturnsEachFramesBoxesInFileOrder) {
+  // Frames out of order and with gaps, as files merged from shards can be.
+  TempFile f("order.txt",
+             "3,-1,10,20,30,40,0.9,-1,-1,-1\n"
+             "1,-1,1,2,3,4,5.5,-1,-1,-1\n"
+             "# comment\n"
+             "1,-1,5,6,7,8,-0.3,-1,-1,-1\n"
+             "6,-1,0,0,10,10,1\n");
+  DetFileDetector d(f.str());
+  EXPECT_EQ(d.last_frame(), 6);
+  EXPECT_EQ(d.total(), 4u);
+  cv::Mat none;
+  auto f1 = d.detect(none, 1);
+  ASSERT_EQ(f1.size(), 2u);
+  EXPECT_EQ(f1[0].box, (Box{1, 2, 3, 4}));
+  EXPECT_DOUBLE_EQ(f1[0].score, 5.5);
+  EXPECT_EQ(f1[1].box, (Box{5, 6, 7, 8}));
+  EXPECT_DOUBLE_EQ(f1[1].score, -0.3);  // negative ACF/DPM scores are kept by default
+  EXPECT_TRUE(d.detect(none, 2).empty());
+  ASSERT_EQ(d.detect(none, 3).size(), 1u);
+  EXPECT_EQ(d.detect(none, 3)[0].box, (Box{10, 20, 30, 40}));
+  EXPECT_TRUE(d.detect(none, 4).empty());
+  EXPECT_EQ(d.detect(none, 6).size(), 1u);
+  EXPECT_TRUE(d.detect(none, 7).empty());   // beyond the file
+  EXPECT_TRUE(d.detect(none, 0).empty());   // not a frame
+  EXPECT_TRUE(d.detect(none, -5).empty());
+}
+
+TEST(DetFileDetector, MinScoreDropsOnlyLowerScores) {
+  TempFile f("score.txt", "1,-1,0,0,10,10,-0.5\n1,-1,0,0,10,10,0.0\n1,-1,0,0,10,10,2\n");
+  DetFileDetector d(f.str(), 0.0);
+  auto v = d.detect(cv::Mat(), 1);
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_DOUBLE_EQ(v[0].score, 0.0);
+  EXPECT_DOUBLE_EQ(v[1].score, 2.0);
+}
+
+TEST(DetFileDetector, MalformedLineNamesFileAndLine) {
+  TempFile f("bad.txt", "1,-1,0,0,10,10,1\n2,-1,0,0,10,10,1\n3,-1,zero,0,10,10,1\n");
+  std::string msg = error_of([&] { DetFileDetector d(f.str()); });
+  EXPECT_NE(msg.find(f.str() + ":3:"), std::string::npos) << msg;
+}
+
+TEST(DetFileDetector, MissingFileNamesThePath) {
+  std::string msg = error_of([] { DetFileDetector d("/nonexistent/cuetrack/det.txt"); });
+  EXPECT_NE(msg.find("/nonexistent/cuetrack/det.txt"), std::string::npos) << msg;
+}
+
+TEST(DetFileDetector, RealSequenceIndexesEveryLine) {
+  std::string path = std::string(CUETRACK_SHARED_DIR) + "/data/mot/PETS09-S3MF1/det/det.txt";
+  if (!fs::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
+  DetFileDetector d(path);
+  std::size_t n = 0;
+  for (int f = 1; f <= d.last_frame(); ++f) n += d.detect(cv::Mat(), f).size();
+  EXPECT_EQ(n, 691u);  // the README's count for this det.txt
+  EXPECT_EQ(n, d.total());
+}
+
+TEST(MakeDetector, BuildsEachKind) {
+  TempFile f("ok.txt", "1,-1,0,0,10,10,1\n");
+  DetectorConfig c;
+  c.kind = "file";
+  c.det_file = f.str();
+  auto d = make_detector(c);
+  EXPECT_EQ(d->detect(cv::Mat(), 1).size(), 1u);
+  EXPECT_NE(d->name().find("file"), std::string::npos);
+  EXPECT_EQ(make_detector(DetectorConfig{})->name(), "builtin");  // the default
+  EXPECT_TRUE(std::isinf(DetectorConfig{}.min_score) && DetectorConfig{}.min_score < 0);  // no assumed threshold
+}
+
+TEST(MakeDetector, BadValuesNameTheKey) {
+  auto msg_for = [](auto edit) {
+    DetectorConfig c;
+    edit(c);
+    return error_of([&] { make_detector(c); });
+  };
+  std::string m = msg_for([](DetectorConfig& c) { c.kind = "x"; });
+  EXPECT_NE(m.find("detector.kind: unknown value 'x' (expected file|builtin|darknet)"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.kind = "file"; });
+  EXPECT_NE(m.find("detector.det_file"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.min_score = std::nan(""); });
+  EXPECT_NE(m.find("detector.min_score"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.scale = 0; });
+  EXPECT_NE(m.find("detector.builtin.scale"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.scale = 1.5; });
+  EXPECT_NE(m.find("detector.builtin.scale"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.history = 0; });
+  EXPECT_NE(m.find("detector.builtin.history"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.aspect = 0.5; });
+  EXPECT_NE(m.find("detector.builtin.aspect"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.min_fill = 2; });
+  EXPECT_NE(m.find("detector.builtin.min_fill"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.max_height = 10; });  // below min_height
+  EXPECT_NE(m.find("detector.builtin.max_height"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.background_ratio = 0; });
+  EXPECT_NE(m.find("detector.builtin.background_ratio"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.var_threshold = std::numeric_limits<double>::infinity(); });
+  EXPECT_NE(m.find("detector.builtin.var_threshold"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.kind = "darknet"; });
+  EXPECT_NE(m.find("detector.darknet_cfg"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) {
+    c.kind = "darknet";
+    c.darknet_cfg = "a.cfg";
+    c.darknet_weights = "a.weights";
+    c.darknet_input = 100;
+  });
+  EXPECT_NE(m.find("detector.darknet_input"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) {
+    c.kind = "darknet";
+    c.darknet_cfg = "/nonexistent/a.cfg";
+    c.darknet_weights = "/nonexistent/a.weights";
+  });
+  EXPECT_NE(m.find("detector.darknet_cfg: cannot read '/nonexistent/a.cfg'"), std::string::npos) << m;
+}
+
+TEST(MatchBoxes, OneToOneAtIouThreshold) {
+  std::vector<Box> gt{{0, 0, 10, 10}, {100, 0, 10, 10}};
+  // Two detections on the first box: only one may count.
+  std::vector<Box> dets{{1, 0, 10, 10}, {0, 1, 10, 10}, {300, 0, 10, 10}};
+  std::vector<std::pair<int, int>> pairs;
+  DetCounts c = match_boxes(gt, dets, 0.5, &pairs);
+  EXPECT_EQ(c.tp, 1u);
+  EXPECT_EQ(c.fp, 2u);
+  EXPECT_EQ(c.fn, 1u);
+  ASSERT_EQ(pairs.size(), 1u);
+  EXPECT_EQ(pairs[0].first, 0);
+  EXPECT_NEAR(c.mean_iou(), 90.0 / 110.0, 1e-9);
+  // IoU just under the threshold does not match.
+  c = match_boxes({{0, 0, 10, 10}}, {{5, 0, 10, 10}}, 0.5);  // IoU 1/3
+  EXPECT_EQ(c.tp, 0u);
+  // Max cardinality beats greedy best-IoU: d0 fits g0 best (0.90) but must
+  // take g1 (0.60) so that d1, which only reaches g0 (0.67), matches too.
+  c = match_boxes({{0, 0, 10, 10}, {3, 0, 10, 10}}, {{0.5, 0, 10, 10}, {-2, 0, 10, 10}}, 0.5);
+  EXPECT_EQ(c.tp, 2u);
+  c = match_boxes({}, {}, 0.5);
+  EXPECT_EQ(c.recall(), 0.0);
+  EXPECT_EQ(c.precision(), 0.0);
+}
