@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "config/config.h"
 #include "core/mot_format.h"
 #include "net/messages.h"
 #include "tests/integration/process.h"
