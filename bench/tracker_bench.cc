@@ -3,10 +3,11 @@
 // a few entering and leaving), no appearance features.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
-#include "pipeline/association/tracker.h"
+#include "pipeline/association/baseline_tracker.h"
 
 namespace {
 
@@ -17,9 +18,9 @@ std::vector<std::vector<Detection>> make_frames(int n, int frames, bool features
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> ux(0, 1800), uy(0, 800), uv(-3, 3), jit(-1.5, 1.5);
   struct Walker { double x, y, vx, vy, h; };
-  std::vector<Walker> w(std::size_t(n));
+  std::vector<Walker> w(static_cast<std::size_t>(n));
   for (auto& p : w) p = {ux(rng), uy(rng), uv(rng), uv(rng), 80 + ux(rng) / 18};
-  std::vector<std::vector<Detection>> out(std::size_t(frames));
+  std::vector<std::vector<Detection>> out(static_cast<std::size_t>(frames));
   std::uniform_int_distribution<int> drop(0, 19);
   std::uniform_real_distribution<float> uf(0, 1);
   for (int f = 0; f < frames; ++f) {
@@ -46,19 +47,23 @@ void BM_TrackerUpdate(benchmark::State& state) {
   const int frames = 200;
   const auto data = make_frames(n, frames, features);
   TrackerConfig cfg;
+  // One packet per distinct frame, reused cyclically: update() only reads
+  // detections, so the loop times the tracker alone (no copies, no pauses).
+  std::vector<FramePacket> packets(static_cast<std::size_t>(frames));
+  for (int k = 0; k < frames; ++k) {
+    packets[std::size_t(k)].width = 1920, packets[std::size_t(k)].height = 1080;
+    packets[std::size_t(k)].detections = data[std::size_t(k)];
+  }
   auto tracker = make_tracker(cfg);
-  FramePacket p;
-  p.width = 1920, p.height = 1080;
   int f = 0;
   for (auto _ : state) {
-    state.PauseTiming();
+    FramePacket& p = packets[std::size_t(f % frames)];
     p.frame = ++f;
-    p.detections = data[std::size_t(f % frames)];
-    state.ResumeTiming();
     tracker->update(p);
     benchmark::DoNotOptimize(p.tracks.data());
   }
-  state.counters["dets"] = n;
+  // Live targets (tracked + coasting) at the end: the rows of the cost matrix.
+  if (auto* bt = dynamic_cast<BaselineTracker*>(tracker.get())) state.counters["live"] = double(bt->live_targets());
 }
 BENCHMARK(BM_TrackerUpdate)
     ->ArgsProduct({{10, 50, 100, 200}, {0, 1}})

@@ -49,14 +49,64 @@ BaselineTracker::BaselineTracker(const TrackerConfig& cfg, std::unique_ptr<Simil
 BaselineTracker::~BaselineTracker() = default;
 
 void BaselineTracker::match_group() {
-  for (std::size_t j = 0; j < cost_.cols; ++j)
+  const std::size_t rows = cost_.rows, cols = cost_.cols;
+  for (std::size_t j = 0; j < cols; ++j)
     if (target_of_det_[j] >= 0)
-      for (std::size_t i = 0; i < cost_.rows; ++i) cost_.at(i, j) = CostMatrix::kForbidden;
-  const std::vector<int>& r2c = solver_.solve(cost_);
-  for (std::size_t i = 0; i < r2c.size(); ++i) {
-    if (r2c[i] < 0) continue;
-    det_of_target_[std::size_t(group_idx_[i])] = r2c[i];
-    target_of_det_[std::size_t(r2c[i])] = group_idx_[i];
+      for (std::size_t i = 0; i < rows; ++i) cost_.at(i, j) = CostMatrix::kForbidden;
+
+  // Gating leaves the matrix sparse: targets and detections fall into
+  // independent clusters (connected through allowed pairs). The optimum
+  // (max cardinality, then min cost) of the whole is the union of the
+  // clusters' optima, and solving them apart turns the O(n^2 m) Hungarian
+  // into a sum over small blocks. Union-find over rows [0, rows) and
+  // columns [rows, rows + cols).
+  parent_.resize(rows + cols);
+  for (std::size_t k = 0; k < parent_.size(); ++k) parent_[k] = int(k);
+  auto root = [&](int k) {
+    while (parent_[std::size_t(k)] != k) {
+      parent_[std::size_t(k)] = parent_[std::size_t(parent_[std::size_t(k)])];
+      k = parent_[std::size_t(k)];
+    }
+    return k;
+  };
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < cols; ++j) {
+      if (!std::isfinite(cost_.at(i, j))) continue;
+      const int a = root(int(i)), b = root(int(rows + j));
+      if (a != b) parent_[std::size_t(std::max(a, b))] = std::min(a, b);
+    }
+  // Members ordered by (cluster root, index): deterministic, and each
+  // cluster keeps the original row and column order.
+  order_.clear();
+  for (std::size_t k = 0; k < rows + cols; ++k) {
+    const int r = root(int(k));
+    if (r != int(k) || k < rows) order_.push_back({r, int(k)});
+  }
+  std::sort(order_.begin(), order_.end());
+  for (std::size_t s = 0; s < order_.size();) {
+    std::size_t e = s;
+    sub_rows_.clear();
+    sub_cols_.clear();
+    for (; e < order_.size() && order_[e].first == order_[s].first; ++e) {
+      const std::size_t k = std::size_t(order_[e].second);
+      if (k < rows) sub_rows_.push_back(int(k));
+      else sub_cols_.push_back(int(k - rows));
+    }
+    s = e;
+    if (sub_rows_.empty() || sub_cols_.empty()) continue;
+    sub_.rows = sub_rows_.size();
+    sub_.cols = sub_cols_.size();
+    sub_.cost.resize(sub_.rows * sub_.cols);
+    for (std::size_t a = 0; a < sub_.rows; ++a)
+      for (std::size_t b = 0; b < sub_.cols; ++b)
+        sub_.at(a, b) = cost_.at(std::size_t(sub_rows_[a]), std::size_t(sub_cols_[b]));
+    const std::vector<int>& r2c = solver_.solve(sub_);
+    for (std::size_t a = 0; a < r2c.size(); ++a) {
+      if (r2c[a] < 0) continue;
+      const int t = group_idx_[std::size_t(sub_rows_[a])], d = sub_cols_[std::size_t(r2c[a])];
+      det_of_target_[std::size_t(t)] = d;
+      target_of_det_[std::size_t(d)] = t;
+    }
   }
 }
 

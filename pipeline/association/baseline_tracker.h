@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "core/hungarian.h"
@@ -55,6 +56,11 @@ class BaselineTracker final : public Tracker {
   std::vector<int> target_of_det_;  // by detection index: live_ index or -1
   std::vector<char> dead_;
   CostMatrix cost_;
+  // Cluster decomposition of cost_ (see match_group).
+  std::vector<int> parent_;
+  std::vector<std::pair<int, int>> order_;  // (cluster root, row or rows + column)
+  std::vector<int> sub_rows_, sub_cols_;
+  CostMatrix sub_;
 };
 
 }  // namespace cuetrack

@@ -10,6 +10,7 @@
 // model can build each target's occupancy grid from the others.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include "core/hungarian.h"
@@ -68,9 +69,12 @@ class HandcraftedSimilarity final : public Similarity {
   // The cost of one pair (what score() writes at (i, j)).
   double pair_cost(const Target& t, const Detection& d) const;
   const HandcraftedParams& params() const { return p_; }
+  // The centre gate for this target, in predicted heights (widens while coasting).
+  double center_gate(const Target& t) const;
 
  private:
   HandcraftedParams p_;
+  std::vector<std::pair<double, int>> by_x_;  // (centre x, index) of usable detections, reused
 };
 
 // Pure IoU cost between the target's last observed box and the detection:

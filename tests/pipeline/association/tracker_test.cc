@@ -8,6 +8,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <tuple>
 
 #include "core/error.h"
 #include "pipeline/association/baseline_tracker.h"
@@ -467,6 +468,26 @@ TEST(TrackerOnData, TudStadtmittePublicDetections) {
   // floors catch a broken tracker, not small tuning changes.
   EXPECT_GT(s.mota, 0.45);
   EXPECT_GT(s.idf1, 0.40);
+}
+
+}  // namespace
+}  // namespace cuetrack
+
+namespace cuetrack {
+namespace {
+
+// The replay's scorer is only trusted because it reproduces the official
+// devkit on a reference case.
+TEST(MotCheck, ReproducesTheDevkitOnTheTudReference) {
+  for (auto [seq, mota, idf1] : {std::tuple{"TUD-Stadtmitte", 0.564014, 0.644619}, std::tuple{"TUD-Campus", 0.526462, 0.557659}}) {
+    const std::string dir = std::string(CUETRACK_SHARED_DIR) + "/data/metrics-reference/TUD/" + seq;
+    if (!std::filesystem::exists(dir + "/test.txt")) GTEST_SKIP() << "no reference data at " << dir;
+    std::vector<motcheck::ResultRow> rows;
+    for (const MotRow& r : read_mot_file(dir + "/test.txt")) rows.push_back({r.frame, r.id, r.box});
+    const auto s = motcheck::score_mot(dir + "/gt.txt", rows);
+    EXPECT_NEAR(s.mota, mota, 1e-3) << seq;
+    EXPECT_NEAR(s.idf1, idf1, 1e-3) << seq;
+  }
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "core/error.h"
 
@@ -142,6 +143,52 @@ TEST(SecondStage, IouWithTheLastObservedBox) {
   last_box_iou_cost(ts, ds, 0.5, m);
   EXPECT_NEAR(m.at(0, 0), 1.0 - iou(a.history.back().box, ds[0].box), 1e-12);
   EXPECT_TRUE(std::isinf(m.at(0, 1)));
+}
+
+}  // namespace
+}  // namespace cuetrack
+
+namespace cuetrack {
+namespace {
+
+// score() prunes pairs spatially; it must agree with pair_cost everywhere.
+TEST(Handcrafted, PrunedScoreEqualsPairCostOnRandomScenes) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> pos(0, 600), size(5, 150), u01(0, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    HandcraftedParams p;
+    p.gate_max_center_dist = u01(rng);
+    p.gate_min_iou = u01(rng) < 0.2 ? 0.0 : u01(rng) * 0.6;
+    p.gate_center_growth = u01(rng);
+    HandcraftedSimilarity sim(p);
+    std::vector<Target> ts(20, Target(2));
+    std::vector<const Target*> ptr;
+    for (auto& t : ts) {
+      const double h = size(rng);
+      t.predicted = Box{pos(rng), pos(rng), h * (0.2 + u01(rng)), h};
+      t.time_since_update = int(u01(rng) * 10);
+      ptr.push_back(&t);
+    }
+    std::vector<Detection> ds(30);
+    for (auto& d : ds) {
+      // Some near a target, some anywhere, a few unusable.
+      const Box& near = ts[std::size_t(u01(rng) * 19.99)].predicted;
+      d.box = u01(rng) < 0.6 ? Box{near.x + (u01(rng) - 0.5) * 40, near.y + (u01(rng) - 0.5) * 40,
+                                   near.w * (0.8 + 0.4 * u01(rng)), near.h * (0.8 + 0.4 * u01(rng))}
+                             : Box{pos(rng), pos(rng), size(rng) * 0.5, size(rng)};
+      if (u01(rng) < 0.05) d.box.w = 0;
+    }
+    CostMatrix m;
+    sim.score(ptr, ds, m);
+    int finite = 0;
+    for (std::size_t i = 0; i < ts.size(); ++i)
+      for (std::size_t j = 0; j < ds.size(); ++j) {
+        const double want = sim.pair_cost(ts[i], ds[j]);
+        finite += std::isfinite(want);
+        ASSERT_EQ(m.at(i, j), want) << "trial " << trial << " pair " << i << "," << j;
+      }
+    EXPECT_GT(finite, 0);
+  }
 }
 
 }  // namespace
