@@ -470,6 +470,19 @@ TEST(TrackerOnData, TudStadtmittePublicDetections) {
   EXPECT_GT(s.idf1, 0.40);
 }
 
+TEST(TrackerOnData, Mot17_04DpmPublicDetections) {
+  const std::string dir = std::string(CUETRACK_SHARED_DIR) + "/data/mot/MOT17-04-DPM";
+  if (!std::filesystem::exists(dir + "/gt/gt.txt")) GTEST_SKIP() << "no shared data at " << dir;
+  TrackerConfig cfg;
+  // The detector stage's job, done here by hand: DPM score >= 0.
+  const auto r = motcheck::replay(dir, cfg, 0.0);
+  EXPECT_LT(r.max_id, 2000);
+  const auto s = motcheck::score_mot(dir + "/gt/gt.txt", r.rows);
+  // Measured 0.341 MOTA / 0.374 IDF1 (docs/tracker.md).
+  EXPECT_GT(s.mota, 0.28);
+  EXPECT_GT(s.idf1, 0.30);
+}
+
 }  // namespace
 }  // namespace cuetrack
 
