@@ -2,4 +2,4 @@
 add_executable(tracker_bench ${CMAKE_CURRENT_LIST_DIR}/tracker_bench.cc)
 target_link_libraries(tracker_bench PRIVATE cuetrack_association benchmark::benchmark benchmark::benchmark_main)
 add_executable(tracker_eval ${CMAKE_CURRENT_LIST_DIR}/tracker_eval.cc)
-target_link_libraries(tracker_eval PRIVATE cuetrack_association)
+target_link_libraries(tracker_eval PRIVATE cuetrack_association cuetrack_features opencv_imgcodecs)

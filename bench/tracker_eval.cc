@@ -1,14 +1,19 @@
 // tracker_eval: replays MOTChallenge public detections through the baseline
 // tracker and prints MOTA / IDF1 (a tuning aid; figures go to docs/tracker.md).
 //
-//   tracker_eval [--min-score S] [key=value ...] SEQ_DIR...
-// Keys are TrackerConfig fields (numbers and booleans 0/1).
+//   tracker_eval [--min-score S] [--images] [key=value ...] SEQ_DIR...
+// Keys are TrackerConfig fields (numbers and booleans 0/1). --images loads
+// SEQ_DIR/img1/NNNNNN.jpg and fills detection features with the features
+// stage's colour histogram, so that the appearance term is used.
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/error.h"
+#include "pipeline/features/appearance.h"
 #include "tests/pipeline/association/mot_replay.h"
 
 namespace {
@@ -31,11 +36,14 @@ bool set_key(cuetrack::TrackerConfig& c, const std::string& k, const std::string
 int main(int argc, char** argv) {
   cuetrack::TrackerConfig cfg;
   double min_score = -1e300;
+  bool images = false;
   int first = 1;
   for (; first < argc; ++first) {
     const std::string a = argv[first];
     if (a == "--min-score" && first + 1 < argc) {
       min_score = std::strtod(argv[++first], nullptr);
+    } else if (a == "--images") {
+      images = true;
     } else if (auto eq = a.find('='); eq != std::string::npos) {
       if (!set_key(cfg, a.substr(0, eq), a.substr(eq + 1))) {
         std::fprintf(stderr, "unknown key %s\n", a.substr(0, eq).c_str());
@@ -46,7 +54,7 @@ int main(int argc, char** argv) {
     }
   }
   if (first >= argc) {
-    std::fprintf(stderr, "usage: tracker_eval [--min-score S] [key=value ...] SEQ_DIR...\n");
+    std::fprintf(stderr, "usage: tracker_eval [--min-score S] [--images] [key=value ...] SEQ_DIR...\n");
     return 2;
   }
   try {
@@ -55,7 +63,18 @@ int main(int argc, char** argv) {
     long sum_gt = 0, sum_err = 0;
     for (int i = first; i < argc; ++i) {
       const std::string dir = argv[i];
-      const auto r = cuetrack::motcheck::replay(dir, cfg, min_score);
+      std::function<void(cuetrack::FramePacket&)> prepare;
+      cuetrack::ColorHistogramExtractor extractor{cuetrack::FeaturesConfig{}};
+      if (images) {
+        prepare = [&](cuetrack::FramePacket& p) {
+          char name[32];
+          std::snprintf(name, sizeof name, "/img1/%06d.jpg", p.frame);
+          p.image = cv::imread(dir + name);
+          if (p.image.empty()) throw cuetrack::InputError(dir + name + ": cannot read the image");
+          extractor.extract(p.image, p.detections);
+        };
+      }
+      const auto r = cuetrack::motcheck::replay(dir, cfg, min_score, prepare);
       const auto s = cuetrack::motcheck::score_mot(dir + "/gt/gt.txt", r.rows);
       sum_gt += s.gt;
       sum_err += s.fp + s.fn + s.idsw;

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <algorithm>
+#include <functional>
 #include <map>
 #include <set>
 #include <string>
@@ -36,7 +37,10 @@ struct ReplayOutput {
 };
 
 // Runs frames 1..length (length from seqinfo.ini, or the last det frame).
-inline ReplayOutput replay(const std::string& seq_dir, const TrackerConfig& cfg, double min_score = -1e300) {
+// `prepare`, when set, runs on each packet before the tracker (e.g. to load
+// pixels and fill detection features).
+inline ReplayOutput replay(const std::string& seq_dir, const TrackerConfig& cfg, double min_score = -1e300,
+                           const std::function<void(FramePacket&)>& prepare = {}) {
   const SeqInfo info = read_seqinfo(seq_dir + "/seqinfo.ini");
   const std::vector<MotRow> det = read_mot_file(seq_dir + "/det/det.txt");
   int length = info.length;
@@ -54,6 +58,7 @@ inline ReplayOutput replay(const std::string& seq_dir, const TrackerConfig& cfg,
   for (int f = 1; f <= length; ++f) {
     p.frame = f;
     p.detections = by_frame[std::size_t(f)];
+    if (prepare) prepare(p);
     tracker->update(p);
     out.scoring_ms += p.stage_ms[int(Stage::Scoring)];
     out.association_ms += p.stage_ms[int(Stage::Association)];
