@@ -30,7 +30,8 @@ double box_iou(const Box& a, const Box& b) {
   const double area_b = (bx1 - b.x) * (by1 - b.y);
   const double uni = area_a + area_b - inter;
   if (area_a <= kEps || area_b <= kEps || uni <= kEps) return 0.0;
-  return inter / uni;
+  const double r = inter / uni;
+  return r >= 0.0 && r <= 1.0 ? r : 0.0;  // NaN from overflowing coordinates -> no overlap
 }
 
 bool can_match(double sim) { return sim >= kMatchIou - kEps; }
@@ -41,13 +42,119 @@ bool is_distractor(int cls, EvalRules rules) {
   return cls == 2 || cls == 7 || cls == 8 || cls == 12 || (rules == EvalRules::Mot20 && cls == 6);
 }
 
-// One frame after preprocessing, with dense ids and the IoU matrix.
+// Columns 7 and 8 of MOT17-style gt, truncated to int as TrackEval's
+// astype(int) does; a non-finite or absurd value is an input error rather
+// than undefined behaviour.
+int int_column(double v, const MotRow& r, const std::string& name, const char* what) {
+  if (!std::isfinite(v) || std::fabs(v) > 1e9)
+    throw InputError(name + ":" + std::to_string(r.line) + ": " + what + " must be a number, got " + std::to_string(v));
+  return int(v);
+}
+int consider_of(const MotRow& r, const std::string& name) { return int_column(r.conf, r, name, "consider flag (column 7)"); }
+int class_of(const MotRow& r, const std::string& name) { return int_column(r.c8, r, name, "class (column 8)"); }
+
+// One frame after preprocessing: dense ids and the non-zero IoUs. Kept
+// sparse because a frame of MOT20 has ~150 x 150 pairs of which only a few
+// hundred overlap; a dense matrix per frame would need gigabytes.
+struct Sim {
+  int i = 0, j = 0;  // row (gt) and column (result) within the frame
+  double s = 0;      // IoU > 0
+};
 struct Frame {
   int number = 0;
   std::vector<int> g;  // dense gt ids
   std::vector<int> h;  // dense result ids
-  std::vector<double> sim;  // g.size() x h.size(), row-major
-  double at(std::size_t i, std::size_t j) const { return sim[i * h.size() + j]; }
+  std::vector<Sim> sims;       // sorted by (i, j)
+  std::vector<int> row_start;  // g.size() + 1 offsets into sims
+  double at(std::size_t i, std::size_t j) const {
+    for (int k = row_start[i]; k < row_start[i + 1]; ++k)
+      if (std::size_t(sims[std::size_t(k)].j) == j) return sims[std::size_t(k)].s;
+    return 0.0;
+  }
+};
+
+struct Edge {
+  int r = 0, c = 0;
+  double cost = 0;
+};
+
+// Solves an assignment given by its allowed pairs (edges), one connected
+// component of the pair graph at a time. Inside a component, pairs that are
+// not edges cost `fill`: CostMatrix::kForbidden for the CLEAR rule (most
+// pairs, then least cost), 0 for TrackEval's max-score rule (a full
+// assignment on a matrix that is 0 off the edges). Both optima decompose
+// over components exactly, and components are tiny (a person overlaps a
+// few boxes), so a frame costs about linear time instead of O(n^3).
+class ComponentMatcher {
+ public:
+  const std::vector<int>& solve(std::size_t nr, std::size_t nc, const std::vector<Edge>& edges, double fill) {
+    row_to_col_.assign(nr, -1);
+    parent_.resize(nr + nc);
+    std::iota(parent_.begin(), parent_.end(), 0);
+    for (const Edge& e : edges) unite(e.r, int(nr) + e.c);
+    // Component id per root, and the rows / columns / edges of each.
+    comp_.assign(nr + nc, -1);
+    int n_comp = 0;
+    for (const Edge& e : edges) {
+      const int r = find(e.r);
+      if (comp_[std::size_t(r)] < 0) comp_[std::size_t(r)] = n_comp++;
+    }
+    members_.assign(std::size_t(n_comp), {});
+    edges_of_.assign(std::size_t(n_comp), {});
+    local_.assign(nr + nc, -1);
+    auto add_member = [&](int node) {
+      if (local_[std::size_t(node)] >= 0) return;
+      auto& m = members_[std::size_t(comp_[std::size_t(find(node))])];
+      local_[std::size_t(node)] = int(node < int(nr) ? m.rows.size() : m.cols.size());
+      (node < int(nr) ? m.rows : m.cols).push_back(node < int(nr) ? node : node - int(nr));
+    };
+    for (std::size_t k = 0; k < edges.size(); ++k) {
+      add_member(edges[k].r);
+      add_member(int(nr) + edges[k].c);
+      edges_of_[std::size_t(comp_[std::size_t(find(edges[k].r))])].push_back(k);
+    }
+    for (std::size_t k = 0; k < std::size_t(n_comp); ++k) {
+      const auto& m = members_[k];
+      if (edges_of_[k].size() == 1) {  // one pair: take it
+        const Edge& e = edges[edges_of_[k][0]];
+        if (std::isfinite(e.cost)) row_to_col_[std::size_t(e.r)] = e.c;
+        continue;
+      }
+      cm_ = CostMatrix(m.rows.size(), m.cols.size(), fill);
+      is_edge_.assign(m.rows.size() * m.cols.size(), 0);
+      for (std::size_t x : edges_of_[k]) {
+        const Edge& e = edges[x];
+        const std::size_t r = std::size_t(local_[std::size_t(e.r)]), c = std::size_t(local_[nr + std::size_t(e.c)]);
+        cm_.at(r, c) = e.cost;
+        is_edge_[r * m.cols.size() + c] = 1;
+      }
+      const auto& a = solver_.solve(cm_);
+      // A row given a non-edge (a fill pair) stays unmatched.
+      for (std::size_t r = 0; r < m.rows.size(); ++r)
+        if (a[r] >= 0 && is_edge_[r * m.cols.size() + std::size_t(a[r])])
+          row_to_col_[std::size_t(m.rows[r])] = m.cols[std::size_t(a[r])];
+    }
+    return row_to_col_;
+  }
+
+ private:
+  int find(int x) {
+    while (parent_[std::size_t(x)] != x) x = parent_[std::size_t(x)] = parent_[std::size_t(parent_[std::size_t(x)])];
+    return x;
+  }
+  void unite(int a, int b) {
+    a = find(a), b = find(b);
+    if (a != b) parent_[std::size_t(a)] = b;
+  }
+  struct Members {
+    std::vector<int> rows, cols;
+  };
+  std::vector<int> parent_, comp_, local_, row_to_col_;
+  std::vector<char> is_edge_;
+  std::vector<Members> members_;
+  std::vector<std::vector<std::size_t>> edges_of_;
+  AssignmentSolver solver_;
+  CostMatrix cm_;
 };
 
 // Row indices of `rows` grouped by frame, in file order within a frame.
@@ -80,17 +187,48 @@ struct PairStat {
   std::array<int, kHotaAlphas> matches{};  // HOTA: frames matched at each alpha
 };
 
+// Every pair (i, j) with IoU(a[i], b[j]) > 0, sorted by (i, j). A sweep
+// over b sorted by left edge visits only boxes whose left edge lies within
+// (a.left - widest b - 1, a.right + 1): exact (the slack absorbs rounding;
+// box_iou decides), and near-linear for person-sized boxes, where all pairs
+// of a 200-person MOT20 frame would cost 40 000 IoUs.
+void overlaps(const std::vector<const Box*>& a, const std::vector<const Box*>& b, std::vector<Sim>& out,
+              std::vector<int>& order) {
+  out.clear();
+  if (a.empty() || b.empty()) return;
+  order.resize(b.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int x, int y) { return b[std::size_t(x)]->x < b[std::size_t(y)]->x; });
+  double wmax = 0;
+  for (const Box* q : b) wmax = std::max(wmax, q->w);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Box& p = *a[i];
+    const double lo = p.x - wmax - 1.0, hi = p.x + p.w + 1.0;
+    auto it = std::lower_bound(order.begin(), order.end(), lo,
+                               [&](int x, double v) { return b[std::size_t(x)]->x < v; });
+    const std::size_t first = out.size();
+    for (; it != order.end() && b[std::size_t(*it)]->x <= hi; ++it) {
+      const double sim = box_iou(p, *b[std::size_t(*it)]);
+      if (sim > 0) out.push_back({int(i), *it, sim});
+    }
+    std::sort(out.begin() + std::ptrdiff_t(first), out.end(), [](const Sim& x, const Sim& y) { return x.j < y.j; });
+  }
+}
+
 // Builds the preprocessed frames. Ids are made dense in order of appearance.
 std::vector<Frame> build_frames(const std::vector<MotRow>& gt, const std::vector<MotRow>& res, EvalRules rules,
                                 const std::string& gt_name, const std::string& res_name, EvalCounts& c,
                                 int& n_gt_ids, int& n_res_ids) {
   const auto go = order_by_frame(gt), ro = order_by_frame(res);
+  const bool mot17 = rules != EvalRules::Mot15;
   std::unordered_map<int, int> gmap, hmap;
   std::vector<Frame> frames;
-  AssignmentSolver solver;
-  CostMatrix cm;
+  ComponentMatcher matcher;
+  std::vector<Edge> edges;
   std::vector<std::size_t> gs, rs, kept_g;
-  std::vector<char> drop;
+  std::vector<const Box*> gb, rb;
+  std::vector<Sim> all;
+  std::vector<int> order, row_new, col_new;
 
   std::size_t gi = 0, ri = 0;
   while (gi < go.size() || ri < ro.size()) {
@@ -102,51 +240,58 @@ std::vector<Frame> build_frames(const std::vector<MotRow>& gt, const std::vector
     while (gi < go.size() && gt[go[gi]].frame == f) gs.push_back(go[gi++]);
     while (ri < ro.size() && res[ro[ri]].frame == f) rs.push_back(ro[ri++]);
     check_unique(res, rs, res_name);
+    gb.clear();
+    rb.clear();
+    for (std::size_t k : gs) gb.push_back(&gt[k].box);
+    for (std::size_t k : rs) rb.push_back(&res[k].box);
+    overlaps(gb, rb, all, order);  // every gt row (scored or not) x every result
 
     // MOT17/MOT20 preprocessing: match all gt boxes of the frame (any class,
     // any consider flag) to the results, maximising the summed IoU over
     // pairs with IoU >= 0.5 (TrackEval: linear_sum_assignment on the
     // negated, thresholded scores), then drop the results matched to a
     // distractor class.
-    drop.assign(rs.size(), 0);
-    const bool mot17 = rules != EvalRules::Mot15;
-    if (mot17 && !gs.empty() && !rs.empty()) {
-      cm = CostMatrix(gs.size(), rs.size());
+    col_new.assign(rs.size(), 0);
+    if (mot17 && !all.empty()) {
+      edges.clear();
+      for (const Sim& e : all)
+        if (can_match(e.s)) edges.push_back({e.i, e.j, -e.s});
+      const auto& a = matcher.solve(gs.size(), rs.size(), edges, 0.0);
       for (std::size_t i = 0; i < gs.size(); ++i)
-        for (std::size_t j = 0; j < rs.size(); ++j) {
-          const double s = box_iou(gt[gs[i]].box, res[rs[j]].box);
-          cm.at(i, j) = can_match(s) ? -s : 0.0;
-        }
-      const auto& a = solver.solve(cm);
-      for (std::size_t i = 0; i < gs.size(); ++i)
-        if (a[i] >= 0 && -cm.at(i, std::size_t(a[i])) > kEps && is_distractor(int(gt[gs[i]].c8), rules))
-          drop[std::size_t(a[i])] = 1;
+        if (a[i] >= 0 && is_distractor(class_of(gt[gs[i]], gt_name), rules)) col_new[std::size_t(a[i])] = -1;
     }
 
+    // Scored gt rows and kept results get their indices in the frame.
     kept_g.clear();
-    for (std::size_t k : gs)
-      if (!mot17 || (int(gt[k].conf) != 0 && int(gt[k].c8) == 1)) kept_g.push_back(k);
+    row_new.assign(gs.size(), -1);
+    for (std::size_t i = 0; i < gs.size(); ++i) {
+      const MotRow& r = gt[gs[i]];
+      if (mot17 && (consider_of(r, gt_name) == 0 || class_of(r, gt_name) != 1)) continue;
+      row_new[i] = int(kept_g.size());
+      kept_g.push_back(gs[i]);
+    }
     check_unique(gt, kept_g, gt_name);
 
     Frame fr;
     fr.number = f;
-    for (std::size_t k : kept_g) {
-      auto [it, fresh] = gmap.try_emplace(gt[k].id, int(gmap.size()));
-      fr.g.push_back(it->second);
-    }
-    std::vector<const Box*> hb;
+    for (std::size_t k : kept_g) fr.g.push_back(gmap.try_emplace(gt[k].id, int(gmap.size())).first->second);
     for (std::size_t j = 0; j < rs.size(); ++j) {
-      if (drop[j]) {
+      if (col_new[j] < 0) {
         ++c.res_dropped;
         continue;
       }
-      auto [it, fresh] = hmap.try_emplace(res[rs[j]].id, int(hmap.size()));
-      fr.h.push_back(it->second);
-      hb.push_back(&res[rs[j]].box);
+      col_new[j] = int(fr.h.size());
+      fr.h.push_back(hmap.try_emplace(res[rs[j]].id, int(hmap.size())).first->second);
     }
-    fr.sim.resize(fr.g.size() * fr.h.size());
-    for (std::size_t i = 0; i < fr.g.size(); ++i)
-      for (std::size_t j = 0; j < fr.h.size(); ++j) fr.sim[i * fr.h.size() + j] = box_iou(gt[kept_g[i]].box, *hb[j]);
+    // Both renumberings keep order, so the sims stay sorted by (i, j).
+    fr.row_start.assign(fr.g.size() + 1, 0);
+    for (const Sim& e : all) {
+      const int i = row_new[std::size_t(e.i)], j = col_new[std::size_t(e.j)];
+      if (i < 0 || j < 0) continue;
+      fr.sims.push_back({i, j, e.s});
+      ++fr.row_start[std::size_t(i) + 1];
+    }
+    for (std::size_t i = 0; i < fr.g.size(); ++i) fr.row_start[i + 1] += fr.row_start[i];
     c.gt_boxes += static_cast<long long>(fr.g.size());
     c.res_boxes += static_cast<long long>(fr.h.size());
     frames.push_back(std::move(fr));
@@ -170,9 +315,8 @@ void clear_mot(const std::vector<Frame>& frames, int n_gt, int n_res, EvalCounts
   std::vector<int> pos_in_frame(std::size_t(n_res), -1);  // result id -> column in the current frame
   std::vector<int> row_match;
   std::vector<char> col_used;
-  std::vector<std::size_t> free_r, free_c;
-  AssignmentSolver solver;
-  CostMatrix cm;
+  std::vector<Edge> edges;
+  ComponentMatcher matcher;
 
   for (const Frame& fr : frames) {
     const std::size_t ng = fr.g.size(), nh = fr.h.size();
@@ -190,25 +334,14 @@ void clear_mot(const std::vector<Frame>& frames, int n_gt, int n_res, EvalCounts
       col_used[std::size_t(j)] = 1;
     }
     // 2. Hungarian on the rest: most pairs at IoU >= 0.5, then least 1-IoU.
-    free_r.clear();
-    free_c.clear();
-    for (std::size_t i = 0; i < ng; ++i)
-      if (row_match[i] < 0) free_r.push_back(i);
-    for (std::size_t j = 0; j < nh; ++j)
-      if (!col_used[j]) free_c.push_back(j);
-    if (!free_r.empty() && !free_c.empty()) {
-      cm = CostMatrix(free_r.size(), free_c.size(), CostMatrix::kForbidden);
-      bool any = false;
-      for (std::size_t a = 0; a < free_r.size(); ++a)
-        for (std::size_t b = 0; b < free_c.size(); ++b) {
-          const double s = fr.at(free_r[a], free_c[b]);
-          if (can_match(s)) cm.at(a, b) = 1.0 - s, any = true;
-        }
-      if (any) {
-        const auto& a = solver.solve(cm);
-        for (std::size_t r = 0; r < free_r.size(); ++r)
-          if (a[r] >= 0) row_match[free_r[r]] = int(free_c[std::size_t(a[r])]);
-      }
+    edges.clear();
+    for (const Sim& e : fr.sims)
+      if (row_match[std::size_t(e.i)] < 0 && !col_used[std::size_t(e.j)] && can_match(e.s))
+        edges.push_back({e.i, e.j, 1.0 - e.s});
+    if (!edges.empty()) {
+      const auto& a = matcher.solve(ng, nh, edges, CostMatrix::kForbidden);
+      for (std::size_t i = 0; i < ng; ++i)
+        if (a[i] >= 0) row_match[i] = a[i];
     }
     // 3. Tally.
     for (std::size_t i = 0; i < ng; ++i) {
@@ -273,13 +406,15 @@ void identity(std::unordered_map<std::uint64_t, PairStat>& pairs, EvalCounts& c)
   }
   long long idtp = 0;
   if (!edges.empty()) {
-    // Every pair allowed (cost 0 when they never overlap), so that the
+    // Pairs that never overlap cost 0 (fill), not forbidden, so that the
     // solver's "most pairs first" rule cannot trade overlap for cardinality.
-    CostMatrix cm(rows.size(), cols.size(), 0.0);
-    for (const auto& [k, n] : edges) cm.at(std::size_t(rows[int(k >> 32)]), std::size_t(cols[int(std::uint32_t(k))])) = -double(n);
-    const auto a = solve_assignment(cm);
-    for (std::size_t r = 0; r < a.size(); ++r)
-      if (a[r] >= 0) idtp += (long long)(-cm.at(r, std::size_t(a[r])));
+    std::vector<Edge> e;
+    e.reserve(edges.size());
+    for (const auto& [k, n] : edges) e.push_back({rows[int(k >> 32)], cols[int(std::uint32_t(k))], -double(n)});
+    ComponentMatcher matcher;
+    const auto& a = matcher.solve(rows.size(), cols.size(), e, 0.0);
+    for (const Edge& x : e)
+      if (a[std::size_t(x.r)] == x.c) idtp += static_cast<long long>(-x.cost);
   }
   c.idtp = idtp;
   c.idfn = c.gt_boxes - idtp;
@@ -299,17 +434,13 @@ void hota(const std::vector<Frame>& frames, int n_gt, int n_res, std::unordered_
     for (int h : fr.h) res_count[std::size_t(h)] += 1;
     rsum.assign(ng, 0.0);
     csum.assign(nh, 0.0);
-    for (std::size_t i = 0; i < ng; ++i)
-      for (std::size_t j = 0; j < nh; ++j) rsum[i] += fr.at(i, j), csum[j] += fr.at(i, j);
-    for (std::size_t i = 0; i < ng; ++i)
-      for (std::size_t j = 0; j < nh; ++j) {
-        const double s = fr.at(i, j);
-        if (s == 0.0) continue;  // pairs that never overlap stay out of the map
-        PairStat& p = pairs[pair_key(fr.g[i], fr.h[j])];
-        if (can_match(s)) ++p.id_frames;
-        const double denom = csum[j] + rsum[i] - s;
-        if (denom > kEps) p.potential += s / denom;
-      }
+    for (const Sim& e : fr.sims) rsum[std::size_t(e.i)] += e.s, csum[std::size_t(e.j)] += e.s;
+    for (const Sim& e : fr.sims) {  // pairs that never overlap stay out of the map
+      PairStat& p = pairs[pair_key(fr.g[std::size_t(e.i)], fr.h[std::size_t(e.j)])];
+      if (can_match(e.s)) ++p.id_frames;
+      const double denom = csum[std::size_t(e.j)] + rsum[std::size_t(e.i)] - e.s;
+      if (denom > kEps) p.potential += e.s / denom;
+    }
   }
   auto alignment = [&](const PairStat& p, int g, int h) {
     return p.potential / (gt_count[std::size_t(g)] + res_count[std::size_t(h)] - p.potential);
@@ -317,38 +448,43 @@ void hota(const std::vector<Frame>& frames, int n_gt, int n_res, std::unordered_
 
   // Pass 2: per frame, match maximising alignment * similarity, then count
   // the matches whose similarity reaches each alpha.
-  AssignmentSolver solver;
-  CostMatrix cm;
-  std::vector<PairStat*> cell;
+  ComponentMatcher matcher;
+  std::vector<Edge> edges;
+  std::vector<PairStat*> cell;  // per edge
+  std::vector<int> edge_of_row;
   for (const Frame& fr : frames) {
     const std::size_t ng = fr.g.size(), nh = fr.h.size();
     if (ng == 0 || nh == 0) {
       for (int a = 0; a < kHotaAlphas; ++a) c.hota_fp[std::size_t(a)] += double(nh), c.hota_fn[std::size_t(a)] += double(ng);
       continue;
     }
-    cm = CostMatrix(ng, nh, 0.0);
-    cell.assign(ng * nh, nullptr);
-    for (std::size_t i = 0; i < ng; ++i)
-      for (std::size_t j = 0; j < nh; ++j) {
-        const double s = fr.at(i, j);
-        if (s == 0.0) continue;
-        auto it = pairs.find(pair_key(fr.g[i], fr.h[j]));
-        cell[i * nh + j] = &it->second;
-        cm.at(i, j) = -(alignment(it->second, fr.g[i], fr.h[j]) * s);
-      }
-    const auto& m = solver.solve(cm);
+    // TrackEval solves the full matrix of scores, 0 where boxes do not
+    // overlap; those pairs never reach an alpha, so only overlaps matter.
+    edges.clear();
+    cell.clear();
+    for (const Sim& e : fr.sims) {
+      const int g = fr.g[std::size_t(e.i)], h = fr.h[std::size_t(e.j)];
+      PairStat& p = pairs.find(pair_key(g, h))->second;
+      edges.push_back({e.i, e.j, -(alignment(p, g, h) * e.s)});
+      cell.push_back(&p);
+    }
+    const auto& m = matcher.solve(ng, nh, edges, 0.0);
+    // The edge (sims index) of each matched row.
+    edge_of_row.assign(ng, -1);
+    for (std::size_t k = 0; k < fr.sims.size(); ++k)
+      if (m[std::size_t(fr.sims[k].i)] == fr.sims[k].j) edge_of_row[std::size_t(fr.sims[k].i)] = int(k);
     for (int a = 0; a < kHotaAlphas; ++a) {
       const double alpha = hota_alpha(a);
       int n = 0;
       double loc = 0;
       for (std::size_t i = 0; i < ng; ++i) {
-        if (m[i] < 0) continue;
-        const auto j = std::size_t(m[i]);
-        const double s = fr.at(i, j);
+        if (edge_of_row[i] < 0) continue;
+        const auto k = std::size_t(edge_of_row[i]);
+        const double s = fr.sims[k].s;
         if (s < alpha - kEps) continue;
         ++n;
         loc += s;
-        ++cell[i * nh + j]->matches[std::size_t(a)];
+        ++cell[k]->matches[std::size_t(a)];
       }
       c.hota_tp[std::size_t(a)] += n;
       c.hota_fn[std::size_t(a)] += double(ng) - n;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -313,4 +314,34 @@ TEST(EvalPerf, Mot17_04DpmSizedInputIsFast) {
   // "Well under a few seconds" on one core of a shared 2-core machine.
   EXPECT_LT(s1, 3.0);
   EXPECT_LT(s2, 3.0);
+}
+
+// MOT20-05-sized synthetic crowd: 3000 frames x 200 people walking, 90 %
+// detected with a few pixels of error, result ids renewed every 200 frames.
+// Guards the sparse, component-wise matching: all-pairs matrices per frame
+// would take minutes and gigabytes here.
+TEST(EvalPerf, Mot20ScaleCrowdIsFast) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<MotRow> gt, res;
+  const int n = 200, frames = 3000;
+  std::vector<double> x(n), y(n);
+  for (int i = 0; i < n; ++i) x[std::size_t(i)] = u(rng) * 1800, y[std::size_t(i)] = u(rng) * 900;
+  for (int f = 1; f <= frames; ++f)
+    for (int i = 0; i < n; ++i) {
+      x[std::size_t(i)] += u(rng) * 4 - 2;
+      y[std::size_t(i)] += u(rng) * 2 - 1;
+      gt.push_back(gt17(f, i + 1, x[std::size_t(i)], y[std::size_t(i)], 40, 100, 1, 1));
+      if (u(rng) < 0.1) continue;
+      MotRow r = row(f, (i + 1) * 100 + f / 200, x[std::size_t(i)] + u(rng) * 10 - 5, y[std::size_t(i)], 40, 100);
+      res.push_back(r);
+    }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto m = run(gt, res, EvalRules::Mot20);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("MOT20-scale crowd (%zu gt, %zu result boxes): %.3f s\n", gt.size(), res.size(), s);
+  EXPECT_NEAR(m.recall, 0.9, 0.01);
+  EXPECT_GE(m.idsw, 200 * 14);          // every id renewal is a switch
+  EXPECT_NEAR(m.idf1, 200.0 / 3000, 0.01);  // each gt keeps one result id for 200 of 3000 frames
+  EXPECT_LT(s, 8.0);
 }
