@@ -1,7 +1,8 @@
 // detector_eval: quality and speed of the built-in detector vs OpenCV HOG.
 //
 //   detector_eval [--seq DIR] [--video PATH] [--hog-frames N] [--no-hog]
-//                 [--video-frames N] [--threads N] [--set key=value ...]
+//                 [--hog-scale S] [--video-frames N] [--threads N]
+//                 [--set key=value ...]
 //
 // Quality: every frame of a MOTChallenge sequence with images and gt
 // (default PETS09-S3MF1), one-to-one Hungarian matching at IoU >= 0.5,
@@ -14,12 +15,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -36,14 +39,34 @@ namespace {
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-std::vector<Box> hog_detect(const cv::HOGDescriptor& hog, const cv::Mat& img) {
+// CPU time of this thread: on a shared machine wall time includes waiting
+// for a core, CPU time does not (with one OpenCV thread they agree when idle).
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+// HOG on the frame upscaled by `scale` (its 64x128 window cannot see people
+// shorter than 128/scale pixels), boxes mapped back to the frame.
+std::vector<Box> hog_detect(const cv::HOGDescriptor& hog, const cv::Mat& img, double scale) {
   std::vector<cv::Rect> found;
   std::vector<double> weights;
+  cv::Mat in = img;
+  if (scale != 1) cv::resize(img, in, cv::Size(), scale, scale, cv::INTER_LINEAR);
   // OpenCV's documented defaults for the people detector.
-  hog.detectMultiScale(img, found, weights, 0, cv::Size(8, 8), cv::Size(), 1.05, 2.0);
+  hog.detectMultiScale(in, found, weights, 0, cv::Size(8, 8), cv::Size(), 1.05, 2.0);
   std::vector<Box> out;
-  for (const cv::Rect& r : found) out.push_back(Box{double(r.x), double(r.y), double(r.width), double(r.height)});
+  for (const cv::Rect& r : found)
+    out.push_back(Box{r.x / scale, r.y / scale, r.width / scale, r.height / scale});
   return out;
+}
+
+// The window holds a margin around the person; OpenCV's peopledetect sample
+// shrinks it like this before drawing.
+std::vector<Box> hog_shrink(std::vector<Box> v) {
+  for (Box& b : v) b = Box{b.x + 0.1 * b.w, b.y + 0.07 * b.h, 0.8 * b.w, 0.8 * b.h};
+  return v;
 }
 
 void set_key(BuiltinDetectorConfig& c, const std::string& kv) {
@@ -60,6 +83,7 @@ void set_key(BuiltinDetectorConfig& c, const std::string& kv) {
   if (auto it = d.find(k); it != d.end()) *it->second = v;
   else if (k == "history") c.history = int(v);
   else if (k == "warmup_frames") c.warmup_frames = int(v);
+  else if (k == "persp_min_samples") c.persp_min_samples = int(v);
   else throw InputError("--set: unknown key '" + k + "'");
 }
 
@@ -99,6 +123,7 @@ int main(int argc, char** argv) try {
   std::string seq = std::string(CUETRACK_SHARED_DIR) + "/data/mot/PETS09-S3MF1";
   std::string video = CUETRACK_VTEST;
   int hog_frames = 100, video_frames = 0, threads = 1;
+  double hog_scale = 1.0;
   bool hog_on = true;
   BuiltinDetectorConfig bcfg;
   for (int i = 1; i < argc; ++i) {
@@ -113,6 +138,7 @@ int main(int argc, char** argv) try {
     else if (a == "--video-frames") video_frames = std::atoi(next().c_str());
     else if (a == "--threads") threads = std::atoi(next().c_str());
     else if (a == "--no-hog") hog_on = false;
+    else if (a == "--hog-scale") hog_scale = std::atof(next().c_str());
     else if (a == "--set") set_key(bcfg, next());
     else throw InputError("unknown argument '" + a + "' (see the header of bench/detector_eval.cc)");
   }
@@ -128,7 +154,7 @@ int main(int argc, char** argv) try {
   for (const MotRow& r : gt_rows)
     if (r.frame >= 1 && r.frame <= si.length && r.conf != 0) gt[std::size_t(r.frame)].push_back(r.box);
   BuiltinDetector det(bcfg);
-  Quality qb, qh;
+  Quality qb, qh, qs;
   for (int f = 1; f <= si.length; ++f) {
     char name[32];
     std::snprintf(name, sizeof name, "/%06d", f);
@@ -143,15 +169,21 @@ int main(int argc, char** argv) try {
     accumulate(qb, gt[std::size_t(f)], boxes);
     if (hog_on) {
       t0 = Clock::now();
-      std::vector<Box> h = hog_detect(hog, img);
+      std::vector<Box> h = hog_detect(hog, img, hog_scale);
       qh.ms += ms_since(t0);
+      qs.ms = qh.ms;
       accumulate(qh, gt[std::size_t(f)], h);
+      accumulate(qs, gt[std::size_t(f)], hog_shrink(h));
     }
   }
   std::printf("%s: %d frames, %zu gt boxes, IoU >= 0.5, %d thread(s)\n", si.name.c_str(), si.length, gt_rows.size(),
               threads);
   print_quality("builtin", qb);
-  if (hog_on) print_quality("hog", qh);
+  if (hog_on) {
+    std::printf("hog at %.2fx, raw windows / shrunk as in OpenCV's peopledetect sample:\n", hog_scale);
+    print_quality("hog", qh);
+    print_quality("hog-shr", qs);
+  }
   double a = 0, b = 0;
   if (det.perspective(&a, &b)) std::printf("builtin perspective learnt: h = %.4f * y_bottom + %.2f\n", a, b);
 
@@ -164,27 +196,30 @@ int main(int argc, char** argv) try {
   BuiltinDetector live(bcfg);
   cv::Mat frame;
   cv::Size size;
-  double bms = 0, hms = 0, worst = 0;
+  double bms = 0, bcpu = 0, hms = 0, worst = 0;
   std::size_t n = 0, nd = 0, nh = 0, hn = 0;
   while ((video_frames <= 0 || int(n) < video_frames) && cap.read(frame)) {
     ++n;
     size = frame.size();
     auto t0 = Clock::now();
+    double c0 = thread_cpu_ms();
     nd += live.detect(frame, int(n)).size();
+    bcpu += thread_cpu_ms() - c0;
     double ms = ms_since(t0);
     bms += ms;
     if (n > 1) worst = std::max(worst, ms);
     if (hog_on && int(n) <= hog_frames) {
       t0 = Clock::now();
-      nh += hog_detect(hog, frame).size();
+      nh += hog_detect(hog, frame, hog_scale).size();
       hms += ms_since(t0);
       ++hn;
     }
   }
   std::printf("%s: %zu frames %dx%d\n", video.c_str(), n, size.width, size.height);
-  std::printf("builtin  ms/frame %.2f (worst %.2f)  det/frame %.2f\n", bms / double(n), worst, double(nd) / double(n));
+  std::printf("builtin  ms/frame %.2f (worst %.2f, cpu %.2f)  det/frame %.2f\n", bms / double(n), worst,
+              bcpu / double(n), double(nd) / double(n));
   if (hog_on && hn)
-    std::printf("hog      ms/frame %.2f  det/frame %.2f  (first %zu frames)\n", hms / double(hn), double(nh) / double(hn), hn);
+    std::printf("hog %.2fx ms/frame %.2f  det/frame %.2f  (first %zu frames)\n", hog_scale, hms / double(hn), double(nh) / double(hn), hn);
   return 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "detector_eval: %s\n", e.what());

@@ -27,6 +27,8 @@ constexpr double kSplitHeight = 1.25;
 // Perspective samples kept (ring buffer) and the inlier band of the refit.
 constexpr std::size_t kMaxSamples = 600;
 constexpr double kInlierBand = 0.25;
+// Frames before blobs may teach the perspective model.
+constexpr long kLearnAfter = 15;
 
 struct Sample {
   double y, h;  // bottom row and height, full-frame pixels
@@ -185,19 +187,19 @@ struct BuiltinDetector::Impl {
   }
 
   void learn(const cv::Rect& r, double fill) {
-    if (!cfg.learn_perspective) return;
+    // While MOG2 is young (learning at 1/n) people are partly absorbed and
+    // leave ghosts: the blobs are pieces, not people.
+    if (!cfg.learn_perspective || frames_seen < kLearnAfter) return;
     // Only blobs that look like one whole, upright person teach the model.
     double h = r.height / cfg.scale, w = r.width / cfg.scale;
     if (h < cfg.min_height || fill < 0.45) return;
     double ratio = h / std::max(w, 1.0);
     if (ratio < 0.7 * cfg.aspect || ratio > 1.6 * cfg.aspect) return;
     if (r.x <= 1 || r.y <= 1 || r.x + r.width >= mask.cols - 1 || r.y + r.height >= mask.rows - 1) return;
-    double yb = (r.y + r.height) / cfg.scale;
-    if (persp_ok) {
-      double e = pa * yb + pb;
-      if (e <= 0 || std::fabs(h / e - 1) > 0.3) return;
-    }
-    samples.push_back({yb, h});
+    // Samples are not gated by the current model: a model learnt from bad
+    // early samples would otherwise reject every good one for ever. The
+    // inlier refit and the ring buffer deal with outliers instead.
+    samples.push_back({(r.y + r.height) / cfg.scale, h});
     if (samples.size() > kMaxSamples) samples.pop_front();
   }
 
@@ -205,17 +207,23 @@ struct BuiltinDetector::Impl {
   void refit() {
     if (!cfg.learn_perspective || samples.size() < std::size_t(cfg.persp_min_samples)) return;
     double a = 0, b = 0;
+    // Samples are weighted by their area: pieces of a person (legs, a head)
+    // that pass the shape test are small, whole people are not, so a model
+    // learnt from fragments cannot outvote the people it would shatter.
     auto fit = [&](bool inliers_only) {
       double n = 0, sy = 0, sh = 0, syy = 0, syh = 0, lo = 1e18;
+      std::size_t count = 0;
       for (const Sample& s : samples) {
         if (inliers_only) {
           double e = a * s.y + b;
           if (e <= 0 || std::fabs(s.h / e - 1) > kInlierBand) continue;
         }
-        n += 1; sy += s.y; sh += s.h; syy += s.y * s.y; syh += s.y * s.h;
+        double w = s.h * s.h;
+        n += w; sy += w * s.y; sh += w * s.h; syy += w * s.y * s.y; syh += w * s.y * s.h;
         lo = std::min(lo, s.y);
+        ++count;
       }
-      if (n < cfg.persp_min_samples / 2.0) return false;
+      if (count < std::size_t(cfg.persp_min_samples) / 2) return false;
       double var = syy / n - (sy / n) * (sy / n);
       // Rows barely spread (people all at one depth): a constant height.
       if (var < 100.0) {

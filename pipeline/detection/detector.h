@@ -76,7 +76,7 @@ struct BuiltinDetectorConfig {
   bool learn_perspective = true;
   double persp_a = 0.0;
   double persp_b = 0.0;
-  int persp_min_samples = 30;         // samples before the learnt model is used
+  int persp_min_samples = 15;         // samples before the learnt model is used
 };
 
 struct DetectorConfig {
