@@ -193,13 +193,7 @@ void validate_config(const Config& cfg) {
   static const std::set<std::string> levels = {"trace", "debug", "info", "warn", "error", "off"};
   if (!levels.count(cfg.log.level))
     throw InputError("log.level: unknown value '" + cfg.log.level + "' (expected trace|debug|info|warn|error|off)");
-  if (cfg.server.port < 0 || cfg.server.port > 65535)
-    throw InputError("server.port: must be in 0..65535, got " + std::to_string(cfg.server.port));
-  if (cfg.server.slow_client_policy != "disconnect" && cfg.server.slow_client_policy != "drop_oldest")
-    throw InputError("server.slow_client_policy: unknown value '" + cfg.server.slow_client_policy +
-                     "' (expected disconnect|drop_oldest)");
-  if (cfg.server.max_clients < 1) throw InputError("server.max_clients: must be >= 1");
-  if (cfg.server.client_queue < 1) throw InputError("server.client_queue: must be >= 1");
+  validate(cfg.server);
 }
 
 Config parse_config(const std::string& yaml, const std::string& name) {

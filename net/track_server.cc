@@ -193,11 +193,8 @@ struct TrackServer::Impl {
   }
 };
 
-TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {
-  Impl& m = *impl_;
-  if (config.slow_client_policy == "drop_oldest")
-    m.drop_oldest = true;
-  else if (config.slow_client_policy != "disconnect")
+void validate(const ServerConfig& config) {
+  if (config.slow_client_policy != "drop_oldest" && config.slow_client_policy != "disconnect")
     throw InputError("server.slow_client_policy: unknown policy \"" + config.slow_client_policy +
                      "\" (expected \"disconnect\" or \"drop_oldest\")");
   if (config.port < 0 || config.port > 65535)
@@ -205,6 +202,12 @@ TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Im
   if (config.client_queue < 1) throw InputError("server.client_queue: must be >= 1");
   if (config.max_clients < 1) throw InputError("server.max_clients: must be >= 1");
   if (config.send_buffer_bytes < 0) throw InputError("server.send_buffer_bytes: must be >= 0");
+}
+
+TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {
+  Impl& m = *impl_;
+  validate(config);
+  m.drop_oldest = config.slow_client_policy == "drop_oldest";
 
   std::string where = config.host + ":" + std::to_string(config.port);
   error_code ec;

@@ -33,6 +33,10 @@ struct ServerConfig {
   int send_buffer_bytes = 0;
 };
 
+// Checks every key without binding. Throws InputError naming the key
+// ("server.port: 70000 is not a port (0..65535)").
+void validate(const ServerConfig& config);
+
 class TrackServer {
  public:
   // Binds and starts listening. Throws InputError naming the config key:
