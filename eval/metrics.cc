@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/hungarian.h"
+#include "eval/component_matcher.h"
 
 namespace cuetrack {
 namespace {
@@ -73,89 +74,6 @@ struct Frame {
   }
 };
 
-struct Edge {
-  int r = 0, c = 0;
-  double cost = 0;
-};
-
-// Solves an assignment given by its allowed pairs (edges), one connected
-// component of the pair graph at a time. Inside a component, pairs that are
-// not edges cost `fill`: CostMatrix::kForbidden for the CLEAR rule (most
-// pairs, then least cost), 0 for TrackEval's max-score rule (a full
-// assignment on a matrix that is 0 off the edges). Both optima decompose
-// over components exactly, and components are tiny (a person overlaps a
-// few boxes), so a frame costs about linear time instead of O(n^3).
-class ComponentMatcher {
- public:
-  const std::vector<int>& solve(std::size_t nr, std::size_t nc, const std::vector<Edge>& edges, double fill) {
-    row_to_col_.assign(nr, -1);
-    parent_.resize(nr + nc);
-    std::iota(parent_.begin(), parent_.end(), 0);
-    for (const Edge& e : edges) unite(e.r, int(nr) + e.c);
-    // Component id per root, and the rows / columns / edges of each.
-    comp_.assign(nr + nc, -1);
-    int n_comp = 0;
-    for (const Edge& e : edges) {
-      const int r = find(e.r);
-      if (comp_[std::size_t(r)] < 0) comp_[std::size_t(r)] = n_comp++;
-    }
-    members_.assign(std::size_t(n_comp), {});
-    edges_of_.assign(std::size_t(n_comp), {});
-    local_.assign(nr + nc, -1);
-    auto add_member = [&](int node) {
-      if (local_[std::size_t(node)] >= 0) return;
-      auto& m = members_[std::size_t(comp_[std::size_t(find(node))])];
-      local_[std::size_t(node)] = int(node < int(nr) ? m.rows.size() : m.cols.size());
-      (node < int(nr) ? m.rows : m.cols).push_back(node < int(nr) ? node : node - int(nr));
-    };
-    for (std::size_t k = 0; k < edges.size(); ++k) {
-      add_member(edges[k].r);
-      add_member(int(nr) + edges[k].c);
-      edges_of_[std::size_t(comp_[std::size_t(find(edges[k].r))])].push_back(k);
-    }
-    for (std::size_t k = 0; k < std::size_t(n_comp); ++k) {
-      const auto& m = members_[k];
-      if (edges_of_[k].size() == 1) {  // one pair: take it
-        const Edge& e = edges[edges_of_[k][0]];
-        if (std::isfinite(e.cost)) row_to_col_[std::size_t(e.r)] = e.c;
-        continue;
-      }
-      cm_ = CostMatrix(m.rows.size(), m.cols.size(), fill);
-      is_edge_.assign(m.rows.size() * m.cols.size(), 0);
-      for (std::size_t x : edges_of_[k]) {
-        const Edge& e = edges[x];
-        const std::size_t r = std::size_t(local_[std::size_t(e.r)]), c = std::size_t(local_[nr + std::size_t(e.c)]);
-        cm_.at(r, c) = e.cost;
-        is_edge_[r * m.cols.size() + c] = 1;
-      }
-      const auto& a = solver_.solve(cm_);
-      // A row given a non-edge (a fill pair) stays unmatched.
-      for (std::size_t r = 0; r < m.rows.size(); ++r)
-        if (a[r] >= 0 && is_edge_[r * m.cols.size() + std::size_t(a[r])])
-          row_to_col_[std::size_t(m.rows[r])] = m.cols[std::size_t(a[r])];
-    }
-    return row_to_col_;
-  }
-
- private:
-  int find(int x) {
-    while (parent_[std::size_t(x)] != x) x = parent_[std::size_t(x)] = parent_[std::size_t(parent_[std::size_t(x)])];
-    return x;
-  }
-  void unite(int a, int b) {
-    a = find(a), b = find(b);
-    if (a != b) parent_[std::size_t(a)] = b;
-  }
-  struct Members {
-    std::vector<int> rows, cols;
-  };
-  std::vector<int> parent_, comp_, local_, row_to_col_;
-  std::vector<char> is_edge_;
-  std::vector<Members> members_;
-  std::vector<std::vector<std::size_t>> edges_of_;
-  AssignmentSolver solver_;
-  CostMatrix cm_;
-};
 
 // Row indices of `rows` grouped by frame, in file order within a frame.
 std::vector<std::size_t> order_by_frame(const std::vector<MotRow>& rows) {
@@ -224,7 +142,7 @@ std::vector<Frame> build_frames(const std::vector<MotRow>& gt, const std::vector
   std::unordered_map<int, int> gmap, hmap;
   std::vector<Frame> frames;
   ComponentMatcher matcher;
-  std::vector<Edge> edges;
+  std::vector<AssignmentEdge> edges;
   std::vector<std::size_t> gs, rs, kept_g;
   std::vector<const Box*> gb, rb;
   std::vector<Sim> all;
@@ -315,7 +233,7 @@ void clear_mot(const std::vector<Frame>& frames, int n_gt, int n_res, EvalCounts
   std::vector<int> pos_in_frame(std::size_t(n_res), -1);  // result id -> column in the current frame
   std::vector<int> row_match;
   std::vector<char> col_used;
-  std::vector<Edge> edges;
+  std::vector<AssignmentEdge> edges;
   ComponentMatcher matcher;
 
   for (const Frame& fr : frames) {
@@ -408,12 +326,12 @@ void identity(std::unordered_map<std::uint64_t, PairStat>& pairs, EvalCounts& c)
   if (!edges.empty()) {
     // Pairs that never overlap cost 0 (fill), not forbidden, so that the
     // solver's "most pairs first" rule cannot trade overlap for cardinality.
-    std::vector<Edge> e;
+    std::vector<AssignmentEdge> e;
     e.reserve(edges.size());
     for (const auto& [k, n] : edges) e.push_back({rows[int(k >> 32)], cols[int(std::uint32_t(k))], -double(n)});
     ComponentMatcher matcher;
     const auto& a = matcher.solve(rows.size(), cols.size(), e, 0.0);
-    for (const Edge& x : e)
+    for (const AssignmentEdge& x : e)
       if (a[std::size_t(x.r)] == x.c) idtp += static_cast<long long>(-x.cost);
   }
   c.idtp = idtp;
@@ -449,7 +367,7 @@ void hota(const std::vector<Frame>& frames, int n_gt, int n_res, std::unordered_
   // Pass 2: per frame, match maximising alignment * similarity, then count
   // the matches whose similarity reaches each alpha.
   ComponentMatcher matcher;
-  std::vector<Edge> edges;
+  std::vector<AssignmentEdge> edges;
   std::vector<PairStat*> cell;  // per edge
   std::vector<int> edge_of_row;
   for (const Frame& fr : frames) {
