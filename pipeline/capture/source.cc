@@ -170,6 +170,7 @@ class ShapedSource final : public FrameSource {
   }
   std::string sequence_dir() const override { return inner_->sequence_dir(); }
   std::string describe() const override { return inner_->describe(); }
+  SourceHealth health() const override { return inner_->health(); }
 
  private:
   std::unique_ptr<FrameSource> inner_;

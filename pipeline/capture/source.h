@@ -11,6 +11,7 @@
 // in its seqinfo.ini, so trackers can run on detections alone.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -29,6 +30,14 @@ struct SourceConfig {
   double fps = 0;              // requested device rate (0 = driver default)
 };
 
+// What a source reports about its connection, for metrics and the stream.
+struct SourceHealth {
+  std::string state = "streaming";  // streaming | reconnecting | ended | failed
+  std::uint64_t reconnects = 0;     // successful re-opens after a loss
+  std::uint64_t failures = 0;       // losses (read or open failures)
+  std::string last_error;           // why the last loss happened ("" if none)
+};
+
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
@@ -45,6 +54,8 @@ class FrameSource {
   // callers find its det/det.txt.
   virtual std::string sequence_dir() const { return {}; }
   virtual std::string describe() const = 0;
+  // Thread-safe: read from the metrics thread while another thread reads frames.
+  virtual SourceHealth health() const { return {}; }
 };
 
 // Resolves `kind` ("auto" looks at the URI) and opens the source.
