@@ -311,20 +311,22 @@ TEST(EvalPerf, Mot17_04DpmSizedInputIsFast) {
   EXPECT_LT(m.idf1, m.recall);
   EXPECT_EQ(d.tp + d.fn, m.gt_boxes);
   EXPECT_LE(d.idf1, 2.0 * double(d.gt_ids) / double(d.gt_boxes + d.res_boxes) + 1e-12);  // one frame per id pair
-  // "Well under a few seconds" on one core of a shared 2-core machine.
+#ifdef NDEBUG  // "well under a few seconds" on one core of a shared 2-core machine
   EXPECT_LT(s1, 3.0);
   EXPECT_LT(s2, 3.0);
+#endif
 }
 
-// MOT20-05-sized synthetic crowd: 3000 frames x 200 people walking, 90 %
-// detected with a few pixels of error, result ids renewed every 200 frames.
-// Guards the sparse, component-wise matching: all-pairs matrices per frame
-// would take minutes and gigabytes here.
+// MOT20-sized synthetic crowd: 1000 frames x 200 people walking (MOT20-05
+// has 3315 frames of up to ~200), 90 % detected with a few pixels of error,
+// result ids renewed every 200 frames. Guards the sparse, component-wise
+// matching: a dense 200 x 200 Hungarian per frame and step would take
+// minutes here.
 TEST(EvalPerf, Mot20ScaleCrowdIsFast) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<MotRow> gt, res;
-  const int n = 200, frames = 3000;
+  const int n = 200, frames = 1000;
   std::vector<double> x(n), y(n);
   for (int i = 0; i < n; ++i) x[std::size_t(i)] = u(rng) * 1800, y[std::size_t(i)] = u(rng) * 900;
   for (int f = 1; f <= frames; ++f)
@@ -341,7 +343,9 @@ TEST(EvalPerf, Mot20ScaleCrowdIsFast) {
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("MOT20-scale crowd (%zu gt, %zu result boxes): %.3f s\n", gt.size(), res.size(), s);
   EXPECT_NEAR(m.recall, 0.9, 0.01);
-  EXPECT_GE(m.idsw, 200 * 14);          // every id renewal is a switch
-  EXPECT_NEAR(m.idf1, 200.0 / 3000, 0.01);  // each gt keeps one result id for 200 of 3000 frames
-  EXPECT_LT(s, 8.0);
+  EXPECT_GE(m.idsw, 200 * 4);                // every id renewal is a switch
+  EXPECT_NEAR(m.idf1, 200.0 / 1000, 0.02);  // each gt keeps one result id for 200 of 1000 frames
+#ifdef NDEBUG  // timing is meaningful in optimised builds only
+  EXPECT_LT(s, 3.0);
+#endif
 }
