@@ -3,6 +3,7 @@
 //   detector_eval [--seq DIR] [--video PATH] [--hog-frames N] [--no-hog]
 //                 [--hog-scale S] [--video-frames N] [--threads N]
 //                 [--set key=value ...]
+//                 [--darknet-cfg F --darknet-weights F [--darknet-min-score S]]
 //
 // Quality: every frame of a MOTChallenge sequence with images and gt
 // (default PETS09-S3MF1), one-to-one Hungarian matching at IoU >= 0.5,
@@ -30,6 +31,7 @@
 #include "core/mot_format.h"
 #include "core/seqinfo.h"
 #include "pipeline/detection/builtin.h"
+#include "pipeline/detection/darknet.h"
 #include "pipeline/detection/detection_eval.h"
 
 using namespace cuetrack;
@@ -124,6 +126,9 @@ int main(int argc, char** argv) try {
   std::string video = CUETRACK_VTEST;
   int hog_frames = 100, video_frames = 0, threads = 1;
   double hog_scale = 1.0;
+  DetectorConfig dcfg;  // --darknet-cfg/--darknet-weights: also score a user-supplied Darknet detector
+  dcfg.kind = "darknet";
+  dcfg.min_score = 0.3;
   bool hog_on = true;
   BuiltinDetectorConfig bcfg;
   for (int i = 1; i < argc; ++i) {
@@ -140,6 +145,9 @@ int main(int argc, char** argv) try {
     else if (a == "--no-hog") hog_on = false;
     else if (a == "--hog-scale") hog_scale = std::atof(next().c_str());
     else if (a == "--set") set_key(bcfg, next());
+    else if (a == "--darknet-cfg") dcfg.darknet_cfg = next();
+    else if (a == "--darknet-weights") dcfg.darknet_weights = next();
+    else if (a == "--darknet-min-score") dcfg.min_score = std::atof(next().c_str());
     else throw InputError("unknown argument '" + a + "' (see the header of bench/detector_eval.cc)");
   }
   cv::setNumThreads(threads);
@@ -154,7 +162,9 @@ int main(int argc, char** argv) try {
   for (const MotRow& r : gt_rows)
     if (r.frame >= 1 && r.frame <= si.length && r.conf != 0) gt[std::size_t(r.frame)].push_back(r.box);
   BuiltinDetector det(bcfg);
-  Quality qb, qh, qs;
+  std::unique_ptr<Detector> dark;
+  if (!dcfg.darknet_cfg.empty()) dark = make_detector(dcfg);
+  Quality qb, qh, qs, qd;
   for (int f = 1; f <= si.length; ++f) {
     char name[32];
     std::snprintf(name, sizeof name, "/%06d", f);
@@ -167,6 +177,13 @@ int main(int argc, char** argv) try {
     std::vector<Box> boxes;
     for (const Detection& x : d) boxes.push_back(x.box);
     accumulate(qb, gt[std::size_t(f)], boxes);
+    if (dark) {
+      t0 = Clock::now();
+      std::vector<Box> db;
+      for (const Detection& x : dark->detect(img, f)) db.push_back(x.box);
+      qd.ms += ms_since(t0);
+      accumulate(qd, gt[std::size_t(f)], db);
+    }
     if (hog_on) {
       t0 = Clock::now();
       std::vector<Box> h = hog_detect(hog, img, hog_scale);
@@ -179,6 +196,10 @@ int main(int argc, char** argv) try {
   std::printf("%s: %d frames, %zu gt boxes, IoU >= 0.5, %d thread(s)\n", si.name.c_str(), si.length, gt_rows.size(),
               threads);
   print_quality("builtin", qb);
+  if (dark) {
+    std::printf("darknet %s, min_score %.2f:\n", dcfg.darknet_weights.c_str(), dcfg.min_score);
+    print_quality("darknet", qd);
+  }
   if (hog_on) {
     std::printf("hog at %.2fx, raw windows / shrunk as in OpenCV's peopledetect sample:\n", hog_scale);
     print_quality("hog", qh);

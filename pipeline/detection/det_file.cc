@@ -16,7 +16,7 @@ DetFileDetector::DetFileDetector(const std::string& path, double min_score) : pa
   std::size_t r = 0;
   for (int f = 1; f <= last; ++f) {
     for (; r < rows.size() && rows[r].frame == f; ++r) {
-      if (!(rows[r].conf >= min_score)) continue;  // NaN scores never pass a set threshold
+      if (!(rows[r].conf >= min_score)) continue;  // a NaN score compares false: dropped
       if (rows[r].box.area() <= 0) continue;       // zero-size boxes carry nothing to track
       Detection d;
       d.box = rows[r].box;
