@@ -1,5 +1,5 @@
 # One library per stage, in the order frames flow; the runner wires them.
-add_library(cuetrack_frame STATIC frame.cc)
+add_library(cuetrack_frame STATIC frame.cc latency_stats.cc)
 target_link_libraries(cuetrack_frame PUBLIC cuetrack_core opencv_core)
 
 add_subdirectory(capture)
@@ -10,7 +10,7 @@ add_subdirectory(association)
 add_subdirectory(output)
 
 # The runner: wires the stages into a oneTBB parallel_pipeline.
-add_library(cuetrack_pipeline STATIC pipeline.cc latency_stats.cc)
+add_library(cuetrack_pipeline STATIC pipeline.cc)
 target_link_libraries(cuetrack_pipeline
   PUBLIC cuetrack_frame cuetrack_capture cuetrack_output
          cuetrack_detection cuetrack_features cuetrack_association

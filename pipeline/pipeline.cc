@@ -30,7 +30,8 @@ std::int64_t steady_ns() {
 // Reads a live source on its own thread; keeps the newest `capacity` frames.
 class LiveQueue {
  public:
-  LiveQueue(FrameSource& src, std::size_t capacity) : src_(src), capacity_(capacity) {
+  LiveQueue(FrameSource& src, std::size_t capacity, std::atomic<std::uint64_t>* counter)
+      : src_(src), capacity_(capacity), counter_(counter) {
     thread_ = std::thread([this] { loop(); });
   }
   ~LiveQueue() {
@@ -54,6 +55,7 @@ class LiveQueue {
     std::lock_guard lk(mu_);
     return dropped_;
   }
+
   void rethrow_if_failed() {
     std::lock_guard lk(mu_);
     if (error_) std::rethrow_exception(error_);
@@ -73,6 +75,7 @@ class LiveQueue {
         if (q_.size() >= capacity_) {
           q_.pop_front();
           ++dropped_;
+          if (counter_) counter_->fetch_add(1);
         }
         q_.push_back(std::move(p));
         cv_.notify_one();
@@ -94,7 +97,8 @@ class LiveQueue {
   std::uint64_t dropped_ = 0;
   bool ended_ = false, closing_ = false;
   std::exception_ptr error_;
-  std::thread thread_;
+  std::atomic<std::uint64_t>* counter_ = nullptr;
+  std::thread thread_;  // last: starts after every other member is ready
 };
 
 }  // namespace
@@ -115,10 +119,17 @@ Pipeline::Pipeline(const PipelineConfig& cfg, PipelineStages stages) : cfg_(cfg)
 
 Pipeline::~Pipeline() = default;
 
+PipelineSnapshot Pipeline::snapshot() const {
+  std::lock_guard lk(snap_mu_);
+  PipelineSnapshot s = snap_;
+  s.dropped = dropped_.load();
+  return s;
+}
+
 RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   RunSummary sum;
   std::unique_ptr<LiveQueue> live;
-  if (st_.source->live()) live = std::make_unique<LiveQueue>(*st_.source, std::size_t(cfg_.live_queue));
+  if (st_.source->live()) live = std::make_unique<LiveQueue>(*st_.source, std::size_t(cfg_.live_queue), &dropped_);
   const std::string& source_name = st_.name;
   const auto t0 = Clock::now();
   int last_frame = 0;
@@ -173,6 +184,14 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     last_frame = own->frame;
     ++sum.frames;
     frames_done_.fetch_add(1);
+    int tracked = 0;
+    for (const TrackOutput& t : own->tracks) tracked += t.state == TrackState::Tracked;
+    std::lock_guard lk(snap_mu_);
+    snap_.frames = sum.frames;
+    snap_.last_frame = own->frame;
+    snap_.last_capture_unix_ns = own->capture_unix_ns;
+    snap_.tracks = tracked;
+    snap_.latency.add(*own);
   };
 
   tbb::task_arena arena(cfg_.threads);

@@ -16,6 +16,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,16 @@ struct RunSummary {
   LatencyStats latency;
 };
 
+// A consistent view of a running pipeline, for metrics.
+struct PipelineSnapshot {
+  int frames = 0;
+  int last_frame = 0;
+  std::int64_t last_capture_unix_ns = 0;
+  int tracks = 0;             // Tracked targets in the last frame
+  std::uint64_t dropped = 0;  // live frames dropped so far
+  LatencyStats latency;
+};
+
 class Pipeline {
  public:
   // Throws InputError for out-of-range config values (naming pipeline.<key>).
@@ -64,11 +75,18 @@ class Pipeline {
   RunSummary run(const std::atomic<bool>& stop);
   // Frames processed so far (safe to read from another thread).
   int frames_done() const { return frames_done_.load(); }
+  // Safe to call from another thread while run() is going.
+  PipelineSnapshot snapshot() const;
+  // The source's connection state (thread-safe).
+  SourceHealth source_health() const { return st_.source->health(); }
 
  private:
   PipelineConfig cfg_;
   PipelineStages st_;
   std::atomic<int> frames_done_{0};
+  mutable std::mutex snap_mu_;
+  PipelineSnapshot snap_;                 // guarded by snap_mu_
+  std::atomic<std::uint64_t> dropped_{0};
 };
 
 void validate(const PipelineConfig& cfg);
