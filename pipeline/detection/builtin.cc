@@ -237,9 +237,11 @@ struct BuiltinDetector::Impl {
       return true;
     };
     if (!fit(false) || !fit(true)) return;
-    // A ground-plane camera has people shrink towards the horizon (a >= 0)
-    // but never faster than they move up (a < 1); anything else is noise.
-    if (!(a > -0.2 && a < 0.95) || a * lo_y + b <= 0) return;
+    // On a ground plane seen by a level pinhole camera at height c, people
+    // of height H give h = (H / c) * (y_bottom - y_horizon): a >= 0, below 1
+    // for cameras above head height (CCTV, PETS), above 1 for low cameras
+    // (TUD-Campus). A negative or huge slope is noise.
+    if (!(a > -0.2 && a < 4.0) || a * lo_y + b <= 0) return;
     pa = a;
     pb = b;
     persp_ok = true;
