@@ -136,6 +136,37 @@ TEST(BuiltinDetector, SplitsPeopleWalkingSideBySide) {
   EXPECT_GE(late.precision(), 0.9) << "tp " << late.tp << " fp " << late.fp;
 }
 
+TEST(BuiltinDetector, FixedPerspectiveSplitsGroupsSideBySideAndInDepth) {
+  // With a calibrated (fixed) perspective, groups are split from the first
+  // frames: two people shoulder to shoulder entering from the left, and one
+  // person walking in front of (and hiding the legs of) another on the right.
+  BuiltinDetectorConfig cfg;
+  cfg.learn_perspective = false;
+  cfg.persp_a = 0;   // every person 80 px tall wherever they stand
+  cfg.persp_b = 80;
+  Scene s(320, 240);
+  BuiltinDetector det(cfg);
+  double a = 0, b = 0;
+  ASSERT_TRUE(det.perspective(&a, &b));
+  EXPECT_EQ(b, 80);
+  DetCounts total;
+  int frames = 0;
+  for (int t = 0; t < 60; ++t) {
+    int xl = -90 + 4 * t, xr = 400 - 4 * t;
+    std::vector<cv::Rect> p{cv::Rect(xl, 150, 30, 80), cv::Rect(xl + 31, 151, 30, 80),
+                            cv::Rect(xr, 20, 28, 76),    // behind, drawn first
+                            cv::Rect(xr + 4, 60, 30, 80)};  // in front, feet 44 px lower
+    std::vector<Detection> d = det.detect(s.render(p), t + 1);
+    std::vector<Box> gt;
+    if (!in_view(p, cv::Size(320, 240), gt) || gt.size() != 4) continue;
+    ++frames;
+    total += match_boxes(gt, boxes_of(d), 0.5);
+  }
+  EXPECT_GE(frames, 20);
+  EXPECT_GE(total.recall(), 0.9) << "tp " << total.tp << " fn " << total.fn;
+  EXPECT_GE(total.precision(), 0.9) << "tp " << total.tp << " fp " << total.fp;
+}
+
 TEST(BuiltinDetector, StaticSceneGivesNothing) {
   Scene s(320, 240);
   BuiltinDetector det;
