@@ -57,8 +57,8 @@ void validate(const BuiltinDetectorConfig& c) {
   if (!(c.pad_x >= 0 && c.pad_x <= 1)) bad("pad_x", "must be in [0, 1], got " + std::to_string(c.pad_x));
   if (!(c.pad_y >= 0 && c.pad_y <= 1)) bad("pad_y", "must be in [0, 1], got " + std::to_string(c.pad_y));
   if (!std::isfinite(c.persp_a) || !std::isfinite(c.persp_b)) bad("persp_a", "persp_a and persp_b must be finite");
-  if (!c.learn_perspective && (c.persp_a != 0 || c.persp_b != 0) && !(c.persp_a > -1 && c.persp_a < 1))
-    bad("persp_a", "must be in (-1, 1), got " + std::to_string(c.persp_a));
+  if (!c.learn_perspective && (c.persp_a != 0 || c.persp_b != 0) && !(c.persp_a > -1 && c.persp_a < 4))
+    bad("persp_a", "must be in (-1, 4), got " + std::to_string(c.persp_a));
   if (c.persp_min_samples < 3) bad("persp_min_samples", "must be >= 3, got " + std::to_string(c.persp_min_samples));
 }
 

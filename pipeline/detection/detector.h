@@ -71,7 +71,7 @@ struct BuiltinDetectorConfig {
   double pad_y = 0.04;                // [0, 1]
   // Perspective: expected height h(y) = a * y_bottom + b, learnt online
   // from blobs that look like single people. `learn_perspective` = false
-  // uses the fixed (persp_a, persp_b) below; persp_a = persp_b = 0 with
+  // uses the fixed (persp_a in (-1, 4), persp_b) below; persp_a = persp_b = 0 with
   // learning off means no prior (blobs are never split by size).
   bool learn_perspective = true;
   double persp_a = 0.0;

@@ -139,6 +139,16 @@ TEST(MakeDetector, BadValuesNameTheKey) {
   EXPECT_NE(m.find("detector.builtin.background_ratio"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) { c.builtin.var_threshold = std::numeric_limits<double>::infinity(); });
   EXPECT_NE(m.find("detector.builtin.var_threshold"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) {
+    c.builtin.learn_perspective = false;
+    c.builtin.persp_a = 5;  // heights growing 5x faster than feet move: no camera does that
+    c.builtin.persp_b = 10;
+  });
+  EXPECT_NE(m.find("detector.builtin.persp_a"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.pad_x = -0.1; });
+  EXPECT_NE(m.find("detector.builtin.pad_x"), std::string::npos) << m;
+  m = msg_for([](DetectorConfig& c) { c.builtin.max_learning_rate = 0; });
+  EXPECT_NE(m.find("detector.builtin.max_learning_rate"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) { c.kind = "darknet"; });
   EXPECT_NE(m.find("detector.darknet_cfg"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) {
