@@ -51,8 +51,9 @@ struct BuiltinDetectorConfig {
   // people who walk the same path one after another (a queue, a corridor)
   // from being learnt as background.
   double background_ratio = 0.5;      // (0, 1]; OpenCV's default is 0.9
-  // Largest learning rate after the first frames: the rate is
-  // max(1/n, ...) capped here, so early frames still learn fast.
+  // Cap on MOG2's rate: frame n learns at min(1/min(n, history), this).
+  // Lower keeps someone arriving in the first frames from being absorbed,
+  // but keeps first-frame ghosts longer (1.0 = plain MOG2, best on PETS).
   double max_learning_rate = 1.0;     // (0, 1]
   // Frames during which the background model learns but nothing is reported
   // (the first frame is all background for MOG2 anyway).
@@ -70,9 +71,10 @@ struct BuiltinDetectorConfig {
   double pad_x = 0.08;                // [0, 1]
   double pad_y = 0.04;                // [0, 1]
   // Perspective: expected height h(y) = a * y_bottom + b, learnt online
-  // from blobs that look like single people. `learn_perspective` = false
-  // uses the fixed (persp_a in (-1, 4), persp_b) below; persp_a = persp_b = 0 with
-  // learning off means no prior (blobs are never split by size).
+  // from blobs that look like single people (after MOG2's first 15 frames).
+  // `learn_perspective` = false uses the fixed (persp_a in (-1, 4), persp_b)
+  // below; persp_a = persp_b = 0 with learning off means no prior (blobs
+  // are then never split by size).
   bool learn_perspective = true;
   double persp_a = 0.0;
   double persp_b = 0.0;
