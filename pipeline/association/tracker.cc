@@ -1,10 +1,12 @@
 #include "pipeline/association/tracker.h"
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include "core/error.h"
 #include "pipeline/association/baseline_tracker.h"
+#include "pipeline/scoring/learned_similarity.h"
 #include "pipeline/scoring/similarity.h"
 
 namespace cuetrack {
@@ -39,14 +41,57 @@ void positive(const char* key, double v) {
   if (!(std::isfinite(v) && v > 0)) bad(key, "must be a finite number > 0, got " + str(v));
 }
 
+void validate_learned(const TrackerConfig& c) {
+  if (c.learned_cues.empty()) bad("learned_cues", "must name at least one of the cues A, M, I");
+  std::string order;
+  for (char ch : c.learned_cues) {
+    if (ch != 'A' && ch != 'M' && ch != 'I') bad("learned_cues", "'" + c.learned_cues + "': only A, M and I are cues");
+    if (order.find(ch) != std::string::npos) bad("learned_cues", "'" + c.learned_cues + "': a cue is repeated");
+    order += ch;
+  }
+  if (c.learned_variant != "lstm" && c.learned_variant != "fcO" && c.learned_variant != "fcall")
+    bad("learned_variant", "unknown '" + c.learned_variant + "' (known: lstm, fcO, fcall)");
+  positive("learned_fps", c.learned_fps);
+  at_least("learned_window", c.learned_window, 1);
+  if (c.learned_window > 1000) bad("learned_window", "must be <= 1000, got " + str(c.learned_window));
+  in_range("learned_min_prob", c.learned_min_prob, 0.0, 1.0);
+  in_range("learned_gate_min_iou", c.learned_gate_min_iou, 0.0, 1.0);
+  non_negative("learned_gate_max_center_dist", c.learned_gate_max_center_dist);
+}
+
 }  // namespace
+
+// The model files of `similarity: learned` (see TrackerConfig).
+std::string learned_model_path(const TrackerConfig& c) {
+  if (!c.learned_model.empty()) return c.learned_model;
+  std::string cues;
+  for (char ch : std::string("AMI"))
+    if (c.learned_cues.find(ch) != std::string::npos) cues += ch;
+  const std::string suffix = c.learned_variant == "lstm" ? "" : "_" + c.learned_variant;
+  return (std::filesystem::path(c.learned_model_dir) / ("target_" + cues + suffix + ".ctw")).string();
+}
+
+std::string learned_model_no_appearance_path(const TrackerConfig& c) {
+  if (c.learned_model_no_appearance == "none") return "";
+  if (!c.learned_model_no_appearance.empty()) return c.learned_model_no_appearance;
+  std::string cues;
+  for (char ch : std::string("MI"))
+    if (c.learned_cues.find(ch) != std::string::npos) cues += ch;
+  if (cues.empty() || c.learned_cues.find('A') == std::string::npos || !c.learned_model.empty()) return "";
+  const std::string suffix = c.learned_variant == "lstm" ? "" : "_" + c.learned_variant;
+  const auto p = std::filesystem::path(c.learned_model_dir) / ("target_" + cues + suffix + ".ctw");
+  std::error_code ec;
+  return std::filesystem::exists(p, ec) ? p.string() : "";
+}
 
 Tracker::~Tracker() = default;
 
 void validate(const TrackerConfig& c) {
   if (c.lifecycle != "baseline") bad("lifecycle", "unknown '" + c.lifecycle + "' (known: baseline)");
   // Keep the two names below in sync with make_similarity / make_tracker.
-  if (c.similarity != "handcrafted") bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted)");
+  if (c.similarity != "handcrafted" && c.similarity != "learned")
+    bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted, learned)");
+  if (c.similarity == "learned") validate_learned(c);
   at_least("min_hits", c.min_hits, 1);
   at_least("max_age", c.max_age, 1);
   in_range("second_stage_min_iou", c.second_stage_min_iou, 0.0, 1.0);
@@ -84,7 +129,22 @@ std::unique_ptr<Similarity> make_similarity(const TrackerConfig& c) {
     p.gate_min_appearance = c.gate_min_appearance;
     return std::make_unique<HandcraftedSimilarity>(p);
   }
-  bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted)");
+  if (c.similarity == "learned") {
+    LearnedParams p;
+    p.model = learned_model_path(c);
+    p.model_no_appearance = learned_model_no_appearance_path(c);
+    p.cues = c.learned_model.empty() ? c.learned_cues : std::string();
+    p.fps = c.learned_fps;
+    p.window = c.learned_window;
+    p.min_prob = c.learned_min_prob;
+    p.prefilter = c.learned_prefilter;
+    p.gate.gate_min_iou = c.learned_gate_min_iou;
+    p.gate.gate_max_center_dist = c.learned_gate_max_center_dist;
+    p.gate.gate_center_growth = c.gate_center_growth;
+    p.gate.gate_max_height_ratio = c.gate_max_height_ratio;
+    return std::make_unique<LearnedSimilarity>(p);
+  }
+  bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted, learned)");
 }
 
 std::unique_ptr<Tracker> make_tracker(const TrackerConfig& c) {

@@ -21,7 +21,7 @@ class Similarity;
 // defaults are documented in docs/tracker.md.
 struct TrackerConfig {
   std::string lifecycle = "baseline";     // Tracker implementation: "baseline"
-  std::string similarity = "handcrafted";  // Similarity implementation: "handcrafted"
+  std::string similarity = "handcrafted";  // Similarity implementation: "handcrafted" | "learned"
 
   // Lifecycle.
   int min_hits = 3;   // consecutive matches before a target is born (>= 1)
@@ -49,6 +49,24 @@ struct TrackerConfig {
   double gate_center_growth = 0.1;     // >= 0, per extra missed frame
   double gate_max_height_ratio = 1.6;  // >= 1
   double gate_min_appearance = 0.5;    // [0, 1]
+
+  // Learned similarity (similarity: learned; docs/learned-model.md). The
+  // model file is learned_model when set, else
+  // <learned_model_dir>/target_<learned_cues>[_fcO|_fcall].ctw from
+  // learned_cues and learned_variant (lstm | fcO | fcall, the Table-2 variants).
+  std::string learned_model;                 // explicit CTW1 target model ("" = from dir/cues/variant)
+  std::string learned_model_dir = "models";  // where the trained models are
+  std::string learned_cues = "AMI";          // any non-empty subset of A, M, I, in that order
+  std::string learned_variant = "lstm";      // lstm | fcO | fcall
+  // Pairs without appearance features (no pixels): this model, without A ("" = <dir>/target_<cues without A>.ctw
+  // when that file exists; "none" = no fallback, such pairs throw).
+  std::string learned_model_no_appearance;
+  double learned_fps = 25;          // frame rate for the motion cue (box heights per second), > 0
+  int learned_window = 6;           // history steps fed to the networks, [1, 1000] (trained with 6)
+  double learned_min_prob = 0.3;    // pairs with p(match) below are forbidden, [0, 1]
+  bool learned_prefilter = true;    // never score pairs outside the hand-crafted position / height gates
+  double learned_gate_min_iou = 0.3;          // pre-filter: IoU that passes the position gate, [0, 1]
+  double learned_gate_max_center_dist = 1.0;  // ... or centre distance in predicted heights, >= 0
 };
 
 // Throws InputError naming the first bad key ("tracker.max_age: must be >= 1, got 0").
@@ -67,6 +85,12 @@ class Tracker {
   // (`last` is the packet of the last frame, already passed to update()).
   virtual void finish(FramePacket& last) = 0;
 };
+
+// similarity: learned — the model file (learned_model, or the one that
+// learned_model_dir / learned_cues / learned_variant name) and the fallback
+// model for pairs without appearance ("" = none).
+std::string learned_model_path(const TrackerConfig& cfg);
+std::string learned_model_no_appearance_path(const TrackerConfig& cfg);
 
 // The similarity named by cfg.similarity. Throws InputError on an unknown name.
 std::unique_ptr<Similarity> make_similarity(const TrackerConfig& cfg);

@@ -1,3 +1,6 @@
 cuetrack_add_test(scoring_test
   SOURCES kalman_test.cc similarity_test.cc
   LIBS cuetrack_scoring)
+cuetrack_add_test(learned_test
+  SOURCES learned_test.cc
+  LIBS cuetrack_association cuetrack_scoring)

@@ -1,0 +1,460 @@
+#include "pipeline/scoring/learned_similarity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include "core/error.h"
+
+namespace cuetrack {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// Grows `v` to at least n elements; allocates only when it has to grow.
+template <class T>
+T* room(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
+// Occupancy grid of training/samples.py: cells of W/15 x H/15 around (x, y),
+// a 7x7 sub-grid; cell (m, n) = floor(d/cell + 3.5); index n * 7 + m.
+void occupancy(double x, double y, const std::vector<Detection>& dets, std::size_t skip, double W, double H, float* g) {
+  std::fill(g, g + kGridDim, 0.f);
+  const double cw = W / kGridFull, ch = H / kGridFull;
+  for (std::size_t j = 0; j < dets.size(); ++j) {
+    if (j == skip) continue;
+    const double m = std::floor((dets[j].box.cx() - x) / cw + 3.5);
+    const double n = std::floor((dets[j].box.cy() - y) / ch + 3.5);
+    if (m >= 0 && m < kGridSide && n >= 0 && n < kGridSide) g[int(n) * kGridSide + int(m)] = 1.f;
+  }
+}
+
+struct Obs {
+  int frame = 0;
+  double cx = 0, cy = 0, h = 0;
+  bool has_app = false;
+  std::vector<float> app;
+  float grid[kGridDim] = {};
+};
+
+struct Cache {
+  bool valid = false;
+  int steps = 0;                   // history steps of O (L, or 1 for the FC variant)
+  std::array<std::vector<float>, 3> P;  // per cue: steps x k, fc_h(h_t) + b_fc
+};
+
+struct Slot {
+  int id = -1;
+  std::vector<Obs> obs;  // oldest first, capacity window + 1 (one before the window, for velocities)
+  int n = 0;
+  Cache cache[2];
+  int L(int window) const { return std::min(n, window); }
+  bool app_ok(int window) const {
+    for (int a = n - L(window); a < n; ++a)
+      if (!obs[std::size_t(a)].has_app) return false;
+    return true;
+  }
+};
+
+struct Workspace {
+  std::vector<float> xs, gates, hbuf, h, c, z, q, qc, phi, logits, g, gm, cvel, flat;
+  std::vector<int> cand[2];
+};
+
+}  // namespace
+
+struct LearnedSimilarity::Impl {
+  LearnedParams p;
+  std::vector<LearnedModel> models;  // [0] main, [1] without appearance (optional)
+  HandcraftedSimilarity gate;
+
+  int frame = 0;
+  double W = 0, H = 0;
+  const std::vector<Detection>* frame_dets = nullptr;
+  long frame_serial = 0;
+
+  std::vector<Slot> slots;
+  std::vector<int> free_slots;
+  std::vector<std::pair<int, int>> by_id;  // (id, slot), sorted by id (ids only grow)
+
+  // Per-detection work of the current frame (reused by every score() of the frame).
+  long det_serial = -1;
+  const Detection* det_data = nullptr;
+  std::size_t det_count = 0;
+  std::vector<float> det_grid;     // ndet x 49
+  std::vector<char> det_app;       // has a usable feature
+  std::vector<float> det_x, det_g;  // packed inputs, candidate branch
+  std::array<std::array<std::vector<float>, 3>, 2> G;  // [model][cue]: ndet x k (A and I)
+
+  std::vector<int> slot_of;  // per target of the current score()
+  std::vector<float> probs;
+  tbb::enumerable_thread_specific<Workspace> ws;
+
+  explicit Impl(const LearnedParams& prm) : p(prm), gate(make_gate(prm)) {}
+
+  static HandcraftedParams make_gate(const LearnedParams& prm) {
+    HandcraftedParams g = prm.gate;
+    g.gate_min_appearance = 0;  // the networks judge appearance
+    g.appearance_weight = 0;
+    return g;
+  }
+
+  int find(int id) const {
+    auto it = std::lower_bound(by_id.begin(), by_id.end(), std::make_pair(id, -1));
+    return it != by_id.end() && it->first == id ? it->second : -1;
+  }
+
+  void push(Slot& s, const Detection& det) {
+    const int cap = p.window + 1;
+    if (int(s.obs.size()) < cap) s.obs.resize(std::size_t(cap));
+    if (s.n == cap) {
+      std::rotate(s.obs.begin(), s.obs.begin() + 1, s.obs.end());
+      --s.n;
+    }
+    Obs& o = s.obs[std::size_t(s.n++)];
+    o.frame = frame;
+    o.cx = det.box.cx();
+    o.cy = det.box.cy();
+    o.h = det.box.h;
+    o.has_app = !det.feature.empty();
+    o.app.assign(det.feature.begin(), det.feature.end());
+    std::size_t skip = std::numeric_limits<std::size_t>::max();
+    const std::vector<Detection> none;
+    const std::vector<Detection>& all = frame_dets ? *frame_dets : none;
+    if (!all.empty() && &det >= all.data() && &det < all.data() + all.size()) skip = std::size_t(&det - all.data());
+    else
+      for (std::size_t j = 0; j < all.size(); ++j)
+        if (all[j].box == det.box) { skip = j; break; }
+    if (W > 0 && H > 0) occupancy(o.cx, o.cy, all, skip, W, H, o.grid);
+    else std::fill(o.grid, o.grid + kGridDim, 0.f);
+    s.cache[0].valid = s.cache[1].valid = false;
+  }
+
+  // The history inputs of cue `cue` (L x din) into xs; a = first window observation.
+  void history_inputs(const Slot& s, int cue, int din, float* xs) const {
+    const int L = s.L(p.window), a0 = s.n - L;
+    const double href = std::max(1e-6, s.obs[std::size_t(s.n - 1)].h);
+    for (int t = 0; t < L; ++t) {
+      const Obs& o = s.obs[std::size_t(a0 + t)];
+      float* x = xs + std::size_t(t) * din;
+      if (cue == kCueA) {
+        std::copy(o.app.begin(), o.app.end(), x);
+      } else if (cue == kCueM) {
+        if (a0 + t == 0) {
+          x[0] = x[1] = 0.f;
+        } else {
+          const Obs& q = s.obs[std::size_t(a0 + t - 1)];
+          const double dt = std::max(1, o.frame - q.frame) / p.fps;
+          x[0] = velocity_transform((o.cx - q.cx) / (href * dt));
+          x[1] = velocity_transform((o.cy - q.cy) / (href * dt));
+        }
+      } else {
+        std::copy(o.grid, o.grid + kGridDim, x);
+      }
+    }
+  }
+
+  void candidate_velocity(const Slot& s, const Detection& d, float* v) const {
+    const Obs& last = s.obs[std::size_t(s.n - 1)];
+    const double href = std::max(1e-6, last.h);
+    const double dt = std::max(1, frame - last.frame) / p.fps;
+    v[0] = velocity_transform((d.box.cx() - last.cx) / (href * dt));
+    v[1] = velocity_transform((d.box.cy() - last.cy) / (href * dt));
+  }
+
+  // Per-target history features of model m: each cue's h_t, then fc_h(h_t) + b.
+  void compute_cache(Slot& s, int m, Workspace& w) {
+    const LearnedModel& md = models[std::size_t(m)];
+    Cache& c = s.cache[m];
+    const int L = s.L(p.window), k = md.k();
+    for (const CueNetwork& net : md.nets()) {
+      const int H = net.H;
+      float* xs = room(w.xs, std::size_t(L) * net.din);
+      history_inputs(s, net.cue, net.din, xs);
+      std::vector<float>& P = c.P[std::size_t(net.cue)];
+      if (net.lstm) {
+        float* gates = room(w.gates, std::size_t(4 * H) * L);
+        float* hb = room(w.hbuf, std::size_t(H) * L);
+        float* cc = room(w.c, std::size_t(H));
+        net.rnn.project(xs, L, gates);
+        for (int t = 0; t < L; ++t) {
+          float* ht = hb + std::size_t(t) * H;
+          if (t > 0) std::copy(hb + std::size_t(t - 1) * H, hb + std::size_t(t) * H, ht);
+          net.rnn.step_projected(1, ht, cc, gates + std::size_t(t) * 4 * H, t == 0);
+        }
+        room(P, std::size_t(L) * k);
+        net.fc_h.forward(hb, L, P.data(), false);
+        c.steps = L;
+      } else {
+        float* flat = room(w.flat, std::size_t(net.hist.in));
+        std::fill(flat, flat + net.hist.in, 0.f);
+        for (int j = 0; j < net.hist_steps && j < L; ++j)
+          std::copy(xs + std::size_t(L - 1 - j) * net.din, xs + std::size_t(L - j) * net.din, flat + std::size_t(j) * net.din);
+        float* hb = room(w.hbuf, std::size_t(H));
+        net.hist.forward(flat, 1, hb, true);
+        room(P, std::size_t(k));
+        net.fc_h.forward(hb, 1, P.data(), false);
+        c.steps = 1;
+      }
+    }
+    c.valid = true;
+  }
+
+  void prepare_detections(const std::vector<Detection>& dets) {
+    if (det_serial == frame_serial && det_data == dets.data() && det_count == dets.size()) return;
+    det_serial = frame_serial;
+    det_data = dets.data();
+    det_count = dets.size();
+    const std::size_t nd = dets.size();
+    room(det_grid, nd * kGridDim);
+    room(det_app, nd);
+    for (std::size_t j = 0; j < nd; ++j) det_app[j] = !dets[j].feature.empty();
+    for (std::size_t j = 0; j < nd; ++j) {
+      if (W > 0 && H > 0) occupancy(dets[j].box.cx(), dets[j].box.cy(), dets, j, W, H, det_grid.data() + j * kGridDim);
+      else std::fill(det_grid.begin() + std::ptrdiff_t(j * kGridDim), det_grid.begin() + std::ptrdiff_t((j + 1) * kGridDim), 0.f);
+    }
+    for (std::size_t m = 0; m < models.size(); ++m) {
+      const LearnedModel& md = models[m];
+      for (const CueNetwork& net : md.nets()) {
+        if (net.cue == kCueM) continue;
+        const int din = net.din;
+        float* x = room(det_x, nd * din);
+        for (std::size_t j = 0; j < nd; ++j) {
+          float* xj = x + j * din;
+          if (net.cue == kCueI) {
+            std::copy(det_grid.begin() + std::ptrdiff_t(j * kGridDim), det_grid.begin() + std::ptrdiff_t((j + 1) * kGridDim), xj);
+          } else {
+            const auto& f = dets[j].feature;
+            const bool ok = f.size() == std::size_t(din);
+            if (!f.empty() && !ok)
+              throw InputError(md.path() + ": tensor 'A.cand.weight' expects " + std::to_string(din) +
+                               "-d appearance features, the detections have " + std::to_string(f.size()) +
+                               " (set features.kind: cnn with the model this cue was trained on)");
+            if (ok) std::copy(f.begin(), f.end(), xj);
+            else std::fill(xj, xj + din, 0.f);
+          }
+        }
+        float* g = room(det_g, nd * net.H);
+        net.cand.forward(x, int(nd), g, true);
+        net.fc_g.forward(g, int(nd), room(G[m][std::size_t(net.cue)], nd * md.k()), false);
+      }
+    }
+  }
+
+  // Scores target row i against its candidate detections for model m.
+  void score_group(const Slot& s, int m, const std::vector<int>& J, const std::vector<Detection>& dets, std::size_t i,
+                   CostMatrix& cost, Workspace& w) {
+    const LearnedModel& md = models[std::size_t(m)];
+    const Cache& c = s.cache[m];
+    const int n = int(J.size()), k = md.k(), zin = int(md.nets().size()) * k;
+    const std::size_t nd = dets.size();
+    float* GM = nullptr;
+    if (md.has(kCueM)) {
+      const CueNetwork& net = md.cue(kCueM);
+      float* v = room(w.cvel, std::size_t(2) * n);
+      for (int j = 0; j < n; ++j) candidate_velocity(s, dets[std::size_t(J[std::size_t(j)])], v + 2 * j);
+      float* g = room(w.g, std::size_t(net.H) * n);
+      net.cand.forward(v, n, g, true);
+      GM = room(w.gm, std::size_t(k) * n);
+      net.fc_g.forward(g, n, GM, false);
+    }
+    float* z = room(w.z, std::size_t(zin) * n);
+    const bool olstm = md.target_lstm();
+    const int Ho = olstm ? md.o_rnn().hidden : md.o_fc_in().out;
+    float* q = room(w.q, std::size_t(Ho) * n);
+    float* qc = room(w.qc, std::size_t(Ho) * n);
+    float* gates = olstm ? room(w.gates, std::size_t(4 * Ho) * n) : nullptr;
+    for (int t = olstm ? 0 : c.steps - 1; t < c.steps; ++t) {
+      for (std::size_t sidx = 0; sidx < md.nets().size(); ++sidx) {
+        const int cue = md.nets()[sidx].cue;
+        const float* P = c.P[std::size_t(cue)].data() + std::size_t(t) * k;
+        for (int j = 0; j < n; ++j) {
+          const float* Gj = cue == kCueM ? GM + std::size_t(j) * k
+                                         : G[std::size_t(m)][std::size_t(cue)].data() + std::size_t(J[std::size_t(j)]) * k;
+          float* zj = z + std::size_t(j) * zin + sidx * k;
+          for (int e = 0; e < k; ++e) zj[e] = std::max(0.f, P[e] + Gj[e]);
+        }
+      }
+      if (olstm) md.o_rnn().step(z, n, q, qc, gates, t == 0);
+      else md.o_fc_in().forward(z, n, q, true);
+    }
+    float* phi = room(w.phi, std::size_t(md.o_fc().out) * n);
+    md.o_fc().forward(q, n, phi, true);
+    float* l = room(w.logits, std::size_t(2) * n);
+    md.o_cls().forward(phi, n, l, false);
+    for (int j = 0; j < n; ++j) {
+      const std::size_t dj = std::size_t(J[std::size_t(j)]);
+      const float pr = match_probability(l[2 * j], l[2 * j + 1]);
+      probs[i * nd + dj] = pr;
+      cost.at(i, dj) = pr >= p.min_prob ? 1.0 - double(pr) : CostMatrix::kForbidden;
+    }
+  }
+};
+
+LearnedSimilarity::LearnedSimilarity(const LearnedParams& p) : impl_(std::make_unique<Impl>(p)) {
+  if (!(std::isfinite(p.fps) && p.fps > 0)) throw InputError("tracker.learned_fps: must be > 0");
+  if (p.window < 1 || p.window > 1000) throw InputError("tracker.learned_window: must be in [1, 1000]");
+  if (!(p.min_prob >= 0 && p.min_prob <= 1)) throw InputError("tracker.learned_min_prob: must be in [0, 1]");
+  if (p.grain < 1) throw InputError("tracker.learned_grain: must be >= 1");
+  if (p.model.empty()) throw InputError("tracker.learned_model: a model file is needed for similarity: learned");
+  impl_->models.push_back(LearnedModel::load(p.model));
+  const LearnedModel& m = impl_->models[0];
+  if (!p.cues.empty()) {
+    std::string want;
+    for (char c : std::string("AMI"))
+      if (p.cues.find(c) != std::string::npos) want += c;
+    for (char c : p.cues)
+      if (c != 'A' && c != 'M' && c != 'I')
+        throw InputError("tracker.learned_cues: '" + p.cues + "' must be made of A, M, I");
+    if (want != m.cues())
+      throw InputError("tracker.learned_cues: '" + p.cues + "' but " + p.model + " holds the cues " + m.cues());
+  }
+  if (!p.model_no_appearance.empty() && m.has(kCueA)) {
+    impl_->models.push_back(LearnedModel::load(p.model_no_appearance));
+    if (impl_->models[1].has(kCueA))
+      throw InputError(p.model_no_appearance + ": tracker.learned_model_no_appearance must be a model without the A cue, it holds " +
+                       impl_->models[1].cues());
+  }
+}
+
+LearnedSimilarity::~LearnedSimilarity() = default;
+
+const LearnedModel& LearnedSimilarity::model() const { return impl_->models[0]; }
+const LearnedModel* LearnedSimilarity::model_no_appearance() const {
+  return impl_->models.size() > 1 ? &impl_->models[1] : nullptr;
+}
+const std::vector<float>& LearnedSimilarity::last_probabilities() const { return impl_->probs; }
+std::size_t LearnedSimilarity::live_states() const { return impl_->by_id.size(); }
+
+void LearnedSimilarity::begin_frame(const FramePacket& p) {
+  Impl& s = *impl_;
+  s.frame = p.frame;
+  s.W = p.width > 0 ? p.width : p.image.cols;
+  s.H = p.height > 0 ? p.height : p.image.rows;
+  s.frame_dets = &p.detections;
+  ++s.frame_serial;
+}
+
+void LearnedSimilarity::on_target_created(const Target& t, const Detection& det) {
+  Impl& s = *impl_;
+  int slot;
+  if (!s.free_slots.empty()) {
+    slot = s.free_slots.back();
+    s.free_slots.pop_back();
+  } else {
+    slot = int(s.slots.size());
+    s.slots.emplace_back();
+  }
+  Slot& sl = s.slots[std::size_t(slot)];
+  sl.id = t.id;
+  sl.n = 0;
+  auto it = std::lower_bound(s.by_id.begin(), s.by_id.end(), std::make_pair(t.id, -1));
+  s.by_id.insert(it, {t.id, slot});
+  s.push(sl, det);
+}
+
+void LearnedSimilarity::on_target_updated(const Target& t, const Detection* det) {
+  if (!det) return;  // missed: the history (and its cached features) stays as it is
+  Impl& s = *impl_;
+  const int slot = s.find(t.id);
+  if (slot < 0) throw InputError("learned similarity: target " + std::to_string(t.id) + " was never created");
+  s.push(s.slots[std::size_t(slot)], *det);
+}
+
+void LearnedSimilarity::on_target_removed(int id) {
+  Impl& s = *impl_;
+  auto it = std::lower_bound(s.by_id.begin(), s.by_id.end(), std::make_pair(id, -1));
+  if (it == s.by_id.end() || it->first != id) return;
+  s.slots[std::size_t(it->second)].id = -1;
+  s.free_slots.push_back(it->second);
+  s.by_id.erase(it);
+}
+
+void LearnedSimilarity::score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                              CostMatrix& cost) {
+  Impl& s = *impl_;
+  const std::size_t nt = targets.size(), nd = dets.size();
+  if (s.p.prefilter) {
+    s.gate.score(targets, dets, cost);
+  } else {
+    cost.rows = nt;
+    cost.cols = nd;
+    cost.cost.assign(nt * nd, 0.0);
+  }
+  s.probs.assign(nt * nd, kNaN);
+  if (nt == 0 || nd == 0) return;
+  const LearnedModel& main = s.models[0];
+  if (main.has(kCueI) && !(s.W > 0 && s.H > 0))
+    throw InputError("learned similarity: the interaction cue needs the frame size (FramePacket width/height)");
+  s.slot_of.resize(nt);
+  for (std::size_t i = 0; i < nt; ++i) {
+    s.slot_of[i] = s.find(targets[i]->id);
+    if (s.slot_of[i] < 0)
+      throw InputError("learned similarity: target " + std::to_string(targets[i]->id) +
+                       " has no state (on_target_created was not called)");
+  }
+  s.prepare_detections(dets);
+  // Pairs without appearance need the second model: check before going parallel.
+  if (main.has(kCueA) && s.models.size() < 2) {
+    bool all = true;
+    for (std::size_t j = 0; j < nd && all; ++j) all = s.det_app[j];
+    for (std::size_t i = 0; i < nt && all; ++i) all = s.slots[std::size_t(s.slot_of[i])].app_ok(s.p.window);
+    if (!all)
+      throw InputError("tracker.learned_model_no_appearance: " + main.path() + " uses appearance (cues " + main.cues() +
+                       ") but some detections or targets have no features; set a model without A (e.g. target_MI.ctw)");
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, std::size_t(s.p.grain)),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      Workspace& w = s.ws.local();
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        Slot& sl = s.slots[std::size_t(s.slot_of[i])];
+                        const bool app_ok = !main.has(kCueA) || sl.app_ok(s.p.window);
+                        w.cand[0].clear();
+                        w.cand[1].clear();
+                        for (std::size_t j = 0; j < nd; ++j) {
+                          if (!std::isfinite(cost.at(i, j))) continue;
+                          const bool use_main = !main.has(kCueA) || (app_ok && s.det_app[j]);
+                          w.cand[use_main ? 0 : 1].push_back(int(j));
+                        }
+                        for (int m = 0; m < 2; ++m) {
+                          if (w.cand[m].empty()) continue;
+                          if (!sl.cache[m].valid) s.compute_cache(sl, m, w);
+                          s.score_group(sl, m, w.cand[m], dets, i, cost, w);
+                        }
+                      }
+                    });
+}
+
+PairInputs LearnedSimilarity::pair_inputs(int target_id, std::size_t dj, const std::vector<Detection>& dets,
+                                          bool with_appearance) const {
+  const Impl& s = *impl_;
+  const int slot = s.find(target_id);
+  if (slot < 0) throw InputError("learned similarity: no state for target " + std::to_string(target_id));
+  const Slot& sl = s.slots[std::size_t(slot)];
+  PairInputs in;
+  in.L = sl.L(s.p.window);
+  in.vel.resize(std::size_t(in.L) * 2);
+  in.grid.resize(std::size_t(in.L) * kGridDim);
+  s.history_inputs(sl, kCueM, 2, in.vel.data());
+  s.history_inputs(sl, kCueI, kGridDim, in.grid.data());
+  in.cvel.resize(2);
+  s.candidate_velocity(sl, dets[dj], in.cvel.data());
+  in.cgrid.resize(kGridDim);
+  occupancy(dets[dj].box.cx(), dets[dj].box.cy(), dets, dj, s.W, s.H, in.cgrid.data());
+  if (with_appearance) {
+    const std::size_t D = dets[dj].feature.size();
+    in.app.resize(std::size_t(in.L) * D);
+    s.history_inputs(sl, kCueA, int(D), in.app.data());
+    in.capp = dets[dj].feature;
+  }
+  return in;
+}
+
+}  // namespace cuetrack

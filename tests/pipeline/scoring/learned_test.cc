@@ -1,0 +1,634 @@
+// The learned similarity: CTW1 loading and its errors, the float LSTM/FC
+// layers against an independent double reference, the batched and cached
+// LearnedSimilarity against the one-pair reference, its inputs (velocities,
+// occupancy grids), gating, fallback model, state lifecycle, and parity with
+// PyTorch's golden files (models/golden, skipped until they exist).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <set>
+#include <random>
+
+#include "core/error.h"
+#include "pipeline/association/tracker.h"
+#include "pipeline/scoring/ctw.h"
+#include "pipeline/scoring/learned_model.h"
+#include "pipeline/scoring/learned_similarity.h"
+#include "pipeline/scoring/lstm.h"
+#include "tests/pipeline/scoring/learned_fixture.h"
+
+namespace cuetrack {
+namespace {
+
+using testing::RandomModelSpec;
+using testing::Vec;
+
+std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no InputError)";
+}
+
+std::vector<float> rand_vec(std::mt19937& rng, std::size_t n, float lo = -1, float hi = 1) {
+  std::uniform_real_distribution<float> u(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = u(rng);
+  return v;
+}
+
+std::vector<float> unit_vec(std::mt19937& rng, std::size_t n) {
+  auto v = rand_vec(rng, n);
+  double s = 0;
+  for (float x : v) s += double(x) * x;
+  for (auto& x : v) x = float(x / std::sqrt(s));
+  return v;
+}
+
+// ---------------------------------------------------------------- CTW1
+
+TEST(Ctw, RoundTripAndShapeChecks) {
+  std::vector<CtwTensor> t(2);
+  t[0] = {"a.weight", {2, 3}, {1, 2, 3, 4, 5, 6}};
+  t[1] = {"a.bias", {2}, {7, 8}};
+  const std::string p = testing::temp_path("rt.ctw");
+  CtwFile::save(p, t);
+  const CtwFile f = CtwFile::load(p);
+  ASSERT_EQ(f.tensors().size(), 2u);
+  EXPECT_EQ(f.get("a.weight", {2, 3}).data[5], 6.f);
+  EXPECT_EQ(f.get("a.weight", {0, 3}).dim(0), 2u);
+  EXPECT_NE(message_of([&] { f.get("a.weight", {3, 2}); }).find("rt.ctw: tensor 'a.weight': expected shape [3, 2], got [2, 3]"),
+            std::string::npos);
+  EXPECT_NE(message_of([&] { f.get("b", {1}); }).find("tensor 'b' is missing"), std::string::npos);
+  EXPECT_NE(message_of([&] { f.get("a.bias", {2, 1}); }).find("expected 2 axes"), std::string::npos);
+}
+
+TEST(Ctw, CorruptFilesThrowInputErrorNamingTheFile) {
+  EXPECT_NE(message_of([] { CtwFile::load("/nonexistent/m.ctw"); }).find("/nonexistent/m.ctw: cannot open"),
+            std::string::npos);
+  const std::string p = testing::temp_path("bad.ctw");
+  {
+    std::ofstream(p, std::ios::binary) << "NOPE1234";
+  }
+  EXPECT_NE(message_of([&] { CtwFile::load(p); }).find("bad magic"), std::string::npos);
+  // A valid file cut at every length: always InputError, never a crash.
+  std::vector<CtwTensor> t(1);
+  t[0] = {"x.weight", {4, 4}, std::vector<float>(16, 1.f)};
+  const std::string good = testing::temp_path("good.ctw");
+  CtwFile::save(good, t);
+  std::ifstream in(good, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (std::size_t n = 0; n < bytes.size(); ++n) {
+    {
+      std::ofstream(p, std::ios::binary) << bytes.substr(0, n);
+    }
+    EXPECT_THROW(CtwFile::load(p), InputError) << n;
+  }
+  {
+    std::ofstream(p, std::ios::binary) << bytes << "xx";
+  }
+  EXPECT_NE(message_of([&] { CtwFile::load(p); }).find("trailing bytes"), std::string::npos);
+}
+
+// ---------------------------------------------------------------- layers
+
+TEST(Lstm, MatchesTheDoubleReferenceInBothKernels) {
+  RandomModelSpec s;
+  s.cues = "M";
+  s.H = 13;
+  const auto tensors = testing::random_model_tensors(s);
+  const std::string p = testing::temp_path("lstm.ctw");
+  CtwFile::save(p, tensors);
+  const CtwFile f = CtwFile::load(p);
+  const LstmLayer l = LstmLayer::load(f, "M.lstm", 2, 13);
+  const auto w = testing::index(tensors);
+  std::mt19937 rng(3);
+  const int n = 5, T = 6;  // 5 sequences at once
+  std::vector<std::vector<float>> xs(T);
+  for (auto& x : xs) x = rand_vec(rng, 2 * n, -2, 2);
+  for (bool portable : {false, true}) {
+    force_portable_gemm(portable);
+    std::vector<float> h(13 * n), c(13 * n), gates(52 * n);
+    for (int t = 0; t < T; ++t) l.step(xs[std::size_t(t)].data(), n, h.data(), c.data(), gates.data(), t == 0);
+    for (int j = 0; j < n; ++j) {
+      std::vector<Vec> seq;
+      for (int t = 0; t < T; ++t) seq.push_back(Vec(xs[std::size_t(t)].begin() + 2 * j, xs[std::size_t(t)].begin() + 2 * j + 2));
+      const Vec ref = testing::ref_lstm(w, "M.lstm", seq).back();
+      for (int i = 0; i < 13; ++i) EXPECT_NEAR(h[std::size_t(j * 13 + i)], ref[std::size_t(i)], 2e-6) << portable;
+    }
+  }
+  force_portable_gemm(false);
+}
+
+TEST(Gemm, KernelsAgreeOnOddSizes) {
+  std::mt19937 rng(5);
+  for (int out : {1, 3, 4, 7, 33}) {
+    for (int in : {1, 2, 7, 8, 9, 49, 300}) {
+      for (int n : {1, 2, 3, 4, 7}) {
+        const auto w = rand_vec(rng, std::size_t(out * in)), x = rand_vec(rng, std::size_t(in * n));
+        std::vector<float> y1(std::size_t(out * n), 1.f), y2 = y1;
+        force_portable_gemm(false);
+        gemm_rowmajor(w.data(), out, in, x.data(), n, y1.data(), true);
+        force_portable_gemm(true);
+        gemm_rowmajor(w.data(), out, in, x.data(), n, y2.data(), true);
+        for (int j = 0; j < n; ++j)
+          for (int r = 0; r < out; ++r) {
+            double ref = 1;
+            for (int k = 0; k < in; ++k) ref += double(w[std::size_t(r * in + k)]) * x[std::size_t(j * in + k)];
+            EXPECT_NEAR(y1[std::size_t(j * out + r)], ref, 1e-4);
+            EXPECT_NEAR(y2[std::size_t(j * out + r)], ref, 1e-4);
+          }
+      }
+    }
+  }
+  force_portable_gemm(false);
+}
+
+// ---------------------------------------------------------------- model
+
+class ModelVariants : public ::testing::TestWithParam<std::pair<std::string, std::string>> {};
+
+TEST_P(ModelVariants, ForwardMatchesTheDoubleReference) {
+  RandomModelSpec s;
+  s.cues = GetParam().first;
+  s.variant = GetParam().second;
+  const auto tensors = testing::random_model_tensors(s);
+  const std::string p = testing::temp_path("m_" + s.cues + s.variant + ".ctw");
+  CtwFile::save(p, tensors);
+  const LearnedModel m = LearnedModel::load(p);
+  EXPECT_EQ(m.cues(), s.cues);
+  EXPECT_EQ(m.variant(), s.variant);
+  const auto w = testing::index(tensors);
+  std::mt19937 rng(11);
+  for (int L : {1, 3, 6}) {
+    PairInputs in;
+    in.L = L;
+    testing::RefPair ref;
+    for (int t = 0; t < L; ++t) {
+      auto a = unit_vec(rng, std::size_t(s.dA)), v = rand_vec(rng, 2), g = rand_vec(rng, 49, 0, 1);
+      for (auto& x : g) x = x < 0.15f ? 1.f : 0.f;
+      in.app.insert(in.app.end(), a.begin(), a.end());
+      in.vel.insert(in.vel.end(), v.begin(), v.end());
+      in.grid.insert(in.grid.end(), g.begin(), g.end());
+      ref.xs['A'].push_back(Vec(a.begin(), a.end()));
+      ref.xs['M'].push_back(Vec(v.begin(), v.end()));
+      ref.xs['I'].push_back(Vec(g.begin(), g.end()));
+    }
+    in.capp = unit_vec(rng, std::size_t(s.dA));
+    in.cvel = rand_vec(rng, 2);
+    in.cgrid = rand_vec(rng, 49, 0, 1);
+    ref.cand['A'] = Vec(in.capp.begin(), in.capp.end());
+    ref.cand['M'] = Vec(in.cvel.begin(), in.cvel.end());
+    ref.cand['I'] = Vec(in.cgrid.begin(), in.cgrid.end());
+    const PairOutputs out = m.forward(in);
+    Vec phi;
+    const double pr = testing::ref_target_prob(w, s.cues, ref, &phi);
+    EXPECT_NEAR(out.prob, pr, 1e-5) << L;
+    ASSERT_EQ(out.phi.size(), phi.size());
+    for (std::size_t i = 0; i < phi.size(); ++i) EXPECT_NEAR(out.phi[i], phi[i], 1e-5);
+    for (char c : s.cues) {
+      const int ci = c == 'A' ? kCueA : c == 'M' ? kCueM : kCueI;
+      const auto rp = testing::ref_cue_phi(w, std::string(1, c), ref.xs[c], ref.cand[c]);
+      ASSERT_EQ(out.cue_phi[std::size_t(ci)].size(), rp.size() * std::size_t(s.k));
+      for (std::size_t t = 0; t < rp.size(); ++t)
+        for (int e = 0; e < s.k; ++e) EXPECT_NEAR(out.cue_phi[std::size_t(ci)][t * std::size_t(s.k) + std::size_t(e)], rp[t][std::size_t(e)], 1e-5);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(All, ModelVariants,
+                         ::testing::Values(std::make_pair("AMI", "lstm"), std::make_pair("MI", "lstm"),
+                                           std::make_pair("A", "lstm"), std::make_pair("AI", "lstm"),
+                                           std::make_pair("AMI", "fcO"), std::make_pair("AMI", "fcall")));
+
+TEST(LearnedModel, BadFilesNameTheFileAndTensor) {
+  RandomModelSpec s;
+  auto t = testing::random_model_tensors(s);
+  // Wrong shape of the motion candidate layer.
+  for (auto& x : t)
+    if (x.name == "M.cand.weight") x.shape = {std::uint32_t(s.H), 3}, x.data.resize(std::size_t(s.H) * 3);
+  std::string p = testing::temp_path("badshape.ctw");
+  CtwFile::save(p, t);
+  std::string msg = message_of([&] { LearnedModel::load(p); });
+  EXPECT_NE(msg.find("badshape.ctw: tensor 'M.cand.weight'"), std::string::npos) << msg;
+  // A missing tensor.
+  t = testing::random_model_tensors(s);
+  t.erase(std::remove_if(t.begin(), t.end(), [](const CtwTensor& x) { return x.name == "O.lstm.weight_hh"; }), t.end());
+  p = testing::temp_path("missing.ctw");
+  CtwFile::save(p, t);
+  msg = message_of([&] { LearnedModel::load(p); });
+  EXPECT_NE(msg.find("missing.ctw: tensor 'O.lstm.weight_hh' is missing"), std::string::npos) << msg;
+  t = testing::random_model_tensors(s);
+  for (auto& x : t)
+    if (x.name == "O.fc.weight") x.shape = {std::uint32_t(s.k), 7}, x.data.resize(std::size_t(s.k) * 7);
+  p = testing::temp_path("badO.ctw");
+  CtwFile::save(p, t);
+  msg = message_of([&] { LearnedModel::load(p); });
+  EXPECT_NE(msg.find("badO.ctw: tensor 'O.fc.weight'"), std::string::npos) << msg;
+  p = testing::temp_path("empty.ctw");
+  CtwFile::save(p, {});
+  EXPECT_NE(message_of([&] { LearnedModel::load(p); }).find("no cue network"), std::string::npos);
+}
+
+// ---------------------------------------------------------------- similarity
+
+struct Scene {
+  std::vector<std::unique_ptr<Target>> targets;
+  std::vector<const Target*> view;
+};
+
+Detection det_at(double cx, double cy, double h, std::vector<float> f = {}) {
+  Detection d;
+  d.box = {cx - 0.2 * h, cy - 0.5 * h, 0.4 * h, h};
+  d.score = 1;
+  d.feature = std::move(f);
+  return d;
+}
+
+// Runs `frames` frames of people walking right; every target is matched to its own detection,
+// except target 2 which is missed at frame 4. Returns the similarity after a final score().
+void run_walkers(LearnedSimilarity& sim, int npeople, int frames, int dA, bool features, Scene& sc,
+                 std::vector<Detection>& dets, CostMatrix& cost, unsigned seed = 7) {
+  std::mt19937 rng(seed);
+  std::vector<std::vector<float>> looks;
+  for (int i = 0; i < npeople; ++i) looks.push_back(unit_vec(rng, std::size_t(dA)));
+  std::normal_distribution<double> noise(0, 1.5);
+  auto make_dets = [&](int f) {
+    std::vector<Detection> d;
+    for (int i = 0; i < npeople; ++i) {
+      auto look = looks[std::size_t(i)];
+      for (auto& x : look) x += 0.05f * float(noise(rng));
+      double s = 0;
+      for (float x : look) s += double(x) * x;
+      for (auto& x : look) x = float(x / std::sqrt(s));
+      d.push_back(det_at(100 + 90 * i + 4 * f + noise(rng), 300 + 10 * (i % 3) + noise(rng), 120 + 5 * i,
+                         features ? look : std::vector<float>{}));
+    }
+    return d;
+  };
+  for (int f = 1; f <= frames; ++f) {
+    FramePacket p;
+    p.frame = f;
+    p.width = 1920;
+    p.height = 1080;
+    p.detections = make_dets(f);
+    sim.begin_frame(p);
+    for (auto& t : sc.targets) t->predicted = p.detections[std::size_t(t->id - 1)].box;
+    if (!sc.view.empty()) sim.score(sc.view, p.detections, cost);
+    if (f == 1) {
+      for (int i = 0; i < npeople; ++i) {
+        sc.targets.push_back(std::make_unique<Target>(8));
+        sc.targets.back()->id = i + 1;
+        sc.targets.back()->predicted = p.detections[std::size_t(i)].box;
+        sc.view.push_back(sc.targets.back().get());
+        sim.on_target_created(*sc.targets.back(), p.detections[std::size_t(i)]);
+      }
+    } else {
+      for (auto& t : sc.targets) sim.on_target_updated(*t, (t->id == 2 && f == 4) ? nullptr : &p.detections[std::size_t(t->id - 1)]);
+    }
+  }
+  FramePacket p;
+  p.frame = frames + 1;
+  p.width = 1920;
+  p.height = 1080;
+  p.detections = make_dets(frames + 1);
+  sim.begin_frame(p);
+  dets = p.detections;
+  for (auto& t : sc.targets) t->predicted = dets[std::size_t(t->id - 1)].box;
+  sim.score(sc.view, dets, cost);
+}
+
+class SimilarityVariants : public ::testing::TestWithParam<std::pair<std::string, std::string>> {};
+
+TEST_P(SimilarityVariants, BatchedCachedScoresEqualTheOnePairReference) {
+  RandomModelSpec s;
+  s.cues = GetParam().first;
+  s.variant = GetParam().second;
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "sim_" + s.cues + s.variant + ".ctw");
+  lp.prefilter = false;
+  lp.min_prob = 0;
+  LearnedSimilarity sim(lp);
+  Scene sc;
+  std::vector<Detection> dets;
+  CostMatrix cost;
+  run_walkers(sim, 7, 9, s.dA, s.cues.find('A') != std::string::npos, sc, dets, cost);
+  ASSERT_EQ(cost.rows, 7u);
+  ASSERT_EQ(cost.cols, 7u);
+  const auto& pr = sim.last_probabilities();
+  for (std::size_t i = 0; i < 7; ++i)
+    for (std::size_t j = 0; j < 7; ++j) {
+      const PairInputs in = sim.pair_inputs(sc.view[i]->id, j, dets, s.cues.find('A') != std::string::npos);
+      EXPECT_EQ(in.L, 6);
+      const float ref = sim.model().forward(in).prob;
+      EXPECT_NEAR(pr[i * 7 + j], ref, 2e-6) << i << "," << j;
+      EXPECT_NEAR(cost.at(i, j), 1.0 - ref, 2e-6);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(All, SimilarityVariants,
+                         ::testing::Values(std::make_pair("AMI", "lstm"), std::make_pair("MI", "lstm"),
+                                           std::make_pair("M", "lstm"), std::make_pair("AMI", "fcO"),
+                                           std::make_pair("AMI", "fcall")));
+
+TEST(LearnedSimilarity, InputsFollowTheTrainingDefinitions) {
+  RandomModelSpec s;
+  s.cues = "MI";
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "inputs.ctw");
+  lp.fps = 10;
+  lp.prefilter = false;
+  LearnedSimilarity sim(lp);
+  Target t;
+  t.id = 5;
+  // Frame 1: the target at (100, 200) h 100, a neighbour at (+70, -40) px in a 1500 x 750 image
+  // (cells 100 x 50 px: m = floor(0.7 + 3.5) = 4, n = floor(-0.8 + 3.5) = 2 -> index 2*7+4 = 18).
+  FramePacket p;
+  p.frame = 1;
+  p.width = 1500;
+  p.height = 750;
+  p.detections = {det_at(100, 200, 100), det_at(170, 160, 100), det_at(1000, 600, 100)};
+  sim.begin_frame(p);
+  sim.on_target_created(t, p.detections[0]);
+  // Frame 3 (frame 2 missed): moved by (+20, -10) px, height 80.
+  p.frame = 3;
+  p.detections = {det_at(120, 190, 80)};
+  sim.begin_frame(p);
+  sim.on_target_updated(t, &p.detections[0]);
+  // Frame 4: candidate at (128, 190).
+  p.frame = 4;
+  p.detections = {det_at(128, 190, 80), det_at(128 - 2 * 100, 190, 80)};
+  sim.begin_frame(p);
+  const PairInputs in = sim.pair_inputs(5, 0, p.detections, false);
+  ASSERT_EQ(in.L, 2);
+  // h_ref = 80 (last history box); step 1 has no earlier observation: 0.
+  EXPECT_EQ(in.vel[0], 0.f);
+  EXPECT_EQ(in.vel[1], 0.f);
+  // step 2: (20, -10) px over 2 frames at 10 fps = 0.2 s -> (20 / (80 * 0.2), -10 / 16) box heights / s.
+  EXPECT_NEAR(in.vel[2], std::log1p(1.25), 1e-6);
+  EXPECT_NEAR(in.vel[3], -std::log1p(0.625), 1e-6);
+  // candidate: (8, 0) px over 0.1 s.
+  EXPECT_NEAR(in.cvel[0], std::log1p(1.0), 1e-6);
+  EXPECT_EQ(in.cvel[1], 0.f);
+  for (int c = 0; c < 49; ++c) EXPECT_EQ(in.grid[std::size_t(c)], c == 18 ? 1.f : 0.f) << c;
+  for (int c = 0; c < 49; ++c) EXPECT_EQ(in.grid[std::size_t(49 + c)], 0.f);  // alone at frame 3
+  // The other candidate is 2 cells to the left: m = floor(-2 + 3.5) = 1, n = 3.
+  for (int c = 0; c < 49; ++c) EXPECT_EQ(in.cgrid[std::size_t(c)], c == 3 * 7 + 1 ? 1.f : 0.f) << c;
+}
+
+TEST(LearnedSimilarity, PrefilterGatesFarPairsAndMinProbForbids) {
+  RandomModelSpec s;
+  s.cues = "MI";
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "gate.ctw");
+  lp.gate.gate_min_iou = 0.3;
+  lp.gate.gate_max_center_dist = 0.5;
+  lp.min_prob = 0;
+  LearnedSimilarity sim(lp);
+  Scene sc;
+  std::vector<Detection> dets;
+  CostMatrix cost;
+  run_walkers(sim, 5, 4, s.dA, false, sc, dets, cost);  // people 90 px apart, heights >= 120
+  const auto& pr = sim.last_probabilities();
+  for (std::size_t i = 0; i < 5; ++i)
+    for (std::size_t j = 0; j < 5; ++j) {
+      const bool near = i == j;  // neighbours are 90 px = 0.75 h away: outside the 0.5 h gate, IoU 0
+      EXPECT_EQ(std::isfinite(cost.at(i, j)), near) << i << "," << j;
+      EXPECT_EQ(std::isnan(pr[i * 5 + j]), !near);
+    }
+  // min_prob: forbids exactly the pairs below it.
+  lp.min_prob = 0.5;
+  LearnedSimilarity sim2(lp);
+  Scene sc2;
+  run_walkers(sim2, 5, 4, s.dA, false, sc2, dets, cost);
+  for (std::size_t i = 0; i < 5; ++i) {
+    const float p = sim2.last_probabilities()[i * 5 + i];
+    EXPECT_EQ(std::isfinite(cost.at(i, i)), p >= 0.5f);
+  }
+}
+
+TEST(LearnedSimilarity, PairsWithoutFeaturesUseTheModelWithoutAppearance) {
+  RandomModelSpec s;
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "ami.ctw");
+  lp.prefilter = false;
+  lp.min_prob = 0;
+  {
+    LearnedSimilarity sim(lp);
+    Scene sc;
+    std::vector<Detection> dets;
+    CostMatrix cost;
+    const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA, false, sc, dets, cost); });
+    EXPECT_NE(msg.find("tracker.learned_model_no_appearance"), std::string::npos) << msg;
+  }
+  RandomModelSpec mi = s;
+  mi.cues = "MI";
+  mi.seed = 9;
+  lp.model_no_appearance = testing::write_random_model(mi, "mi.ctw");
+  LearnedSimilarity sim(lp);
+  ASSERT_NE(sim.model_no_appearance(), nullptr);
+  Scene sc;
+  std::vector<Detection> dets;
+  CostMatrix cost;
+  run_walkers(sim, 3, 3, s.dA, false, sc, dets, cost);
+  for (std::size_t i = 0; i < 3; ++i)
+    for (std::size_t j = 0; j < 3; ++j) {
+      const float ref = sim.model_no_appearance()->forward(sim.pair_inputs(sc.view[i]->id, j, dets, false)).prob;
+      EXPECT_NEAR(sim.last_probabilities()[i * 3 + j], ref, 2e-6);
+    }
+  // A fallback that has A is refused.
+  lp.model_no_appearance = lp.model;
+  EXPECT_NE(message_of([&] { LearnedSimilarity x(lp); }).find("must be a model without the A cue"), std::string::npos);
+}
+
+TEST(LearnedSimilarity, WrongFeatureSizeAndConfigErrors) {
+  RandomModelSpec s;
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "ami2.ctw");
+  lp.prefilter = false;
+  LearnedSimilarity sim(lp);
+  Scene sc;
+  std::vector<Detection> dets;
+  CostMatrix cost;
+  const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA + 1, true, sc, dets, cost); });
+  EXPECT_NE(msg.find("tensor 'A.cand.weight' expects 10-d appearance features, the detections have 11"), std::string::npos)
+      << msg;
+  lp.cues = "MI";
+  EXPECT_NE(message_of([&] { LearnedSimilarity x(lp); }).find("tracker.learned_cues"), std::string::npos);
+  lp.cues = "";
+  lp.model = "/nonexistent/target_AMI.ctw";
+  EXPECT_NE(message_of([&] { LearnedSimilarity x(lp); }).find("/nonexistent/target_AMI.ctw: cannot open"), std::string::npos);
+}
+
+TEST(LearnedSimilarity, StatesFollowTheLifecycleAndMissesKeepTheCache) {
+  RandomModelSpec s;
+  s.cues = "MI";
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "life.ctw");
+  lp.prefilter = false;
+  lp.min_prob = 0;
+  LearnedSimilarity sim(lp);
+  Scene sc;
+  std::vector<Detection> dets;
+  CostMatrix cost;
+  run_walkers(sim, 4, 3, s.dA, false, sc, dets, cost);
+  EXPECT_EQ(sim.live_states(), 4u);
+  // Target 2 was missed at frame 4 (history: frames 1, 2, 3... of 3 frames total it was matched at 2, 3).
+  const PairInputs in = sim.pair_inputs(2, 1, dets, false);
+  EXPECT_EQ(in.L, 3);
+  sim.on_target_removed(2);
+  sim.on_target_removed(2);  // twice: harmless
+  EXPECT_EQ(sim.live_states(), 3u);
+  EXPECT_THROW(sim.pair_inputs(2, 1, dets, false), InputError);
+  EXPECT_THROW(sim.score(sc.view, dets, cost), InputError);  // target 2 has no state any more
+}
+
+TEST(LearnedSimilarity, ParallelEqualsSerial) {
+  RandomModelSpec s;
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "par.ctw");
+  lp.prefilter = false;
+  lp.min_prob = 0;
+  std::vector<float> a, b;
+  for (int grain : {1, 1000}) {
+    lp.grain = grain;
+    LearnedSimilarity sim(lp);
+    Scene sc;
+    std::vector<Detection> dets;
+    CostMatrix cost;
+    run_walkers(sim, 12, 8, s.dA, true, sc, dets, cost);
+    (grain == 1 ? a : b) = sim.last_probabilities();
+  }
+  EXPECT_EQ(a, b);
+}
+
+// ---------------------------------------------------------------- tracker
+
+TEST(LearnedTracker, ConfigSelectsTheModelFiles) {
+  TrackerConfig c;
+  c.similarity = "learned";
+  c.learned_model_dir = "/m";
+  EXPECT_EQ(learned_model_path(c), "/m/target_AMI.ctw");
+  c.learned_cues = "MI";
+  c.learned_variant = "fcO";
+  EXPECT_EQ(learned_model_path(c), "/m/target_MI_fcO.ctw");
+  c.learned_model = "/x.ctw";
+  EXPECT_EQ(learned_model_path(c), "/x.ctw");
+  c = TrackerConfig{};
+  c.similarity = "learned";
+  c.learned_cues = "AX";
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_cues"), std::string::npos);
+  c.learned_cues = "AMI";
+  c.learned_variant = "gru";
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_variant"), std::string::npos);
+  c.learned_variant = "lstm";
+  c.learned_fps = 0;
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_fps"), std::string::npos);
+  c.learned_fps = 25;
+  c.learned_min_prob = 2;
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_min_prob"), std::string::npos);
+  c.learned_min_prob = 0.3;
+  c.learned_model_dir = "/nonexistent";
+  EXPECT_NE(message_of([&] { make_tracker(c); }).find("/nonexistent/target_AMI.ctw: cannot open"), std::string::npos);
+}
+
+TEST(LearnedTracker, TracksWalkersWithoutPixelsThroughTheFallbackModel) {
+  const std::string dir = testing::temp_path("models");
+  std::filesystem::create_directories(dir);
+  RandomModelSpec s;
+  s.dA = 8;
+  CtwFile::save(dir + "/target_AMI.ctw", testing::random_model_tensors(s));
+  s.cues = "MI";
+  CtwFile::save(dir + "/target_MI.ctw", testing::random_model_tensors(s));
+  TrackerConfig c;
+  c.similarity = "learned";
+  c.learned_model_dir = dir;
+  c.learned_min_prob = 0;  // random weights: accept any pair inside the gate
+  EXPECT_EQ(learned_model_no_appearance_path(c), dir + "/target_MI.ctw");
+  auto tr = make_tracker(c);
+  std::set<int> ids;
+  for (int f = 1; f <= 20; ++f) {
+    FramePacket p;
+    p.frame = f;
+    p.width = 1920;
+    p.height = 1080;
+    for (int i = 0; i < 4; ++i) p.detections.push_back(det_at(200 + 300 * i + 5 * f, 400, 150));
+    tr->update(p);
+    for (const auto& t : p.tracks)
+      if (t.state == TrackState::Tracked) ids.insert(t.id);
+  }
+  EXPECT_EQ(ids.size(), 4u);  // well separated walkers keep their ids
+}
+
+// ---------------------------------------------------------------- golden parity
+
+std::string models_dir() { return std::string(CUETRACK_SOURCE_DIR) + "/models"; }
+
+std::vector<std::string> golden_files() {
+  std::vector<std::string> out;
+  const auto g = std::filesystem::path(models_dir()) / "golden";
+  std::error_code ec;
+  if (!std::filesystem::is_directory(g, ec)) return out;
+  for (const auto& e : std::filesystem::directory_iterator(g))
+    if (e.path().extension() == ".ctw" && e.path().filename() != "appearance_cnn.ctw" &&
+        std::filesystem::exists(std::filesystem::path(models_dir()) / e.path().filename()))
+      out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(Golden, CueAndTargetModelsMatchPyTorch) {
+  const auto files = golden_files();
+  if (files.empty()) GTEST_SKIP() << "no models/golden/*.ctw with its model in " << models_dir();
+  for (const auto& name : files) {
+    SCOPED_TRACE(name);
+    const CtwFile g = CtwFile::load(models_dir() + "/golden/" + name);
+    const std::string model_path = models_dir() + "/" + name;
+    for (int j = 0; g.has("case" + std::to_string(j) + ".L"); ++j) {
+      const std::string c = "case" + std::to_string(j) + ".";
+      PairInputs in;
+      in.L = int(g.get(c + "L", {1}).data[0]);
+      in.vel = g.get(c + "vel", {std::uint32_t(in.L), 2}).data;
+      in.grid = g.get(c + "grid", {std::uint32_t(in.L), 49}).data;
+      in.app = g.get(c + "app", {std::uint32_t(in.L), 0}).data;
+      in.cvel = g.get(c + "cvel", {2}).data;
+      in.cgrid = g.get(c + "cgrid", {49}).data;
+      in.capp = g.get(c + "capp", {0}).data;
+      const float want_p = g.get(c + "prob", {1}).data[0];
+      if (name.rfind("cue_", 0) == 0) {
+        const int cue = name[4] == 'A' ? kCueA : name[4] == 'M' ? kCueM : kCueI;
+        const CtwFile mf = CtwFile::load(model_path);
+        const CueNetwork net = CueNetwork::load(mf, cue, 0);
+        const auto& xs = cue == kCueA ? in.app : cue == kCueM ? in.vel : in.grid;
+        const auto& cd = cue == kCueA ? in.capp : cue == kCueM ? in.cvel : in.cgrid;
+        std::vector<float> phi;
+        net.phi(xs.data(), in.L, cd.data(), phi);
+        const auto& want = g.get(c + std::string(1, name[4]) + ".phi", {0, 0}).data;
+        ASSERT_EQ(phi.size(), want.size());
+        for (std::size_t i = 0; i < phi.size(); ++i) EXPECT_NEAR(phi[i], want[i], 1e-4);
+        EXPECT_NEAR(net.prob(phi.data() + phi.size() - std::size_t(net.k)), want_p, 1e-4);
+      } else {
+        const LearnedModel m = LearnedModel::load(model_path);
+        const PairOutputs out = m.forward(in);
+        for (char cc : m.cues()) {
+          const int cue = cc == 'A' ? kCueA : cc == 'M' ? kCueM : kCueI;
+          const auto& want = g.get(c + std::string(1, cc) + ".phi", {0, 0}).data;
+          ASSERT_EQ(out.cue_phi[std::size_t(cue)].size(), want.size()) << cc;
+          for (std::size_t i = 0; i < want.size(); ++i) EXPECT_NEAR(out.cue_phi[std::size_t(cue)][i], want[i], 1e-4) << cc;
+        }
+        const auto& want_phi = g.get(c + "O.phi", {0}).data;
+        ASSERT_EQ(out.phi.size(), want_phi.size());
+        for (std::size_t i = 0; i < want_phi.size(); ++i) EXPECT_NEAR(out.phi[i], want_phi[i], 1e-4);
+        EXPECT_NEAR(out.prob, want_p, 1e-4);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cuetrack
