@@ -1,2 +1,2 @@
-add_library(cuetrack_features STATIC appearance.cc)
-target_link_libraries(cuetrack_features PUBLIC cuetrack_frame PRIVATE opencv_imgproc TBB::tbb)
+add_library(cuetrack_features STATIC appearance.cc cnn_appearance.cc)
+target_link_libraries(cuetrack_features PUBLIC cuetrack_frame PRIVATE opencv_imgproc opencv_dnn TBB::tbb)

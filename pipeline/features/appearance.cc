@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "pipeline/features/cnn_appearance.h"
 
 namespace cuetrack {
 
@@ -70,7 +71,8 @@ void ColorHistogramExtractor::extract(const cv::Mat& bgr, std::vector<Detection>
 std::unique_ptr<AppearanceExtractor> make_appearance_extractor(const FeaturesConfig& cfg) {
   if (cfg.kind == "none") return nullptr;
   if (cfg.kind == "histogram") return std::make_unique<ColorHistogramExtractor>(cfg);
-  throw InputError("features.kind: unknown value '" + cfg.kind + "' (expected histogram|none)");
+  if (cfg.kind == "cnn") return std::make_unique<CnnAppearanceExtractor>(cfg);
+  throw InputError("features.kind: unknown value '" + cfg.kind + "' (expected histogram|cnn|none)");
 }
 
 }  // namespace cuetrack

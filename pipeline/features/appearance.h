@@ -18,11 +18,25 @@
 namespace cuetrack {
 
 struct FeaturesConfig {
-  std::string kind = "histogram";  // histogram | none (the CNN of the paper plugs in here)
+  std::string kind = "histogram";  // histogram | cnn | none
   int hue_bins = 8;                // histogram: bins per channel, per body half
   int sat_bins = 4;
   int val_bins = 4;
   int grain = 4;                   // detections per parallel task
+
+  // kind: cnn (cnn_appearance.h, docs/learned-model.md): an ONNX re-ID model through cv::dnn.
+  // Input value of channel c = (pixel * scale - mean[c]) / std[c], NCHW float32.
+  // The defaults are the project's CNN (models/appearance_cnn_b16.onnx: RGB 0..255, normalisation
+  // inside the graph); e.g. OSNet: input 128 x 256, scale 1/255, ImageNet mean/std, batch 1.
+  std::string model = "models/appearance_cnn_b16.onnx";
+  int input_width = 64;
+  int input_height = 128;
+  int batch = 16;                  // the ONNX file's batch size (fixed batch: the last batch is padded)
+  bool rgb = true;                 // feed channels as RGB (true) or BGR
+  double scale = 1.0;
+  std::vector<double> mean = {0.0, 0.0, 0.0};
+  std::vector<double> stddev = {1.0, 1.0, 1.0};  // config key "std"
+  int nets = 2;                    // cv::dnn::Net instances (batches run in parallel, one net per worker)
 };
 
 class AppearanceExtractor {

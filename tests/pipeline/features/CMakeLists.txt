@@ -1,1 +1,3 @@
 cuetrack_add_test(features_test SOURCES appearance_test.cc LIBS cuetrack_features opencv_imgproc)
+cuetrack_add_test(cnn_features_test SOURCES cnn_appearance_test.cc
+  LIBS cuetrack_features cuetrack_scoring opencv_imgproc opencv_imgcodecs)

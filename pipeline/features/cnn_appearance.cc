@@ -1,0 +1,179 @@
+#include "pipeline/features/cnn_appearance.h"
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <mutex>
+
+#include <opencv2/dnn.hpp>
+#include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+
+#include "core/error.h"
+
+namespace cuetrack {
+
+struct CnnAppearanceExtractor::Impl {
+  FeaturesConfig cfg;
+  std::size_t dim = 0;
+  struct Slot {
+    std::mutex m;
+    cv::dnn::Net net;
+  };
+  std::vector<std::unique_ptr<Slot>> pool;
+
+  [[noreturn]] void fail(const std::string& what) const { throw InputError(cfg.model + ": " + what); }
+
+  // Runs one batch (batch x 3 x H x W) on some free net; returns the output as batch x dim.
+  void run(const float* nchw, std::vector<float>& out, std::size_t hint) const {
+    const int sz[4] = {cfg.batch, 3, cfg.input_height, cfg.input_width};
+    const cv::Mat blob(4, sz, CV_32F, const_cast<float*>(nchw));
+    Slot* s = nullptr;
+    std::unique_lock<std::mutex> lock;
+    for (std::size_t k = 0; k < pool.size() && !s; ++k) {
+      Slot* c = pool[(hint + k) % pool.size()].get();
+      std::unique_lock<std::mutex> l(c->m, std::try_to_lock);
+      if (l.owns_lock()) s = c, lock = std::move(l);
+    }
+    if (!s) {
+      s = pool[hint % pool.size()].get();
+      lock = std::unique_lock<std::mutex>(s->m);
+    }
+    cv::Mat y;
+    try {
+      s->net.setInput(blob);
+      y = s->net.forward();
+    } catch (const cv::Exception& e) {
+      fail("forward failed for an input of " + std::to_string(cfg.batch) + " x 3 x " + std::to_string(cfg.input_height) +
+           " x " + std::to_string(cfg.input_width) +
+           " (check features.batch, features.input_width/height): " + e.what());
+    }
+    if (y.depth() != CV_32F || y.total() % std::size_t(cfg.batch) != 0 || y.total() == 0)
+      fail("unexpected output of " + std::to_string(y.total()) + " values for a batch of " + std::to_string(cfg.batch));
+    const float* p = y.isContinuous() ? y.ptr<float>() : nullptr;
+    cv::Mat cont;
+    if (!p) {
+      cont = y.clone();
+      p = cont.ptr<float>();
+    }
+    out.assign(p, p + y.total());
+  }
+};
+
+CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.cfg = cfg;
+  auto bad = [](const std::string& key, const std::string& why) { throw InputError("features." + key + ": " + why); };
+  if (cfg.model.empty()) bad("model", "an ONNX file is needed for kind: cnn");
+  if (cfg.input_width < 4 || cfg.input_width > 4096) bad("input_width", "must be in 4..4096, got " + std::to_string(cfg.input_width));
+  if (cfg.input_height < 4 || cfg.input_height > 4096)
+    bad("input_height", "must be in 4..4096, got " + std::to_string(cfg.input_height));
+  if (cfg.batch < 1 || cfg.batch > 1024) bad("batch", "must be in 1..1024, got " + std::to_string(cfg.batch));
+  if (cfg.nets < 1 || cfg.nets > 64) bad("nets", "must be in 1..64, got " + std::to_string(cfg.nets));
+  if (!(std::isfinite(cfg.scale) && cfg.scale != 0)) bad("scale", "must be a finite non-zero number");
+  if (cfg.mean.size() != 3) bad("mean", "needs 3 values (one per channel, in the network's channel order)");
+  if (cfg.stddev.size() != 3) bad("std", "needs 3 values (one per channel, in the network's channel order)");
+  for (double v : cfg.mean)
+    if (!std::isfinite(v)) bad("mean", "values must be finite");
+  for (double v : cfg.stddev)
+    if (!(std::isfinite(v) && v != 0)) bad("std", "values must be finite and non-zero");
+  std::ifstream f(cfg.model, std::ios::binary);
+  if (!f) throw InputError(cfg.model + ": cannot open (features.model)");
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  for (int k = 0; k < cfg.nets; ++k) {
+    auto slot = std::make_unique<Impl::Slot>();
+    try {
+      slot->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
+    } catch (const cv::Exception& e) {
+      throw InputError(cfg.model + ": not a model cv::dnn can read (features.model): " + e.what());
+    }
+    if (slot->net.empty()) throw InputError(cfg.model + ": empty network (features.model)");
+    slot->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+    slot->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+    s.pool.push_back(std::move(slot));
+  }
+  // One zero batch: checks the input size and learns the output size.
+  std::vector<float> zeros(std::size_t(cfg.batch) * 3 * cfg.input_height * cfg.input_width, 0.f), out;
+  s.run(zeros.data(), out, 0);
+  s.dim = out.size() / std::size_t(cfg.batch);
+}
+
+CnnAppearanceExtractor::~CnnAppearanceExtractor() = default;
+
+std::size_t CnnAppearanceExtractor::dimension() const { return impl_->dim; }
+
+void CnnAppearanceExtractor::preprocess(const cv::Mat& bgr, const Box& box, float* chw) const {
+  const FeaturesConfig& c = impl_->cfg;
+  const int W = c.input_width, H = c.input_height;
+  const std::size_t plane = std::size_t(W) * H;
+  // As training/data.py: the box rounded to pixels, zero outside the image.
+  const int l = int(std::lround(box.x)), t = int(std::lround(box.y));
+  const int r = int(std::lround(box.x + box.w)), b = int(std::lround(box.y + box.h));
+  cv::Mat resized;
+  if (r - l >= 1 && b - t >= 1 && !bgr.empty()) {
+    cv::Mat crop(b - t, r - l, CV_8UC3, cv::Scalar::all(0));
+    const cv::Rect src = cv::Rect(l, t, r - l, b - t) & cv::Rect(0, 0, bgr.cols, bgr.rows);
+    if (src.area() > 0) bgr(src).copyTo(crop(cv::Rect(src.x - l, src.y - t, src.width, src.height)));
+    const bool shrink = crop.cols > W || crop.rows > H;
+    cv::resize(crop, resized, cv::Size(W, H), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+  } else {
+    resized = cv::Mat(H, W, CV_8UC3, cv::Scalar::all(0));
+  }
+  float a[3], o[3];
+  for (int ch = 0; ch < 3; ++ch) {
+    a[ch] = float(c.scale / c.stddev[std::size_t(ch)]);
+    o[ch] = float(-c.mean[std::size_t(ch)] / c.stddev[std::size_t(ch)]);
+  }
+  for (int y = 0; y < H; ++y) {
+    const cv::Vec3b* row = resized.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < W; ++x)
+      for (int ch = 0; ch < 3; ++ch) {
+        const int src = c.rgb ? 2 - ch : ch;  // the image is BGR
+        chw[std::size_t(ch) * plane + std::size_t(y) * W + x] = float(row[x][src]) * a[ch] + o[ch];
+      }
+  }
+}
+
+void CnnAppearanceExtractor::forward_raw(const float* nchw, std::vector<float>& out) const { impl_->run(nchw, out, 0); }
+
+void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector<std::vector<float>>& out) const {
+  const Impl& s = *impl_;
+  const std::size_t B = std::size_t(s.cfg.batch);
+  const std::size_t per = std::size_t(3) * s.cfg.input_height * s.cfg.input_width;
+  out.resize(n);
+  const std::size_t nb = (n + B - 1) / B;
+  tbb::parallel_for(std::size_t(0), nb, [&](std::size_t k) {
+    const std::size_t first = k * B, count = std::min(B, n - first);
+    std::vector<float> in, y;
+    const float* src = nchw + first * per;
+    if (count < B) {  // pad the last batch
+      in.assign(B * per, 0.f);
+      std::memcpy(in.data(), src, count * per * sizeof(float));
+      src = in.data();
+    }
+    s.run(src, y, k);
+    for (std::size_t i = 0; i < count; ++i) {
+      const float* row = y.data() + i * s.dim;
+      double ss = 0;
+      for (std::size_t d = 0; d < s.dim; ++d) ss += double(row[d]) * row[d];
+      const float inv = float(1.0 / std::sqrt(ss + 1e-12));
+      auto& f = out[first + i];
+      f.resize(s.dim);
+      for (std::size_t d = 0; d < s.dim; ++d) f[d] = row[d] * inv;
+    }
+  });
+}
+
+void CnnAppearanceExtractor::extract(const cv::Mat& bgr, std::vector<Detection>& dets) const {
+  if (bgr.empty() || dets.empty()) return;
+  const Impl& s = *impl_;
+  const std::size_t per = std::size_t(3) * s.cfg.input_height * s.cfg.input_width;
+  std::vector<float> blob(dets.size() * per);
+  tbb::parallel_for(std::size_t(0), dets.size(), [&](std::size_t i) { preprocess(bgr, dets[i].box, blob.data() + i * per); });
+  std::vector<std::vector<float>> f;
+  embed(blob.data(), dets.size(), f);
+  for (std::size_t i = 0; i < dets.size(); ++i) dets[i].feature = std::move(f[i]);
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,44 @@
+// Appearance features from a CNN (the paper's section 3.2 feature extractor):
+// an ONNX re-identification model run through OpenCV's cv::dnn.
+//
+//   crop the box (clipped; zero outside the image) -> resize to
+//   input_width x input_height (area when shrinking, bilinear when growing)
+//   -> channels RGB or BGR, (pixel * scale - mean) / std, NCHW float32
+//   -> forward in batches of `batch` (the last batch padded with zeros)
+//   -> feature = output row / ||output row||_2
+//
+// Batches run in parallel (oneTBB), each on its own cv::dnn::Net from a pool
+// of `nets` instances: a Net is never used by two threads at once.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "pipeline/features/appearance.h"
+
+namespace cuetrack {
+
+class CnnAppearanceExtractor final : public AppearanceExtractor {
+ public:
+  // Loads the model and runs one batch to learn the output size. Throws
+  // InputError naming the file and the key (features.model, features.input_width, ...).
+  explicit CnnAppearanceExtractor(const FeaturesConfig& cfg);
+  ~CnnAppearanceExtractor() override;
+
+  void extract(const cv::Mat& bgr, std::vector<Detection>& dets) const override;
+  std::size_t dimension() const override;
+  std::string name() const override { return "cnn"; }
+
+  // The network input of one crop (3 x input_height x input_width floats, CHW), as extract() builds it.
+  void preprocess(const cv::Mat& bgr, const Box& box, float* chw) const;
+  // Features of already preprocessed inputs (n x 3 x H x W): out[i] = L2-normalised feature.
+  void embed(const float* nchw, std::size_t n, std::vector<std::vector<float>>& out) const;
+  // The raw (not normalised) output rows of one batch of `batch` inputs (tests: parity with PyTorch).
+  void forward_raw(const float* nchw, std::vector<float>& out) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cuetrack
