@@ -10,6 +10,8 @@
 
 #include "core/error.h"
 #include "core/seqinfo.h"
+#include "pipeline/capture/reconnect.h"
+#include "pipeline/capture/v4l2_source.h"
 
 namespace cuetrack {
 namespace fs = std::filesystem;
@@ -40,9 +42,20 @@ std::vector<fs::path> list_images(const fs::path& dir) {
 // Video files, RTSP/HTTP streams and V4L2 devices through OpenCV's videoio.
 class VideoSource final : public FrameSource {
  public:
-  VideoSource(const SourceConfig& cfg, int api, bool live) : uri_(cfg.uri), live_(live), loop_(cfg.loop) {
-    cap_.open(cfg.uri, api);
-    if (!cap_.isOpened()) throw InputError(cfg.uri + ": cannot open " + (live ? "stream or device" : "video file"));
+  VideoSource(const SourceConfig& cfg, int api, bool live)
+      : uri_(cfg.uri), live_(live), loop_(cfg.loop), read_timeout_ms_(cfg.read_timeout_ms) {
+    if (live) {
+      // FFmpeg's own timeouts bound a connect and a read on a dead server.
+      cap_.open(cfg.uri, api,
+                {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, cfg.open_timeout_ms, cv::CAP_PROP_READ_TIMEOUT_MSEC,
+                 cfg.read_timeout_ms});
+      if (!cap_.isOpened())
+        throw SourceLost(cfg.uri + ": cannot open stream (unreachable, refused or not a stream; open_timeout_ms " +
+                         std::to_string(cfg.open_timeout_ms) + ")");
+    } else {
+      cap_.open(cfg.uri, api);
+      if (!cap_.isOpened()) throw InputError(cfg.uri + ": cannot open video file");
+    }
     if (cfg.width > 0) cap_.set(cv::CAP_PROP_FRAME_WIDTH, cfg.width);
     if (cfg.height > 0) cap_.set(cv::CAP_PROP_FRAME_HEIGHT, cfg.height);
     if (cfg.fps > 0) cap_.set(cv::CAP_PROP_FPS, cfg.fps);
@@ -51,8 +64,15 @@ class VideoSource final : public FrameSource {
   }
   bool read(FramePacket& p) override {
     cv::Mat img;
+    const auto t0 = std::chrono::steady_clock::now();
     if (!cap_.read(img) || img.empty()) {
-      if (!loop_ || live_ || next_ == 1) return false;
+      if (live_) {
+        const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0);
+        if (ms.count() >= read_timeout_ms_ * 9 / 10)
+          throw SourceLost(uri_ + ": no frame within " + std::to_string(read_timeout_ms_) + " ms (read_timeout_ms)");
+        throw SourceLost(uri_ + ": stream ended or connection lost");
+      }
+      if (!loop_ || next_ == 1) return false;
       cap_.set(cv::CAP_PROP_POS_FRAMES, 0);
       if (!cap_.read(img) || img.empty()) return false;
       next_ = 1;  // as for image sequences: numbering restarts with the loop
@@ -74,6 +94,7 @@ class VideoSource final : public FrameSource {
   std::string uri_;
   bool live_;
   bool loop_;
+  int read_timeout_ms_;
   double fps_ = 0;
   int length_ = -1;
   int next_ = 1;
@@ -171,6 +192,7 @@ class ShapedSource final : public FrameSource {
   std::string sequence_dir() const override { return inner_->sequence_dir(); }
   std::string describe() const override { return inner_->describe(); }
   SourceHealth health() const override { return inner_->health(); }
+  void interrupt() override { inner_->interrupt(); }
 
  private:
   std::unique_ptr<FrameSource> inner_;
@@ -193,8 +215,31 @@ std::string resolve_source_kind(const std::string& uri) {
   return "video";
 }
 
-std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
+void validate(const SourceConfig& cfg) {
+  auto range = [](const char* key, long v, long lo, long hi) {
+    if (v < lo || v > hi)
+      throw InputError(std::string("source.") + key + ": must be in " + std::to_string(lo) + ".." +
+                       std::to_string(hi) + ", got " + std::to_string(v));
+  };
   if (cfg.max_frames < 0) throw InputError("source.max_frames: must be >= 0, got " + std::to_string(cfg.max_frames));
+  if (cfg.width < 0 || cfg.height < 0)
+    throw InputError("source.width/height: must be >= 0, got " + std::to_string(cfg.width) + "x" +
+                     std::to_string(cfg.height));
+  if (!(cfg.fps >= 0) || cfg.fps > 1000) throw InputError("source.fps: must be in 0..1000, got " + std::to_string(cfg.fps));
+  if (cfg.pixel_format != "auto" && cfg.pixel_format != "mjpeg" && cfg.pixel_format != "yuyv")
+    throw InputError("source.pixel_format: unknown value '" + cfg.pixel_format + "' (expected auto|mjpeg|yuyv)");
+  range("buffers", cfg.buffers, 2, 32);
+  range("reconnect_initial_ms", cfg.reconnect_initial_ms, 1, 3600000);
+  range("reconnect_max_ms", cfg.reconnect_max_ms, 1, 3600000);
+  if (cfg.reconnect_max_ms < cfg.reconnect_initial_ms)
+    throw InputError("source.reconnect_max_ms: must be >= reconnect_initial_ms (" +
+                     std::to_string(cfg.reconnect_initial_ms) + "), got " + std::to_string(cfg.reconnect_max_ms));
+  range("read_timeout_ms", cfg.read_timeout_ms, 1, 3600000);
+  range("open_timeout_ms", cfg.open_timeout_ms, 1, 3600000);
+}
+
+std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
+  validate(cfg);
   auto src = open_unshaped(cfg);
   if (cfg.max_frames == 0 && !cfg.realtime) return src;
   return std::make_unique<ShapedSource>(std::move(src), cfg.max_frames, cfg.realtime && !src->live());
@@ -205,11 +250,13 @@ std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg) {
   if (cfg.uri.empty()) throw InputError("source.uri: no input given");
   const std::string kind = cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
   std::error_code ec;
-  if (kind == "stream") return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true);
-  if (kind == "v4l2") {
-    if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such device");
-    return std::make_unique<VideoSource>(cfg, cv::CAP_V4L2, true);
+  if (kind == "stream") {
+    ReconnectPolicy policy{cfg.reconnect, cfg.reconnect_initial_ms, cfg.reconnect_max_ms};
+    return std::make_unique<ReconnectingSource>(
+        [cfg] { return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true); }, policy, "stream " + cfg.uri,
+        cfg.fps);
   }
+  if (kind == "v4l2") return open_v4l2_source(cfg, system_v4l2_device());
   if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
   if (kind == "video") {
     if (fs::is_directory(cfg.uri, ec)) throw InputError(cfg.uri + ": is a directory, not a video file");

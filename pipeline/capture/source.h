@@ -28,7 +28,19 @@ struct SourceConfig {
   bool realtime = false;       // pace a finite source at its frame rate, as a camera would deliver it
   int width = 0, height = 0;   // requested capture size for devices (0 = driver default)
   double fps = 0;              // requested device rate (0 = driver default)
+  // V4L2 devices (docs/capture.md).
+  std::string pixel_format = "auto";  // auto | mjpeg | yuyv: preferred, the other one is the fallback
+  int buffers = 4;                    // mmap buffers queued in the driver (2..32)
+  // Live sources (v4l2, stream): loss handling.
+  bool reconnect = true;              // re-open a lost feed with backoff; false: a loss ends the feed
+  int reconnect_initial_ms = 500;     // first wait after a loss; doubles per failed attempt
+  int reconnect_max_ms = 10000;       // ceiling of the wait
+  int read_timeout_ms = 5000;         // no frame for this long = the feed is lost
+  int open_timeout_ms = 10000;        // bound on opening (FFmpeg connect, V4L2 first frame)
 };
+
+// Throws InputError naming source.<key> for out-of-range values.
+void validate(const SourceConfig& cfg);
 
 // What a source reports about its connection, for metrics and the stream.
 struct SourceHealth {
@@ -56,6 +68,10 @@ class FrameSource {
   virtual std::string describe() const = 0;
   // Thread-safe: read from the metrics thread while another thread reads frames.
   virtual SourceHealth health() const { return {}; }
+  // Thread-safe: asks a read() blocked on a live feed (or waiting to
+  // reconnect) to return false soon; later reads return false too. The live
+  // reader thread's owner calls it before joining that thread.
+  virtual void interrupt() {}
 };
 
 // Resolves `kind` ("auto" looks at the URI) and opens the source.

@@ -1,0 +1,88 @@
+// Reconnect with exponential backoff for live sources (V4L2 devices, network
+// streams).
+//
+//   ReconnectingSource --open()--> inner source --read()--> frames
+//        ^                               |
+//        |  SourceLost / read() false    v
+//        +-- wait backoff (500 ms, 1 s, 2 s, ... <= reconnect_max_ms) --+
+//
+// The decorator numbers frames itself, so frame numbers keep increasing
+// across reconnects, and reports its state through health():
+// streaming -> reconnecting -> streaming ... ; "failed" when reconnecting is
+// off and the feed was lost; "ended" after interrupt().
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include "pipeline/capture/source.h"
+
+namespace cuetrack {
+
+// A live feed lost or not reachable right now (device unplugged, read timed
+// out, server gone): worth retrying. Configuration faults are InputError.
+class SourceLost : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ReconnectPolicy {
+  bool enabled = true;    // source.reconnect
+  int initial_ms = 500;   // source.reconnect_initial_ms: first wait after a loss
+  int max_ms = 10000;     // source.reconnect_max_ms: the wait doubles up to this
+};
+
+// Opens the inner source: throws SourceLost when the feed is not reachable
+// (retried) or InputError when the configuration is wrong.
+using SourceOpener = std::function<std::unique_ptr<FrameSource>()>;
+
+class ReconnectingSource final : public FrameSource {
+ public:
+  // Opens once right away. InputError propagates. SourceLost becomes an
+  // InputError when reconnecting is off; with it on, the source starts in
+  // "reconnecting" and read() keeps trying. `what` names the feed in
+  // describe() and errors ("v4l2 /dev/video0").
+  ReconnectingSource(SourceOpener open, ReconnectPolicy policy, std::string what, double nominal_fps = 0);
+  ~ReconnectingSource() override;
+
+  // Blocks until a frame arrives, reconnecting as often as needed. Returns
+  // false only after interrupt(), or after a loss when reconnecting is off.
+  bool read(FramePacket& p) override;
+  bool live() const override { return true; }
+  double fps() const override;
+  std::string describe() const override;
+  SourceHealth health() const override;
+  // Thread-safe: ends a backoff wait at once and asks the inner read to
+  // return; read() then returns false.
+  void interrupt() override;
+
+  // The wait before the next open attempt (for tests and docs).
+  int next_backoff_ms() const;
+
+ private:
+  bool reopen();                         // false when interrupted
+  void lose(const std::string& reason);  // records a failure, drops the inner source
+  void set_state(const char* s);
+
+  SourceOpener open_;
+  ReconnectPolicy policy_;
+  std::string what_;
+
+  std::unique_ptr<FrameSource> inner_;  // replaced by the reading thread only, under mu_
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::atomic<bool> interrupted_{false};
+  SourceHealth health_;
+  std::string description_;
+  double fps_ = 0;
+  int backoff_ms_ = 0;
+  bool ever_lost_ = false;
+  int frames_ = 0;
+};
+
+}  // namespace cuetrack

@@ -1,0 +1,231 @@
+// ReconnectingSource against scripted inner sources: backoff timing, frame
+// numbering across reconnects, health(), reconnect off, interrupt().
+#include "pipeline/capture/reconnect.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <deque>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/error.h"
+
+using namespace cuetrack;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// Yields `frames` frames numbered 1.. then throws SourceLost (or returns
+// false when `clean_end`).
+class Scripted final : public FrameSource {
+ public:
+  Scripted(int frames, bool clean_end = false, double fps = 25) : frames_(frames), clean_end_(clean_end), fps_(fps) {}
+  bool read(FramePacket& p) override {
+    if (next_ > frames_) {
+      if (clean_end_) return false;
+      throw SourceLost("scripted: lost after " + std::to_string(frames_) + " frames");
+    }
+    p.frame = next_++;
+    p.width = 4;
+    p.height = 2;
+    return true;
+  }
+  bool live() const override { return true; }
+  double fps() const override { return fps_; }
+  std::string describe() const override { return "scripted " + std::to_string(frames_); }
+
+ private:
+  int frames_;
+  bool clean_end_;
+  double fps_;
+  int next_ = 1;
+};
+
+// An opener following a script: each entry is the number of frames the
+// opened source yields, or -1 for "open fails".
+struct Script {
+  std::mutex mu;
+  std::deque<int> steps;
+  std::vector<Clock::time_point> attempts;
+  SourceOpener opener() {
+    return [this]() -> std::unique_ptr<FrameSource> {
+      std::lock_guard lk(mu);
+      attempts.push_back(Clock::now());
+      if (steps.empty()) throw SourceLost("script: no more steps");
+      const int s = steps.front();
+      steps.pop_front();
+      if (s < 0) throw SourceLost("script: open refused");
+      return std::make_unique<Scripted>(s);
+    };
+  }
+};
+
+}  // namespace
+
+TEST(Reconnect, BackoffDoublesUpToTheMaximum) {
+  Script sc;
+  sc.steps = {1, -1, -1, -1, -1, 2};
+  ReconnectingSource src(sc.opener(), {true, 20, 80}, "test");
+  FramePacket p;
+  ASSERT_TRUE(src.read(p));
+  EXPECT_EQ(src.health().state, "streaming");
+  ASSERT_TRUE(src.read(p));  // lost; 4 refused opens (waits 20, 40, 80, 80) and a good one (wait 80)
+  ASSERT_EQ(sc.attempts.size(), 6u);
+  const double expected[] = {20, 40, 80, 80, 80};
+  for (int i = 0; i < 5; ++i) {
+    const double gap = ms_between(sc.attempts[std::size_t(i)], sc.attempts[std::size_t(i) + 1]);
+    EXPECT_GE(gap, expected[i] - 1) << "attempt " << i + 1;
+    EXPECT_LT(gap, expected[i] + 500) << "attempt " << i + 1;
+  }
+  const SourceHealth h = src.health();
+  EXPECT_EQ(h.state, "streaming");
+  EXPECT_EQ(h.reconnects, 1u);
+  EXPECT_EQ(h.failures, 5u);  // the loss and 4 refused opens
+  EXPECT_EQ(h.last_error, "script: open refused");
+  // A frame arrived: the next loss starts again from the initial wait.
+  EXPECT_EQ(src.next_backoff_ms(), 20);
+}
+
+TEST(Reconnect, FrameNumbersKeepIncreasingAcrossReconnects) {
+  Script sc;
+  sc.steps = {3, 2, -1, 4};
+  ReconnectingSource src(sc.opener(), {true, 1, 4}, "test");
+  FramePacket p;
+  std::vector<int> got;
+  for (int i = 0; i < 9; ++i) {
+    ASSERT_TRUE(src.read(p)) << i;
+    got.push_back(p.frame);
+  }
+  EXPECT_EQ(got, (std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}));
+  EXPECT_EQ(src.health().reconnects, 2u);
+  EXPECT_EQ(src.health().failures, 3u);
+}
+
+TEST(Reconnect, CleanEndOfALiveFeedIsALoss) {
+  int opens = 0;
+  ReconnectingSource src(
+      [&opens]() -> std::unique_ptr<FrameSource> {
+        ++opens;
+        return std::make_unique<Scripted>(1, true);
+      },
+      {true, 1, 2}, "clean");
+  FramePacket p;
+  for (int i = 1; i <= 3; ++i) {
+    ASSERT_TRUE(src.read(p));
+    EXPECT_EQ(p.frame, i);
+  }
+  EXPECT_EQ(opens, 3);
+  EXPECT_NE(src.health().last_error.find("feed ended"), std::string::npos);
+}
+
+TEST(Reconnect, OffALossEndsTheFeedAsFailed) {
+  Script sc;
+  sc.steps = {2, 5};
+  ReconnectingSource src(sc.opener(), {false, 1, 1}, "test");
+  FramePacket p;
+  EXPECT_TRUE(src.read(p));
+  EXPECT_TRUE(src.read(p));
+  EXPECT_FALSE(src.read(p));
+  EXPECT_FALSE(src.read(p));
+  const SourceHealth h = src.health();
+  EXPECT_EQ(h.state, "failed");
+  EXPECT_EQ(h.failures, 1u);
+  EXPECT_EQ(h.reconnects, 0u);
+  EXPECT_NE(h.last_error.find("lost after 2 frames"), std::string::npos);
+  EXPECT_EQ(sc.attempts.size(), 1u);
+}
+
+TEST(Reconnect, FirstOpenFailure) {
+  {
+    Script sc;
+    sc.steps = {-1};
+    // Off: the failure is the caller's error.
+    EXPECT_THROW(ReconnectingSource(sc.opener(), {false, 1, 1}, "test"), InputError);
+  }
+  {
+    // Configuration faults always propagate.
+    auto bad = []() -> std::unique_ptr<FrameSource> { throw InputError("source.pixel_format: bad"); };
+    EXPECT_THROW(ReconnectingSource(bad, {true, 1, 1}, "test"), InputError);
+  }
+  {
+    // On: starts reconnecting, read() gets there.
+    Script sc;
+    sc.steps = {-1, -1, 1};
+    ReconnectingSource src(sc.opener(), {true, 1, 2}, "test");
+    EXPECT_EQ(src.health().state, "reconnecting");
+    EXPECT_EQ(src.health().failures, 1u);
+    EXPECT_EQ(src.describe(), "test");
+    EXPECT_EQ(src.fps(), 0);
+    FramePacket p;
+    ASSERT_TRUE(src.read(p));
+    EXPECT_EQ(p.frame, 1);
+    EXPECT_EQ(src.health().state, "streaming");
+    EXPECT_EQ(src.health().reconnects, 1u);
+    EXPECT_EQ(src.describe(), "scripted 1");
+    EXPECT_EQ(src.fps(), 25);
+  }
+}
+
+TEST(Reconnect, InterruptEndsABackoffWaitPromptly) {
+  Script sc;
+  sc.steps = {1};  // then every open fails
+  ReconnectingSource src(sc.opener(), {true, 10000, 10000}, "test");
+  FramePacket p;
+  ASSERT_TRUE(src.read(p));
+  std::atomic<bool> returned{false};
+  bool result = true;
+  Clock::time_point t_interrupt;
+  std::thread reader([&] {
+    result = src.read(p);  // lost, then waits 10 s before retrying
+    returned = true;
+  });
+  // Wait until the reader is in its backoff.
+  for (int i = 0; i < 200 && src.health().state != "reconnecting"; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(src.health().state, "reconnecting");
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  EXPECT_FALSE(returned.load());
+  t_interrupt = Clock::now();
+  src.interrupt();
+  reader.join();
+  EXPECT_LT(ms_between(t_interrupt, Clock::now()), 500);
+  EXPECT_FALSE(result);
+  EXPECT_EQ(src.health().state, "ended");
+  EXPECT_FALSE(src.read(p));
+  EXPECT_EQ(sc.attempts.size(), 1u);  // no retry happened
+}
+
+TEST(Reconnect, HealthIsReadableWhileReading) {
+  Script sc;
+  for (int i = 0; i < 50; ++i) sc.steps.push_back(i % 3 == 2 ? -1 : 3);
+  sc.steps.push_back(1000);
+  ReconnectingSource src(sc.opener(), {true, 1, 1}, "test");
+  std::atomic<bool> done{false};
+  std::uint64_t max_failures = 0;
+  std::thread metrics([&] {
+    while (!done.load()) {
+      const SourceHealth h = src.health();
+      EXPECT_GE(h.failures, max_failures);  // never goes back
+      max_failures = h.failures;
+      (void)src.describe();
+      (void)src.fps();
+    }
+  });
+  FramePacket p;
+  int last = 0;
+  for (int i = 0; i < 150; ++i) {
+    ASSERT_TRUE(src.read(p));
+    EXPECT_EQ(p.frame, last + 1);
+    last = p.frame;
+  }
+  done = true;
+  metrics.join();
+  EXPECT_GT(src.health().reconnects, 30u);
+}
