@@ -10,3 +10,13 @@ add_library(cuetrack_net STATIC
 target_link_libraries(cuetrack_net
   PUBLIC cuetrack_frame cuetrack_core Threads::Threads
   PRIVATE Boost::headers nlohmann_json::nlohmann_json)
+
+# MQTT output (docs/mqtt.md): per-frame tracks, track events and per-source
+# state published to a broker. libmosquitto stays inside mqtt_publisher.cc.
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET GLOBAL libmosquitto)
+add_library(cuetrack_mqtt STATIC
+  mqtt_publisher.cc
+)
+target_link_libraries(cuetrack_mqtt
+  PUBLIC cuetrack_net cuetrack_frame cuetrack_core Threads::Threads
+  PRIVATE PkgConfig::MOSQUITTO nlohmann_json::nlohmann_json)
