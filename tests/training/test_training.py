@@ -1,0 +1,78 @@
+"""Python checks of the training side (no data needed, < 10 s):
+    cd /work/main && /usr/bin/python3 tests/training/test_training.py
+"""
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+
+from training import common, reference, samples
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+MODELS = os.path.join(ROOT, "models")
+
+
+class FormatTest(unittest.TestCase):
+    def test_ctw_roundtrip(self):
+        t = [("a", np.arange(6, dtype=np.float32).reshape(2, 3)), ("b.c", np.array([1.5], np.float32))]
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "x.ctw")
+            common.write_tensors(p, t)
+            r = common.read_tensors(p)
+            raw = open(p, "rb").read()
+        self.assertEqual(raw[:4], b"CTW1")
+        self.assertEqual([n for n, _ in r], ["a", "b.c"])
+        np.testing.assert_array_equal(r[0][1], t[0][1])
+        self.assertEqual(len(raw), 12 + (4 + 1 + 4 + 8 + 24) + (4 + 3 + 4 + 4 + 4))
+
+
+class FeatureTest(unittest.TestCase):
+    def test_occupancy(self):
+        W, H = 1500, 1500  # cells of 100 x 100
+        g = samples.occupancy(700.0, 700.0, np.array([700.0, 760.0, 1049.0, 351.0, 1060.0]),
+                              np.array([700.0, 640.0, 700.0, 351.0, 700.0]), W, H)
+        self.assertEqual(g[3 * 7 + 3], 1.0)   # same cell (dx=0)
+        self.assertEqual(g[2 * 7 + 4], 1.0)   # dx=+60 -> m=floor(4.1)=4, dy=-60 -> n=2
+        self.assertEqual(g[3 * 7 + 6], 1.0)   # dx=+349 -> m=6
+        self.assertEqual(g[0 * 7 + 0], 1.0)   # dx=dy=-349 -> m=n=0
+        self.assertEqual(g.sum(), 4.0)        # dx=+360 -> m=7 is outside
+
+    def test_velocity_transform(self):
+        v = samples.vel_transform(np.array([-3.0, 0.0, 0.5]))
+        np.testing.assert_allclose(v, [-np.log(4.0), 0.0, np.log(1.5)])
+
+
+@unittest.skipUnless(os.path.exists(os.path.join(MODELS, "golden")), "no models/golden")
+class GoldenTest(unittest.TestCase):
+    def test_numpy_reference_matches_golden(self):
+        worst = reference.check_dir(MODELS)
+        self.assertTrue(worst)
+        for f, e in worst.items():
+            self.assertLess(e, 1e-4, f)
+
+    def test_onnx(self):
+        import onnx
+        from training import cnn
+        for b in (1, 16):
+            p = os.path.join(MODELS, "appearance_cnn_b%d.onnx" % b)
+            if not os.path.exists(p):
+                continue
+            m = onnx.load(p)
+            onnx.checker.check_model(m)
+            self.assertEqual(m.opset_import[0].version, 11)
+            self.assertEqual([d.dim_value for d in m.graph.input[0].type.tensor_type.shape.dim], [b, 3, 128, 64])
+        g = dict(common.read_tensors(os.path.join(MODELS, "golden", "appearance_cnn.ctw")))
+        for i in range(g["input"].shape[0]):
+            y = cnn.onnx_reference_run(os.path.join(MODELS, "appearance_cnn_b1.onnx"),
+                                       g["input"][i:i + 1].astype(np.float64))
+            np.testing.assert_allclose(y[0], g["feature"][i], atol=1e-4)
+        e = g["feature"] / np.sqrt((g["feature"] ** 2).sum(1, keepdims=True) + 1e-12)
+        np.testing.assert_allclose(e, g["embedding"], atol=1e-6)
+
+
+if __name__ == "__main__":
+    unittest.main()

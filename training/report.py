@@ -1,0 +1,59 @@
+"""Markdown tables of the figures in metrics*.json (pasted into docs/training.md).
+
+    /usr/bin/python3 -m training.report models/metrics.json [models/metrics_ablations.json ...]
+"""
+import json
+import sys
+
+
+def main(paths):
+    m = {}
+    for p in paths:
+        d = json.load(open(p))
+        for k, v in d.items():
+            if k == "pairs":
+                m.setdefault("pairs", {}).update(v)
+            elif k not in m:
+                m[k] = v
+    pairs = m.get("pairs", {})
+    print("| model | TUD-Campus acc | TUD-Campus AUC | PETS09-S3MF1 acc | PETS09-S3MF1 AUC | both acc | both AUC |")
+    print("|---|---|---|---|---|---|---|")
+    order = ["cue_A", "cue_M", "cue_I", "target_A", "target_M", "target_I", "target_AM", "target_AI", "target_MI",
+             "target_AMI", "target_AMI_fcO", "target_AMI_fcall"]
+    for k in order + sorted(set(pairs) - set(order)):
+        if k not in pairs:
+            continue
+        r = pairs[k]
+        cells = []
+        for s in ("TUD-Campus", "PETS09-S3MF1", "all_img"):
+            x = r.get(s)
+            cells += ["%.1f" % x["acc"], "%.1f" % x["auc"]] if x else ["-", "-"]
+        print("| %s | %s |" % (k, " | ".join(cells)))
+    print()
+    print("| cue alone | MOT17-02-DPM acc | MOT17-02-DPM AUC | MOT17-10-DPM acc | MOT17-10-DPM AUC | all 4 val seqs acc | AUC |")
+    print("|---|---|---|---|---|---|---|")
+    for k in ("cue_M", "cue_I"):
+        if k not in pairs:
+            continue
+        r = pairs[k]
+        cells = []
+        for s in ("MOT17-02-DPM", "MOT17-10-DPM", "all_box"):
+            x = r.get(s)
+            cells += ["%.1f" % x["acc"], "%.1f" % x["auc"]] if x else ["-", "-"]
+        print("| %s | %s |" % (k, " | ".join(cells)))
+    print()
+    for k in ("reid_cnn", "reid_colour_hist"):
+        if k in m:
+            r = m[k]
+            print("| %s | %.1f | %.1f | %.1f | %.1f | %.1f |" % (k, r["classic_r1"], r["classic_r5"], r["classic_r10"],
+                                                              r["np_r1"], r["np_map"]))
+    if "samples" in m:
+        print()
+        print("samples:", json.dumps(m["samples"]))
+    for k in ("cnn_train", "cnn_macs", "cnn_params", "cnn_onnx_vs_torch_maxabs", "total_time_s"):
+        if k in m:
+            print(k, m[k])
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,197 @@
+"""Training/validation samples for the cue networks, cut from MOTChallenge gt.
+
+One sample = a target history of L in 1..HIST steps plus one candidate detection:
+    vel  (HIST, 2)   motion input per step (zero past L)
+    grid (HIST, 49)  occupancy grid per step
+    app  (HIST,)     index into the embedding table (-1 = none / padding)
+    cvel (2,), cgrid (49,), capp ()   the candidate's inputs
+    L, label (1 = the candidate is the target's own next box)
+Each history gives one positive and one negative (another target's box in the
+candidate's frame: with p=0.5 one of the 3 nearest to the true box, else any).
+
+Definitions (shared with the C++ tracker; see docs/training.md):
+  centre c = (l + w/2, t + h/2); h_ref = height of the target's last history box.
+  velocity between observations a -> b:  v = (c_b - c_a) / (h_ref * (f_b - f_a) / fps)
+  (box heights per second), then u = sign(v) * log(1 + |v|) per component.
+  Step 1's velocity uses the track's observation before it; if there is none, 0.
+  The candidate's velocity is from the target's last history box to the candidate.
+  Occupancy grid of a box at centre (x, y) in frame f of a W x H image:
+  cw = W/15, ch = H/15; every *other* box j of frame f with centre (xj, yj) sets cell
+  m = floor((xj - x)/cw + 3.5), n = floor((yj - y)/ch + 3.5) when 0 <= m, n < 7;
+  grid index n*7 + m (row-major, n = row = y), value 1.0 (logical OR).
+  For the candidate: the other boxes of the candidate's frame (all detections but
+  the candidate itself).
+"""
+import numpy as np
+
+from . import common
+
+HIST = 6
+GRID_FULL = 15
+GRID = 7
+
+
+def vel_transform(v):
+    return np.sign(v) * np.log1p(np.abs(v))
+
+
+def occupancy(cx, cy, ox, oy, W, H):
+    g = np.zeros(GRID * GRID, np.float32)
+    if len(ox) == 0:
+        return g
+    cw, ch = W / GRID_FULL, H / GRID_FULL
+    m = np.floor((ox - cx) / cw + 3.5).astype(np.int64)
+    n = np.floor((oy - cy) / ch + 3.5).astype(np.int64)
+    ok = (m >= 0) & (m < GRID) & (n >= 0) & (n < GRID)
+    g[n[ok] * GRID + m[ok]] = 1.0
+    return g
+
+
+class SeqData:
+    def __init__(self, seq, crop_index=None):
+        """crop_index: optional {(frame, id): row in the embedding table}."""
+        self.info = common.read_seqinfo(seq)
+        self.name = seq
+        fr = common.read_gt(seq)
+        self.frames = {}
+        for f, lst in fr.items():
+            a = np.array([(i, l, t, w, h) for (i, l, t, w, h, v) in lst], dtype=np.float64)
+            self.frames[f] = (a[:, 0].astype(np.int64), a[:, 1:5])
+        self.tracks = {i: t for i, t in common.tracks_from_frames(fr).items() if len(t[0]) >= 2}
+        self.ids = sorted(self.tracks)
+        self.crop_index = crop_index
+
+
+def _jit(box, rng, s=0.02):
+    l, t, w, h = box
+    cx, cy = l + w / 2 + rng.randn() * s * h, t + h / 2 + rng.randn() * s * h
+    h2 = h * np.exp(rng.randn() * 1.5 * s)
+    return cx, cy, h2
+
+
+def _others(sd, f, exclude_id, rng, drop):
+    ids, boxes = sd.frames[f]
+    keep = ids != exclude_id
+    if drop > 0:
+        keep &= rng.rand(len(ids)) >= drop
+    b = boxes[keep]
+    return b[:, 0] + b[:, 2] / 2, b[:, 1] + b[:, 3] / 2
+
+
+def make_pairs(sd, n_hist, rng, app_fn=None, jitter=True, drop=0.1, max_gap=10):
+    """-> dict of arrays with 2*n_hist samples (fewer if a history has no negative).
+    app_fn(sd, id, frame, slot) -> embedding-table row (or -1); slot = position
+    in the target's observation list (used by the synthetic appearance)."""
+    W, H, fps = sd.info["width"], sd.info["height"], sd.info["fps"]
+    out = {k: [] for k in ("vel", "grid", "app", "cvel", "cgrid", "capp", "L", "label")}
+    tries = 0
+    while len(out["L"]) < 2 * n_hist and tries < 20 * n_hist:
+        tries += 1
+        tid = sd.ids[rng.randint(len(sd.ids))]
+        tf, tb, _ = sd.tracks[tid]
+        L = HIST if rng.rand() < 0.5 else rng.randint(1, HIST)
+        # strides between history observations (occasional missed frames)
+        strides = rng.choice([1, 1, 1, 1, 1, 1, 2, 2, 3, 4], size=L)
+        gap = 1 if rng.rand() < 0.6 else rng.randint(2, max_gap + 1)
+        need = int(strides[1:].sum()) + gap
+        if len(tf) <= need:
+            continue
+        last = rng.randint(int(strides[1:].sum()), len(tf) - gap)
+        idx = [last]
+        for s in strides[:0:-1]:
+            idx.append(idx[-1] - int(s))
+        idx = idx[::-1]
+        prev = idx[0] - int(strides[0])
+        cidx = last + gap
+        fc = int(tf[cidx])
+        oids, oboxes = sd.frames[fc]
+        cand_others = np.where(oids != tid)[0]
+        if len(cand_others) == 0:
+            continue
+        jb = [(_jit(tb[i], rng) if jitter else _jit(tb[i], rng, 0)) for i in idx]
+        h_ref = jb[-1][2]
+        vel = np.zeros((HIST, 2), np.float32)
+        grid = np.zeros((HIST, GRID * GRID), np.float32)
+        app = -np.ones(HIST, np.int64)
+        pc = None
+        if prev >= 0:
+            p = _jit(tb[prev], rng) if jitter else _jit(tb[prev], rng, 0)
+            pc = (p[0], p[1], int(tf[prev]))
+        for s, (i, (cx, cy, _)) in enumerate(zip(idx, jb)):
+            f = int(tf[i])
+            if pc is not None:
+                dt = (f - pc[2]) / fps
+                vel[s] = vel_transform(np.array([cx - pc[0], cy - pc[1]]) / (h_ref * dt))
+            pc = (cx, cy, f)
+            ox, oy = _others(sd, f, tid, rng, drop)
+            grid[s] = occupancy(cx, cy, ox, oy, W, H)
+            if app_fn is not None:
+                app[s] = app_fn(sd, tid, f, i)
+        f_last = int(tf[last])
+        dt = (fc - f_last) / fps
+        # positive: own box; negative: another target's box in frame fc
+        pos_box = tb[cidx]
+        if rng.rand() < 0.5:
+            pcx, pcy = pos_box[0] + pos_box[2] / 2, pos_box[1] + pos_box[3] / 2
+            ob = oboxes[cand_others]
+            d = (ob[:, 0] + ob[:, 2] / 2 - pcx) ** 2 + (ob[:, 1] + ob[:, 3] / 2 - pcy) ** 2
+            near = cand_others[np.argsort(d)[:3]]
+            j = near[rng.randint(len(near))]
+        else:
+            j = cand_others[rng.randint(len(cand_others))]
+        for label, cid, cbox in ((1, tid, pos_box), (0, int(oids[j]), oboxes[j])):
+            ccx, ccy, _ = _jit(cbox, rng) if jitter else _jit(cbox, rng, 0)
+            cvel = vel_transform(np.array([ccx - pc[0], ccy - pc[1]]) / (h_ref * dt)).astype(np.float32)
+            ox, oy = _others(sd, fc, cid, rng, drop)
+            cgrid = occupancy(ccx, ccy, ox, oy, W, H)
+            if app_fn is not None:
+                slot = cidx if label == 1 else int(np.searchsorted(sd.tracks[cid][0], fc)) if cid in sd.tracks else 0
+                capp = app_fn(sd, cid, fc, slot)
+            else:
+                capp = -1
+            for k, v in (("vel", vel), ("grid", grid), ("app", app), ("cvel", cvel), ("cgrid", cgrid),
+                         ("capp", capp), ("L", L), ("label", label)):
+                out[k].append(v)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def concat(dicts):
+    dicts = [d for d in dicts if len(d["L"])]
+    return {k: np.concatenate([d[k] for d in dicts]) for k in dicts[0]}
+
+
+def appearance_pairs(groups, n_hist, rng, emb=None, ordered=False):
+    """Appearance-only samples from identity groups (list of arrays of embedding
+    rows; ordered=True keeps the group order, e.g. TownCentre tracks).
+    Negatives: another group's crop; with p=0.5 the closest (in embedding distance
+    to the positive) of 16 random other groups."""
+    out = {k: [] for k in ("vel", "grid", "app", "cvel", "cgrid", "capp", "L", "label")}
+    groups = [g for g in groups if len(g) >= 2]
+    zv, zg = np.zeros((HIST, 2), np.float32), np.zeros((HIST, GRID * GRID), np.float32)
+    for _ in range(n_hist):
+        gi = rng.randint(len(groups))
+        g = groups[gi]
+        L = HIST if rng.rand() < 0.5 else rng.randint(1, HIST)
+        L = min(L, len(g) - 1)
+        if ordered:
+            st = rng.randint(0, len(g) - L)
+            sel = list(range(st, st + L + 1))
+            if rng.rand() < 0.5 and st + L + 1 < len(g):  # candidate a little later
+                sel[-1] = rng.randint(st + L, min(len(g), st + L + 10))
+        else:
+            sel = list(rng.permutation(len(g))[:L + 1])
+        app = -np.ones(HIST, np.int64)
+        app[:L] = g[sel[:L]]
+        pos = g[sel[L]]
+        others = [k for k in rng.randint(0, len(groups), 16) if k != gi]
+        cands = [groups[k][rng.randint(len(groups[k]))] for k in others]
+        if emb is not None and rng.rand() < 0.5:
+            d = ((emb[cands] - emb[pos]) ** 2).sum(1)
+            neg = cands[int(np.argmin(d))]
+        else:
+            neg = cands[0]
+        for label, c in ((1, pos), (0, neg)):
+            for k, v in (("vel", zv), ("grid", zg), ("app", app), ("cvel", np.zeros(2, np.float32)),
+                         ("cgrid", np.zeros(GRID * GRID, np.float32)), ("capp", c), ("L", L), ("label", label)):
+                out[k].append(v)
+    return {k: np.array(v) for k, v in out.items()}
