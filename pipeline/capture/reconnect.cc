@@ -44,7 +44,7 @@ void ReconnectingSource::lose(const std::string& reason) {
     dead = std::move(inner_);
     ++health_.failures;
     health_.last_error = reason;
-    health_.state = policy_.enabled ? "reconnecting" : "failed";
+    if (!interrupted_.load()) health_.state = policy_.enabled ? "reconnecting" : "failed";
     ever_lost_ = true;
   }
   // Closing can take a while (STREAMOFF, FFmpeg teardown): not under the lock.
@@ -68,7 +68,7 @@ bool ReconnectingSource::reopen() {
       inner_ = std::move(s);
       if (interrupted_.load()) inner_->interrupt();
       if (ever_lost_) ++health_.reconnects;
-      health_.state = "streaming";
+      health_.state = interrupted_.load() ? "ended" : "streaming";
       return true;
     } catch (const SourceLost& e) {
       reason = e.what();
@@ -97,7 +97,7 @@ bool ReconnectingSource::read(FramePacket& p) {
         p.frame = ++frames_;
         std::lock_guard lk(mu_);
         backoff_ms_ = policy_.initial_ms;
-        health_.state = "streaming";
+        if (!interrupted_.load()) health_.state = "streaming";
         return true;
       }
       reason = what_ + ": feed ended";
@@ -116,6 +116,7 @@ bool ReconnectingSource::read(FramePacket& p) {
 void ReconnectingSource::interrupt() {
   std::lock_guard lk(mu_);
   interrupted_.store(true);
+  health_.state = "ended";
   if (inner_) inner_->interrupt();
   cv_.notify_all();
 }

@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/seqinfo.h"
 #include "pipeline/capture/reconnect.h"
+#include "pipeline/capture/v4l2_sim.h"
 #include "pipeline/capture/v4l2_source.h"
 
 namespace cuetrack {
@@ -208,6 +209,7 @@ std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg);
 
 std::string resolve_source_kind(const std::string& uri) {
   if (uri.find("://") != std::string::npos) return "stream";
+  if (uri.rfind("sim:", 0) == 0) return "v4l2";  // simulated camera
   if (uri.rfind("/dev/video", 0) == 0) return "v4l2";
   std::error_code ec;
   if (fs::is_directory(uri, ec)) return is_mot_sequence(uri) ? "mot" : "images";
@@ -256,7 +258,8 @@ std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg) {
         [cfg] { return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true); }, policy, "stream " + cfg.uri,
         cfg.fps);
   }
-  if (kind == "v4l2") return open_v4l2_source(cfg, system_v4l2_device());
+  if (kind == "v4l2")
+    return open_v4l2_source(cfg, cfg.uri.rfind("sim:", 0) == 0 ? simulated_camera(cfg.uri) : system_v4l2_device());
   if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
   if (kind == "video") {
     if (fs::is_directory(cfg.uri, ec)) throw InputError(cfg.uri + ": is a directory, not a video file");

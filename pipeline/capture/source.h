@@ -21,7 +21,7 @@ namespace cuetrack {
 
 struct SourceConfig {
   std::string name;            // shown in the stream; defaults to the input's file name
-  std::string uri;             // path, device (/dev/video0) or rtsp:// / http:// URL
+  std::string uri;             // path, device (/dev/video0), rtsp:// / http:// URL, or sim:bars | sim:<video>
   std::string kind = "auto";   // auto | video | images | mot | v4l2 | stream
   bool loop = false;           // restart a finite source at its end (daemon demos)
   int max_frames = 0;          // stop after this many frames (0 = no limit)

@@ -84,6 +84,18 @@ SimScene sim_video_scene(const std::string& path) {
   };
 }
 
+std::shared_ptr<V4l2Device> simulated_camera(const std::string& uri) {
+  if (uri.rfind("sim:", 0) != 0) throw InputError(uri + ": not a simulated camera (expected sim:bars or sim:<video>)");
+  const std::string what = uri.substr(4);
+  if (what.empty()) throw InputError("source.uri: '" + uri + "': expected sim:bars or sim:<video file>");
+  SimCameraConfig c;
+  c.path = uri;
+  c.paced = true;
+  c.card = "cuetrack simulated camera (" + what + ")";
+  c.scene = what == "bars" ? sim_colour_bars() : sim_video_scene(what);
+  return std::make_shared<SimulatedV4l2Device>(std::move(c));
+}
+
 SimulatedV4l2Device::SimulatedV4l2Device(SimCameraConfig cfg) : cfg_(std::move(cfg)) {
   if (!cfg_.scene) cfg_.scene = sim_colour_bars();
   if (cfg_.sizes.empty()) cfg_.sizes = {{640, 480}};

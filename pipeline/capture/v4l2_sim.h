@@ -55,6 +55,11 @@ SimScene sim_colour_bars();
 // Frames of a video file, looping. Throws InputError if it cannot be opened.
 SimScene sim_video_scene(const std::string& path);
 
+// A paced simulated camera for `source.uri: sim:bars` or `sim:<video file>`
+// (kind v4l2; demos and live-path tests without hardware). Its device path
+// is the URI itself. Throws InputError naming the URI for anything else.
+std::shared_ptr<V4l2Device> simulated_camera(const std::string& uri);
+
 class SimulatedV4l2Device final : public V4l2Device {
  public:
   explicit SimulatedV4l2Device(SimCameraConfig cfg = {});

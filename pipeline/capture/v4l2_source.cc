@@ -157,7 +157,15 @@ void V4l2Source::start() {
     if (opt_.fps > 0 && (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
       parm.parm.capture.timeperframe.numerator = 1000;
       parm.parm.capture.timeperframe.denominator = std::uint32_t(std::lround(opt_.fps * 1000));
-      if (dev_->ioctl(fd_, VIDIOC_S_PARM, &parm) < 0) fail("VIDIOC_S_PARM failed", errno);
+      if (dev_->ioctl(fd_, VIDIOC_S_PARM, &parm) < 0) {
+        const int e = errno;
+        if (e == ENODEV || e == EIO) fail("VIDIOC_S_PARM failed", e);
+        // Some drivers advertise TIMEPERFRAME and still refuse: keep their rate.
+        format_.note += (format_.note.empty() ? "" : "; ") + std::string("S_PARM refused (") + std::strerror(e) + ")";
+        parm = {};
+        parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+        if (dev_->ioctl(fd_, VIDIOC_G_PARM, &parm) < 0) parm = {};
+      }
     }
     const auto& t = parm.parm.capture.timeperframe;
     if (t.numerator > 0 && t.denominator > 0) format_.fps = double(t.denominator) / t.numerator;
@@ -166,7 +174,11 @@ void V4l2Source::start() {
   }  // else the driver has no rate control: fps stays unknown
   if (opt_.fps > 0 && std::fabs(format_.fps - opt_.fps) > 0.01 * opt_.fps) {
     std::ostringstream n;
-    n << "asked " << opt_.fps << " fps, got " << (format_.fps > 0 ? std::to_string(format_.fps) : "unknown");
+    n << "asked " << opt_.fps << " fps, got ";
+    if (format_.fps > 0)
+      n << format_.fps;
+    else
+      n << "unknown";
     format_.note += (format_.note.empty() ? "" : "; ") + n.str();
   }
 

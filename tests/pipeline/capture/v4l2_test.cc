@@ -521,3 +521,41 @@ TEST(V4l2, RealSyscallsOnANonCameraNode) {
         << e.what();
   }
 }
+
+// `uri: sim:...` goes through open_source like a real camera, paced.
+TEST(V4l2, SimulatedCameraThroughOpenSource) {
+  EXPECT_EQ(resolve_source_kind("sim:bars"), "v4l2");
+  SourceConfig cfg;
+  cfg.uri = "sim:bars";
+  cfg.width = 320;
+  cfg.height = 240;
+  cfg.fps = 15;
+  cfg.max_frames = 4;
+  auto src = open_source(cfg);
+  EXPECT_TRUE(src->live());
+  EXPECT_DOUBLE_EQ(src->fps(), 15);
+  EXPECT_NE(src->describe().find("simulated camera (bars)"), std::string::npos) << src->describe();
+  FramePacket p;
+  const auto t0 = Clock::now();
+  for (int i = 1; i <= 4; ++i) {
+    ASSERT_TRUE(src->read(p));
+    EXPECT_EQ(p.frame, i);
+    expect_bars(p.image, 12);
+  }
+  EXPECT_GE(elapsed_ms(t0), 3 * 66.6 - 5);  // paced at 15 fps
+  EXPECT_FALSE(src->read(p));                // max_frames
+  EXPECT_EQ(src->health().state, "streaming");
+  src->interrupt();  // forwarded through the max_frames wrapper
+  EXPECT_EQ(src->health().state, "ended");
+  EXPECT_FALSE(src->read(p));
+
+  cfg.uri = "sim:/nonexistent/clip.avi";
+  try {
+    open_source(cfg);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/clip.avi"), std::string::npos) << e.what();
+  }
+  cfg.uri = "sim:";
+  EXPECT_THROW(open_source(cfg), InputError);
+}
