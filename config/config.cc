@@ -12,6 +12,10 @@
 namespace cuetrack {
 namespace {
 
+// When set, every key path the readers ask for is appended here
+// (config_keys() uses it to list the schema without a second copy of it).
+thread_local std::vector<std::string>* t_key_log = nullptr;
+
 // Reads one mapping of the YAML tree. Every key read is remembered, so that
 // done() can reject the keys nobody asked for (typos).
 class Section {
@@ -30,6 +34,7 @@ class Section {
   template <class T>
   void get(const std::string& key, T& out) {
     seen_.insert(key);
+    if (t_key_log) t_key_log->push_back(path_.empty() ? key : path_ + "." + key);
     if (!node_ || !node_.IsMap()) return;
     const YAML::Node v = node_[key];
     if (!v || v.IsNull()) return;
@@ -55,6 +60,8 @@ class Section {
       fail(key, std::string("must be ") + want + ", got '" + v.Scalar() + "'");
     }
   }
+
+  void ignore(const std::string& key) { seen_.insert(key); }
 
   Section child(const std::string& key) {
     seen_.insert(key);
@@ -100,11 +107,15 @@ void read_detector(Section s, DetectorConfig& c) {
     b.get("history", d.history);
     b.get("var_threshold", d.var_threshold);
     b.get("detect_shadows", d.detect_shadows);
+    b.get("background_ratio", d.background_ratio);
+    b.get("max_learning_rate", d.max_learning_rate);
     b.get("warmup_frames", d.warmup_frames);
     b.get("aspect", d.aspect);
     b.get("min_height", d.min_height);
     b.get("max_height", d.max_height);
     b.get("min_fill", d.min_fill);
+    b.get("pad_x", d.pad_x);
+    b.get("pad_y", d.pad_y);
     b.get("learn_perspective", d.learn_perspective);
     b.get("persp_a", d.persp_a);
     b.get("persp_b", d.persp_b);
@@ -181,19 +192,62 @@ void read_log(Section s, LogConfig& c) {
   s.done();
 }
 
+// `feeds:` is a list; each entry starts from the top-level sections and
+// overrides what it names. Names must be unique: they label the stream,
+// metrics and topics.
+void read_feeds(const YAML::Node& list, const std::string& file, Config& cfg) {
+  if (!list || list.IsNull()) return;
+  if (!list.IsSequence()) throw InputError(file + ": feeds: must be a list of feeds");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string path = "feeds[" + std::to_string(i) + "]";
+    Section f(list[i], path, file);
+    FeedConfig fc = cfg.top_feed();
+    fc.source.name.clear();
+    read_source(f.child("source"), fc.source);
+    read_detector(f.child("detector"), fc.detector);
+    read_features(f.child("features"), fc.features);
+    read_tracker(f.child("tracker"), fc.tracker);
+    read_pipeline(f.child("pipeline"), fc.pipeline);
+    read_output(f.child("output"), fc.output);
+    f.done();
+    if (fc.source.uri.empty()) f.fail("source.uri", "required for every feed");
+    if (fc.source.name.empty()) f.fail("source.name", "required for every feed (it labels the stream)");
+    if (!names.insert(fc.source.name).second) f.fail("source.name", "duplicate feed name '" + fc.source.name + "'");
+    cfg.feeds.push_back(std::move(fc));
+  }
+}
+
 }  // namespace
 
-void validate_config(const Config& cfg) {
+void validate_feed(const FeedConfig& cfg) {
   validate(cfg.detector);
-  if (cfg.detector.kind == "file" && cfg.detector.det_file.empty())
-    throw InputError("detector.det_file: required when detector.kind is 'file'");
   make_appearance_extractor(cfg.features);  // validates its keys
   validate(cfg.tracker);
   validate(cfg.pipeline);
+  if (cfg.source.max_frames < 0)
+    throw InputError("source.max_frames: must be >= 0, got " + std::to_string(cfg.source.max_frames));
+}
+
+void validate_config(const Config& cfg) {
+  validate_feed(cfg.top_feed());
+  for (std::size_t i = 0; i < cfg.feeds.size(); ++i) {
+    try {
+      validate_feed(cfg.feeds[i]);
+    } catch (const InputError& e) {
+      throw InputError("feeds[" + std::to_string(i) + "]." + e.what());
+    }
+  }
   static const std::set<std::string> levels = {"trace", "debug", "info", "warn", "error", "off"};
   if (!levels.count(cfg.log.level))
     throw InputError("log.level: unknown value '" + cfg.log.level + "' (expected trace|debug|info|warn|error|off)");
   validate(cfg.server);
+}
+
+FeedConfig Config::top_feed() const { return FeedConfig{source, detector, features, tracker, pipeline, output}; }
+
+std::vector<FeedConfig> Config::all_feeds() const {
+  return feeds.empty() ? std::vector<FeedConfig>{top_feed()} : feeds;
 }
 
 Config parse_config(const std::string& yaml, const std::string& name) {
@@ -213,6 +267,8 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   read_server(top.child("server"), cfg.server);
   read_output(top.child("output"), cfg.output);
   read_log(top.child("log"), cfg.log);
+  read_feeds(static_cast<const YAML::Node&>(root)["feeds"], name, cfg);
+  top.ignore("feeds");
   top.done();
   try {
     validate_config(cfg);
@@ -220,6 +276,19 @@ Config parse_config(const std::string& yaml, const std::string& name) {
     throw InputError(name + ": " + e.what());
   }
   return cfg;
+}
+
+std::vector<std::string> config_keys() {
+  std::vector<std::string> keys;
+  t_key_log = &keys;
+  try {
+    parse_config("", "");
+  } catch (...) {
+    t_key_log = nullptr;
+    throw;
+  }
+  t_key_log = nullptr;
+  return keys;
 }
 
 Config load_config(const std::string& path) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "net/track_server.h"
 #include "pipeline/association/tracker.h"
@@ -25,15 +26,36 @@ struct LogConfig {
   std::string level = "info";  // trace | debug | info | warn | error | off
 };
 
-struct Config {
+// Everything one feed's pipeline needs.
+struct FeedConfig {
   SourceConfig source;
   DetectorConfig detector;
   FeaturesConfig features;
   TrackerConfig tracker;
   PipelineConfig pipeline;
-  ServerConfig server;
   OutputConfig output;
+};
+
+struct Config {
+  // Top-level sections: the single feed when there is no `feeds:` list, and
+  // the defaults that every entry of `feeds:` starts from otherwise.
+  SourceConfig source;
+  DetectorConfig detector;
+  FeaturesConfig features;
+  TrackerConfig tracker;
+  PipelineConfig pipeline;
+  OutputConfig output;
+  // Daemon-wide sections.
+  ServerConfig server;
   LogConfig log;
+  // `feeds:` entries, each the top-level sections overridden by its own
+  // keys. Empty when the file has no `feeds:` list.
+  std::vector<FeedConfig> feeds;
+
+  // The feeds to run: `feeds`, or the top-level sections as one feed.
+  std::vector<FeedConfig> all_feeds() const;
+  // The top-level sections as one feed.
+  FeedConfig top_feed() const;
 };
 
 // Parses YAML text; `name` prefixes error messages. Validates every section
@@ -41,7 +63,11 @@ struct Config {
 Config parse_config(const std::string& yaml, const std::string& name);
 // Reads and parses a file. Throws InputError.
 Config load_config(const std::string& path);
-// Runs the stages' own validation (detector, features, tracker, pipeline, server keys).
+// Every key path the loader reads ("tracker.max_age", ...), in file order.
+std::vector<std::string> config_keys();
+// Runs the stages' own validation (detector, features, tracker, pipeline keys).
+void validate_feed(const FeedConfig& cfg);
+// validate_feed on every feed, plus the daemon-wide sections.
 void validate_config(const Config& cfg);
 
 }  // namespace cuetrack

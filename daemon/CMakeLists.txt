@@ -1,6 +1,6 @@
 # The shared app layer and the two binaries.
-add_library(cuetrack_app STATIC app.cc stream_sink.cc)
-target_link_libraries(cuetrack_app PUBLIC cuetrack_config cuetrack_net PRIVATE nlohmann_json::nlohmann_json)
+add_library(cuetrack_app STATIC app.cc daemon.cc stream_sink.cc)
+target_link_libraries(cuetrack_app PUBLIC cuetrack_config cuetrack_net PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog PkgConfig::SYSTEMD)
 
 add_executable(cuetrack cuetrack_main.cc)
 target_link_libraries(cuetrack PRIVATE cuetrack_app cuetrack_eval spdlog::spdlog)

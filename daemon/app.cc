@@ -13,7 +13,7 @@
 namespace cuetrack {
 namespace fs = std::filesystem;
 
-std::string resolve_detections(Config& cfg) {
+std::string resolve_detections(FeedConfig& cfg) {
   if (cfg.source.name.empty()) {
     fs::path p(cfg.source.uri);
     if (p.filename().empty()) p = p.parent_path();
@@ -33,8 +33,8 @@ std::string resolve_detections(Config& cfg) {
   return "detections from the " + cfg.detector.kind + " detector";
 }
 
-std::unique_ptr<Pipeline> build_pipeline(const Config& cfg, std::vector<FrameSink*> sinks) {
-  validate_config(cfg);
+std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks) {
+  validate_feed(cfg);
   PipelineStages st;
   st.name = cfg.source.name;
   st.source = open_source(cfg.source);

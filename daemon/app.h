@@ -15,10 +15,10 @@ namespace cuetrack {
 
 // For a MOTChallenge folder given without detections: use its det/det.txt
 // (kind "file") when present. Returns a description of what was chosen.
-std::string resolve_detections(Config& cfg);
+std::string resolve_detections(FeedConfig& cfg);
 
 // Opens the source and builds every stage. Throws InputError.
-std::unique_ptr<Pipeline> build_pipeline(const Config& cfg, std::vector<FrameSink*> sinks);
+std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks);
 
 // The human summary: frames, Hz, per-stage p50/p95/p99 latency.
 void print_summary(std::ostream& out, const RunSummary& s);

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+
 #include "core/error.h"
 
 using namespace cuetrack;
@@ -74,3 +77,14 @@ TEST(Config, SyntaxErrorNamesLine) {
 }
 
 TEST(Config, MissingFile) { EXPECT_THROW(load_config("/nonexistent/cuetrackd.yaml"), InputError); }
+
+TEST(Config, EveryKeyIsDocumented) {
+  std::ifstream in(std::string(CUETRACK_SOURCE_DIR) + "/docs/config.md");
+  ASSERT_TRUE(in) << "docs/config.md missing";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string doc = ss.str();
+  const auto keys = config_keys();
+  EXPECT_GT(keys.size(), 40u);
+  for (const auto& k : keys) EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
+}

@@ -235,3 +235,82 @@ TEST(Daemon, SigtermDrainsAndKeepsResults) {
   ASSERT_GT(rows.size(), 0u);
   EXPECT_LT(rows.back().frame, 1050);
 }
+
+TEST(Daemon, SeveralFeedsAndOneFailureDoesNotStallTheOthers) {
+  const std::string a = kMot + "/TUD-Campus", b = kMot + "/TUD-Stadtmitte";
+  if (!fs::exists(a) || !fs::exists(b)) GTEST_SKIP() << "shared data not found under " << kMot;
+  const fs::path dir = scratch("feeds");
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "server: {port: 0}\n"
+                        "feeds:\n"
+                        "  - source: {name: campus, uri: " << a << "}\n"
+                        "  - source: {name: broken, uri: /nonexistent/cam.avi}\n"
+                        "  - source: {name: stadtmitte, uri: " << b << "}\n"
+                        "    tracker: {max_age: 10}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(), (dir / "e").string());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+  std::map<std::string, int> frames, ends;
+  long seq = 0;
+  while (auto line = c.next(60)) {
+    ASSERT_FALSE(cuetrack::validate_message(*line).has_value()) << *line;
+    auto j = nlohmann::json::parse(*line);
+    ASSERT_EQ(j["seq"].get<long>(), seq++);
+    if (j["type"] == "frame") ++frames[j["source"]];
+    if (j["type"] == "end") ++ends[j["source"]];
+    if (ends.size() == 2) break;
+  }
+  EXPECT_EQ(frames["campus"], 71);
+  EXPECT_EQ(frames["stadtmitte"], 179);
+  EXPECT_EQ(ends["campus"], 1);
+  EXPECT_EQ(ends["stadtmitte"], 1);
+  auto rc = d.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 1) << "a failed feed makes the exit code non-zero";
+  EXPECT_NE(d.err().find("feed 'broken' failed"), std::string::npos) << d.err();
+  EXPECT_NE(d.err().find("/nonexistent/cam.avi"), std::string::npos) << d.err();
+}
+
+TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
+  const std::string seq = kMot + "/MOT17-04-DPM";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  const fs::path dir = scratch("sighup");
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {name: a, uri: " << seq << ", realtime: true}\nserver: {port: 0}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+  ASSERT_TRUE(c.next(10).has_value());  // frames flow
+
+  std::ofstream(cfg, std::ios::trunc) << "tracker: {max_age: zero}\n";
+  d.signal(SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  EXPECT_NE(d.err().find("reload refused"), std::string::npos) << d.err();
+  EXPECT_NE(d.err().find("tracker.max_age"), std::string::npos) << d.err();
+  // Still streaming feed 'a'.
+  bool a_seen = false;
+  for (int i = 0; i < 50 && !a_seen; ++i) {
+    auto line = c.next(5);
+    ASSERT_TRUE(line.has_value()) << "stream stopped after a refused reload";
+    a_seen = nlohmann::json::parse(*line)["source"] == "a";
+  }
+  EXPECT_TRUE(a_seen);
+
+  std::ofstream(cfg, std::ios::trunc) << "source: {name: b, uri: " << seq << ", realtime: true}\nserver: {port: " << port << "}\n";
+  d.signal(SIGHUP);
+  bool b_seen = false;
+  for (int i = 0; i < 400 && !b_seen; ++i) {
+    auto line = c.next(5);
+    ASSERT_TRUE(line.has_value()) << d.err();
+    b_seen = nlohmann::json::parse(*line)["source"] == "b";
+  }
+  EXPECT_TRUE(b_seen) << d.err();
+  d.signal(SIGTERM);
+  auto rc = d.wait(20);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+}
