@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -72,6 +73,9 @@ SimScene sim_colour_bars() {
 }
 
 SimScene sim_video_scene(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(path + ": no such video file for the simulated camera");
   auto cap = std::make_shared<cv::VideoCapture>(path);
   if (!cap->isOpened()) throw InputError(path + ": cannot open video file for the simulated camera");
   return [cap, path](std::uint64_t) {
@@ -294,6 +298,7 @@ int SimulatedV4l2Device::do_ioctl(int fd, unsigned long request, void* arg, std:
     case VIDIOC_S_PARM: {
       auto* p = static_cast<v4l2_streamparm*>(arg);
       if (p->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !cfg_.capture) return EINVAL;
+      if (request == VIDIOC_S_PARM && cfg_.s_parm_errno) return cfg_.s_parm_errno;
       if (request == VIDIOC_S_PARM && cfg_.timeperframe) {
         if (streaming_) return EBUSY;
         const auto& t = p->parm.capture.timeperframe;

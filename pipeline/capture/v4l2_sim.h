@@ -43,6 +43,7 @@ struct SimCameraConfig {
   bool capture = true;       // V4L2_CAP_VIDEO_CAPTURE
   bool streaming = true;     // V4L2_CAP_STREAMING
   bool timeperframe = true;  // S_PARM can set the rate
+  int s_parm_errno = 0;      // S_PARM fails with this (a driver advertising TIMEPERFRAME and refusing)
   int stride_padding = 0;    // extra bytes after each YUYV row
   bool paced = false;        // frames at the negotiated rate; else one whenever a buffer is queued
   unsigned max_buffers = 8;

@@ -157,6 +157,18 @@ TEST(V4l2, DriverWithoutRateControl) {
   EXPECT_NE(src.format().note.find("asked 60 fps"), std::string::npos);
 }
 
+TEST(V4l2, DriverRefusingTheRateKeepsItsOwn) {
+  SimCameraConfig c;
+  c.s_parm_errno = EINVAL;
+  auto dev = std::make_shared<SimulatedV4l2Device>(c);
+  V4l2Source src(opts("auto", 0, 0, 15), dev);
+  EXPECT_DOUBLE_EQ(src.fps(), 30);
+  EXPECT_NE(src.format().note.find("S_PARM refused (Invalid argument)"), std::string::npos) << src.format().note;
+  EXPECT_NE(src.format().note.find("asked 15 fps, got 30"), std::string::npos) << src.format().note;
+  FramePacket p;
+  EXPECT_TRUE(src.read(p));
+}
+
 TEST(V4l2, DeviceWithNeitherFormatIsAClearError) {
   SimCameraConfig c;
   c.formats = {V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_GREY};
@@ -273,6 +285,29 @@ TEST(V4l2, UnplugFailsTheRead) {
   V4l2Source again(opts("yuyv"), dev);
   FramePacket p;
   EXPECT_TRUE(again.read(p));
+}
+
+TEST(V4l2, IoErrorUnplugReconnects) {
+  auto dev = std::make_shared<SimulatedV4l2Device>();
+  SourceConfig cfg;
+  cfg.uri = "/dev/video0";
+  cfg.reconnect_initial_ms = 5;
+  cfg.reconnect_max_ms = 20;
+  auto src = open_v4l2_source(cfg, dev);
+  FramePacket p;
+  ASSERT_TRUE(src->read(p));
+  dev->unplug(EIO);  // the device stays but every call fails with EIO
+  std::thread t([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(80));
+    dev->replug();
+  });
+  ASSERT_TRUE(src->read(p));
+  t.join();
+  EXPECT_EQ(p.frame, 2);
+  const SourceHealth h = src->health();
+  EXPECT_EQ(h.reconnects, 1u);
+  EXPECT_GE(h.failures, 2u);  // the loss, then opens failing with EIO
+  EXPECT_NE(h.last_error.find("cannot open (Input/output error)"), std::string::npos) << h.last_error;
 }
 
 TEST(V4l2, StalledDeviceTimesOut) {
