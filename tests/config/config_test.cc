@@ -88,3 +88,29 @@ TEST(Config, EveryKeyIsDocumented) {
   EXPECT_GT(keys.size(), 40u);
   for (const auto& k : keys) EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
 }
+
+TEST(Config, FeedsOverrideTopLevelSections) {
+  Config c = parse_config(
+      "tracker: {max_age: 7}\n"
+      "feeds:\n"
+      "  - source: {name: a, uri: /a.avi}\n"
+      "  - source: {name: b, uri: /b.avi}\n"
+      "    tracker: {min_hits: 1}\n",
+      "t");
+  ASSERT_EQ(c.all_feeds().size(), 2u);
+  EXPECT_EQ(c.feeds[0].tracker.max_age, 7);
+  EXPECT_EQ(c.feeds[1].tracker.max_age, 7);
+  EXPECT_EQ(c.feeds[1].tracker.min_hits, 1);
+  EXPECT_EQ(c.feeds[0].tracker.min_hits, TrackerConfig{}.min_hits);
+  EXPECT_EQ(parse_config("source: {uri: /x}\n", "t").all_feeds().size(), 1u);
+}
+
+TEST(Config, FeedErrorsNameTheEntry) {
+  EXPECT_EQ(error_of("feeds:\n  - source: {name: a}\n"), "test.yaml: feeds[0].source.uri: required for every feed");
+  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n  - source: {name: a, uri: /b}\n"),
+            "test.yaml: feeds[1].source.name: duplicate feed name 'a'");
+  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    trackr: {}\n"), "test.yaml: feeds[0].trackr: unknown key");
+  EXPECT_EQ(error_of("feeds: 3\n"), "test.yaml: feeds: must be a list of feeds");
+  EXPECT_NE(error_of("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {max_age: 0}\n").find("feeds[0].tracker.max_age"),
+            std::string::npos);
+}
