@@ -124,22 +124,25 @@ BENCHMARK(BM_Score)->ArgNames({"T", "D", "prefilter", "threads"})
     ->Args({10, 10, 0, 1})->Args({10, 10, 1, 1})->Args({10, 10, 0, 2})->Args({50, 50, 1, 1})->Args({50, 50, 1, 2})
     ->Unit(benchmark::kMicrosecond);
 
-// The full per-frame cost: per-target LSTM histories are recomputed (every target matched).
+// The full per-frame cost when every target was matched in the previous frame: the hooks push
+// the new observation, so score() recomputes every target's cue LSTMs over its window, then the pairs.
 void BM_ScoreFresh(benchmark::State& st) {
   const int T = int(st.range(0)), D = int(st.range(1));
   Threads th(int(st.range(3)));
+  ScoreScene sc(T, D, st.range(2) != 0);
   CostMatrix cost;
+  FramePacket p = sc.now;
   for (auto _ : st) {
-    st.PauseTiming();
-    ScoreScene sc(T, D, st.range(2) != 0);
-    st.ResumeTiming();
-    sc.sim->begin_frame(sc.now);
-    sc.sim->score(sc.view, sc.now.detections, cost);
+    sc.sim->begin_frame(p);
+    sc.sim->score(sc.view, p.detections, cost);
+    for (int i = 0; i < T; ++i) sc.sim->on_target_updated(*sc.targets[std::size_t(i)], &p.detections[std::size_t(i % D)]);
+    ++p.frame;
     benchmark::DoNotOptimize(cost.cost.data());
   }
 }
 BENCHMARK(BM_ScoreFresh)->ArgNames({"T", "D", "prefilter", "threads"})
-    ->Args({10, 10, 0, 1})->Args({10, 10, 1, 1})->Args({10, 10, 0, 2})->Unit(benchmark::kMicrosecond);
+    ->Args({10, 10, 0, 1})->Args({10, 10, 1, 1})->Args({10, 10, 0, 2})->Args({50, 50, 1, 1})->Args({50, 50, 1, 2})
+    ->Unit(benchmark::kMicrosecond);
 
 cv::Mat frame_image() {
   static const cv::Mat img = [] {
@@ -196,11 +199,13 @@ void BM_Frame(benchmark::State& st) {
   if (!ex) return;
   ScoreScene sc(10, 10, st.range(1) != 0);
   CostMatrix cost;
+  FramePacket p = sc.now;
   for (auto _ : st) {
-    sc.sim->begin_frame(sc.now);
-    std::vector<Detection> d = sc.now.detections;
-    ex->extract(frame_image(), d);
-    sc.sim->score(sc.view, d, cost);
+    sc.sim->begin_frame(p);
+    ex->extract(frame_image(), p.detections);
+    sc.sim->score(sc.view, p.detections, cost);
+    for (int i = 0; i < 10; ++i) sc.sim->on_target_updated(*sc.targets[std::size_t(i)], &p.detections[std::size_t(i)]);
+    ++p.frame;
     benchmark::DoNotOptimize(cost.cost.data());
   }
 }

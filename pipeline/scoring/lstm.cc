@@ -38,22 +38,31 @@ template <int R, int C>
 __attribute__((target("avx2,fma"), always_inline)) inline void block(const float* w, int in, const float* x, int r0,
                                                                     int j0, int out, float* y, bool acc) {
   __m256 a[R][C];
+  #pragma GCC unroll 8
   for (int r = 0; r < R; ++r)
+    #pragma GCC unroll 8
     for (int c = 0; c < C; ++c) a[r][c] = _mm256_setzero_ps();
   const float* wr[R];
   const float* xc[C];
+  #pragma GCC unroll 8
   for (int r = 0; r < R; ++r) wr[r] = w + std::size_t(r0 + r) * in;
+  #pragma GCC unroll 8
   for (int c = 0; c < C; ++c) xc[c] = x + std::size_t(j0 + c) * in;
   int k = 0;
   for (; k + 8 <= in; k += 8) {
     __m256 xv[C];
+    #pragma GCC unroll 8
     for (int c = 0; c < C; ++c) xv[c] = _mm256_loadu_ps(xc[c] + k);
+    #pragma GCC unroll 8
     for (int r = 0; r < R; ++r) {
       const __m256 wv = _mm256_loadu_ps(wr[r] + k);
+      #pragma GCC unroll 8
       for (int c = 0; c < C; ++c) a[r][c] = _mm256_fmadd_ps(wv, xv[c], a[r][c]);
     }
   }
+  #pragma GCC unroll 8
   for (int r = 0; r < R; ++r)
+    #pragma GCC unroll 8
     for (int c = 0; c < C; ++c) {
       float s = hsum(a[r][c]);
       for (int kk = k; kk < in; ++kk) s += wr[r][kk] * xc[c][kk];
@@ -74,8 +83,86 @@ __attribute__((target("avx2,fma"), always_inline)) inline void rows(const float*
 __attribute__((target("avx2,fma"))) void matmul_avx2(const float* w, int out, int in, const float* x, int n, float* y,
                                                      bool acc) {
   int r = 0;
+  if (n == 1)  // one column: more rows in flight to hide the FMA latency
+    for (; r + 8 <= out; r += 8) block<8, 1>(w, in, x, r, 0, out, y, acc);
   for (; r + 4 <= out; r += 4) rows<4>(w, in, x, n, r, out, y, acc);
   for (; r < out; ++r) rows<1>(w, in, x, n, r, out, y, acc);
+}
+
+
+template <int R, int C>
+__attribute__((target("avx512f"), always_inline)) inline void block512(const float* w, int in, const float* x, int r0,
+                                                                      int j0, int out, float* y, bool acc) {
+  __m512 a[R][C];
+  #pragma GCC unroll 8
+  for (int r = 0; r < R; ++r)
+    #pragma GCC unroll 8
+    for (int c = 0; c < C; ++c) a[r][c] = _mm512_setzero_ps();
+  const float* wr[R];
+  const float* xc[C];
+  #pragma GCC unroll 8
+  for (int r = 0; r < R; ++r) wr[r] = w + std::size_t(r0 + r) * in;
+  #pragma GCC unroll 8
+  for (int c = 0; c < C; ++c) xc[c] = x + std::size_t(j0 + c) * in;
+  int k = 0;
+  for (; k + 16 <= in; k += 16) {
+    __m512 xv[C];
+    #pragma GCC unroll 8
+    for (int c = 0; c < C; ++c) xv[c] = _mm512_loadu_ps(xc[c] + k);
+    #pragma GCC unroll 8
+    for (int r = 0; r < R; ++r) {
+      const __m512 wv = _mm512_loadu_ps(wr[r] + k);
+      #pragma GCC unroll 8
+      for (int c = 0; c < C; ++c) a[r][c] = _mm512_fmadd_ps(wv, xv[c], a[r][c]);
+    }
+  }
+  if (k < in) {  // masked tail
+    const __mmask16 m = __mmask16((1u << (in - k)) - 1u);
+    __m512 xv[C];
+    #pragma GCC unroll 8
+    for (int c = 0; c < C; ++c) xv[c] = _mm512_maskz_loadu_ps(m, xc[c] + k);
+    #pragma GCC unroll 8
+    for (int r = 0; r < R; ++r) {
+      const __m512 wv = _mm512_maskz_loadu_ps(m, wr[r] + k);
+      #pragma GCC unroll 8
+      for (int c = 0; c < C; ++c) a[r][c] = _mm512_fmadd_ps(wv, xv[c], a[r][c]);
+    }
+  }
+  #pragma GCC unroll 8
+  for (int r = 0; r < R; ++r)
+    #pragma GCC unroll 8
+    for (int c = 0; c < C; ++c) {
+      const float s = _mm512_reduce_add_ps(a[r][c]);
+      float& dst = y[std::size_t(j0 + c) * out + r0 + r];
+      dst = acc ? dst + s : s;
+    }
+}
+
+template <int R>
+__attribute__((target("avx512f"), always_inline)) inline void rows512(const float* w, int in, const float* x, int n,
+                                                                     int r0, int out, float* y, bool acc) {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) block512<R, 4>(w, in, x, r0, j, out, y, acc);
+  switch (n - j) {
+    case 3: block512<R, 3>(w, in, x, r0, j, out, y, acc); break;
+    case 2: block512<R, 2>(w, in, x, r0, j, out, y, acc); break;
+    case 1: block512<R, 1>(w, in, x, r0, j, out, y, acc); break;
+    default: break;
+  }
+}
+
+__attribute__((target("avx512f"))) void matmul_avx512(const float* w, int out, int in, const float* x, int n, float* y,
+                                                      bool acc) {
+  int r = 0;
+  if (n == 1)
+    for (; r + 8 <= out; r += 8) block512<8, 1>(w, in, x, r, 0, out, y, acc);
+  for (; r + 4 <= out; r += 4) rows512<4>(w, in, x, n, r, out, y, acc);
+  for (; r < out; ++r) rows512<1>(w, in, x, n, r, out, y, acc);
+}
+
+bool cpu_has_avx512() {
+  static const bool ok = __builtin_cpu_supports("avx512f");
+  return ok;
 }
 
 bool cpu_has_avx2() {
@@ -85,22 +172,29 @@ bool cpu_has_avx2() {
 #endif
 
 std::atomic<bool> g_force_portable{false};
+std::atomic<int> g_max_isa{2};  // 2: AVX-512 allowed, 1: AVX2 at most, 0: portable
 
 }  // namespace
 
 void force_portable_gemm(bool on) { g_force_portable = on; }
+void limit_gemm_isa(int level) { g_max_isa = level; }
 
-bool gemm_uses_avx2() {
+std::string gemm_kernel_name() {
 #ifdef CUETRACK_HAVE_AVX2_KERNEL
-  return cpu_has_avx2() && !g_force_portable;
-#else
-  return false;
+  if (!g_force_portable && g_max_isa >= 2 && cpu_has_avx512()) return "avx512";
+  if (!g_force_portable && g_max_isa >= 1 && cpu_has_avx2()) return "avx2";
 #endif
+  return "portable";
 }
+
 
 void gemm_rowmajor(const float* w, int out, int in, const float* x, int n, float* y, bool acc) {
 #ifdef CUETRACK_HAVE_AVX2_KERNEL
-  if (cpu_has_avx2() && !g_force_portable.load(std::memory_order_relaxed)) return matmul_avx2(w, out, in, x, n, y, acc);
+  if (!g_force_portable.load(std::memory_order_relaxed)) {
+    const int isa = g_max_isa.load(std::memory_order_relaxed);
+    if (isa >= 2 && cpu_has_avx512()) return matmul_avx512(w, out, in, x, n, y, acc);
+    if (isa >= 1 && cpu_has_avx2()) return matmul_avx2(w, out, in, x, n, y, acc);
+  }
 #endif
   CMapR W(w, out, in);
   for (int j = 0; j < n; ++j) {

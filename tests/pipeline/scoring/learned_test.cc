@@ -111,8 +111,9 @@ TEST(Lstm, MatchesTheDoubleReferenceInBothKernels) {
   const int n = 5, T = 6;  // 5 sequences at once
   std::vector<std::vector<float>> xs(T);
   for (auto& x : xs) x = rand_vec(rng, 2 * n, -2, 2);
-  for (bool portable : {false, true}) {
-    force_portable_gemm(portable);
+  for (int isa : {0, 1, 2}) {
+    limit_gemm_isa(isa);
+    const bool portable = isa == 0;
     std::vector<float> h(13 * n), c(13 * n), gates(52 * n);
     for (int t = 0; t < T; ++t) l.step(xs[std::size_t(t)].data(), n, h.data(), c.data(), gates.data(), t == 0);
     for (int j = 0; j < n; ++j) {
@@ -122,7 +123,7 @@ TEST(Lstm, MatchesTheDoubleReferenceInBothKernels) {
       for (int i = 0; i < 13; ++i) EXPECT_NEAR(h[std::size_t(j * 13 + i)], ref[std::size_t(i)], 2e-6) << portable;
     }
   }
-  force_portable_gemm(false);
+  limit_gemm_isa(2);
 }
 
 TEST(Gemm, KernelsAgreeOnOddSizes) {
@@ -131,18 +132,20 @@ TEST(Gemm, KernelsAgreeOnOddSizes) {
     for (int in : {1, 2, 7, 8, 9, 49, 300}) {
       for (int n : {1, 2, 3, 4, 7}) {
         const auto w = rand_vec(rng, std::size_t(out * in)), x = rand_vec(rng, std::size_t(in * n));
-        std::vector<float> y1(std::size_t(out * n), 1.f), y2 = y1;
-        force_portable_gemm(false);
-        gemm_rowmajor(w.data(), out, in, x.data(), n, y1.data(), true);
-        force_portable_gemm(true);
-        gemm_rowmajor(w.data(), out, in, x.data(), n, y2.data(), true);
-        for (int j = 0; j < n; ++j)
-          for (int r = 0; r < out; ++r) {
-            double ref = 1;
-            for (int k = 0; k < in; ++k) ref += double(w[std::size_t(r * in + k)]) * x[std::size_t(j * in + k)];
-            EXPECT_NEAR(y1[std::size_t(j * out + r)], ref, 1e-4);
-            EXPECT_NEAR(y2[std::size_t(j * out + r)], ref, 1e-4);
-          }
+        for (int isa : {0, 1, 2}) {
+          limit_gemm_isa(isa);
+          std::vector<float> y(std::size_t(out * n), 1.f), y0(std::size_t(out * n), 7.f);
+          gemm_rowmajor(w.data(), out, in, x.data(), n, y.data(), true);
+          gemm_rowmajor(w.data(), out, in, x.data(), n, y0.data(), false);
+          for (int j = 0; j < n; ++j)
+            for (int r = 0; r < out; ++r) {
+              double ref = 0;
+              for (int k = 0; k < in; ++k) ref += double(w[std::size_t(r * in + k)]) * x[std::size_t(j * in + k)];
+              EXPECT_NEAR(y[std::size_t(j * out + r)], ref + 1, 1e-4) << gemm_kernel_name();
+              EXPECT_NEAR(y0[std::size_t(j * out + r)], ref, 1e-4) << gemm_kernel_name();
+            }
+        }
+        limit_gemm_isa(2);
       }
     }
   }
