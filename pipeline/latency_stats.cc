@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace cuetrack {
 namespace {
@@ -35,6 +36,27 @@ double LatencyHistogram::quantile(double q) const {
     }
   }
   return max_;
+}
+
+double LatencyHistogram::bucket_upper_ms(int b) {
+  if (b <= 0) return kMinMs;
+  if (b > kBuckets) return std::numeric_limits<double>::infinity();
+  return kMinMs * std::exp(kLogSpan * b / kBuckets);
+}
+
+std::uint64_t LatencyHistogram::count_at_or_below(double le_ms) const {
+  if (!(le_ms >= kMinMs)) return 0;
+  if (le_ms == std::numeric_limits<double>::infinity()) return count_;
+  // Tolerance so that an edge given in decimal (0.1 ms) includes its bucket.
+  const double limit = le_ms * (1 + 1e-9);
+  static const std::array<double, kBuckets + 1> upper = [] {
+    std::array<double, kBuckets + 1> u{};
+    for (int b = 0; b <= kBuckets; ++b) u[std::size_t(b)] = bucket_upper_ms(b);
+    return u;
+  }();
+  std::uint64_t n = buckets_[0];
+  for (int b = 1; b <= kBuckets && upper[std::size_t(b)] <= limit; ++b) n += buckets_[std::size_t(b)];
+  return n;
 }
 
 void LatencyHistogram::merge(const LatencyHistogram& o) {

@@ -8,3 +8,10 @@ cuetrack_add_test(test_net
 cuetrack_add_test(test_mqtt
   SOURCES mqtt_publisher_test.cc
   LIBS cuetrack_mqtt PkgConfig::MOSQUITTO nlohmann_json::nlohmann_json)
+
+# The HTTP port: endpoint content (parsed metrics, health, JSON) and the
+# server with real loopback HTTP/WebSocket clients (Boost.Beast).
+find_package(Boost 1.74 REQUIRED)
+cuetrack_add_test(test_http
+  SOURCES http_endpoints_test.cc http_server_test.cc
+  LIBS cuetrack_http nlohmann_json::nlohmann_json Boost::headers opencv_imgcodecs opencv_imgproc)

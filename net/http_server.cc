@@ -1,0 +1,827 @@
+#include "net/http_server.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+// Boost 1.74 asio/awaitable.hpp uses std::exchange without <utility> (C++20).
+#include <utility>
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "net/http_assets.h"
+#include "net/http_endpoints.h"
+#include "net/messages.h"
+
+namespace cuetrack {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using boost::system::error_code;
+using Clock = std::chrono::steady_clock;
+
+constexpr auto kRequestTimeout = std::chrono::seconds(15);
+constexpr std::size_t kHeaderLimit = 16 * 1024;
+constexpr std::size_t kBodyLimit = 64 * 1024;
+constexpr const char* kServerName = "cuetrack";
+
+// State that outlives the server's Impl: sessions are owned by their pending
+// handlers, which the io_context may destroy after the rest of Impl is gone,
+// so what their destructors touch lives here.
+struct Counters {
+  std::atomic<int> connections{0};
+  std::atomic<int> all_feed_viewers{0};  // /ws sessions (every feed)
+  std::atomic<std::uint64_t> http_requests{0}, clients_rejected{0};
+  std::atomic<std::uint64_t> viewers{0}, encoded{0}, sent{0}, dropped{0};
+};
+
+// A connection slot (http.max_clients), held by the HTTP session and handed
+// to the WebSocket session on upgrade.
+struct Slot {
+  explicit Slot(std::shared_ptr<Counters> c) : counters(std::move(c)) { ++counters->connections; }
+  ~Slot() { --counters->connections; }
+  Slot(const Slot&) = delete;
+  Slot& operator=(const Slot&) = delete;
+  std::shared_ptr<Counters> counters;
+};
+
+// Viewer message: 4-byte big-endian JSON length, the JSON, then the JPEG
+// (absent for pixel-less frames and end messages). docs/http.md.
+std::shared_ptr<const std::string> pack(const std::string& json, const std::vector<unsigned char>& jpeg) {
+  auto msg = std::make_shared<std::string>();
+  msg->reserve(4 + json.size() + jpeg.size());
+  const auto n = static_cast<std::uint32_t>(json.size());
+  msg->push_back(char((n >> 24) & 0xff));
+  msg->push_back(char((n >> 16) & 0xff));
+  msg->push_back(char((n >> 8) & 0xff));
+  msg->push_back(char(n & 0xff));
+  msg->append(json);
+  msg->append(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
+  return msg;
+}
+
+std::string percent_decode(std::string_view s) {
+  auto hex = [](char c) -> int {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+  };
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%' && i + 2 < s.size() && hex(s[i + 1]) >= 0 && hex(s[i + 2]) >= 0) {
+      out.push_back(char(hex(s[i + 1]) * 16 + hex(s[i + 2])));
+      i += 2;
+    } else {
+      out.push_back(s[i]);
+    }
+  }
+  return out;
+}
+
+// One decimal is plenty for pixel positions on a viewer.
+void append_1dp(std::string& out, double v) {
+  char buf[32];
+  int n = std::snprintf(buf, sizeof buf, "%.1f", std::isfinite(v) ? v : 0.0);
+  out.append(buf, std::size_t(std::max(n, 0)));
+}
+
+struct HttpSession;
+struct WsSession;
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// The per-feed viewer sink.
+
+namespace {
+
+struct PendingFrame {
+  bool has_frame = false;
+  cv::Mat image;      // a private copy (empty for pixel-less frames)
+  std::string json;   // frame message plus the viewer members
+  std::string end;    // end-of-stream message, after the frame ("" if none)
+};
+
+}  // namespace
+
+struct HttpServerImpl;
+
+class ViewerFeed final : public FrameSink {
+ public:
+  ViewerFeed(HttpServerImpl& server, std::string name, int index)
+      : server_(server), name_(std::move(name)), index_(index), watchers_(std::make_shared<std::atomic<int>>(0)) {}
+  void consume(const FramePacket& p) override;
+  void finish(const std::string& source, int last_frame, int frames, const std::vector<TrackEnd>& ended) override;
+
+  const std::string& name() const { return name_; }
+  int index() const { return index_; }
+  const std::shared_ptr<std::atomic<int>>& watchers() const { return watchers_; }
+
+  // Guarded by Impl::enc_mu.
+  bool pending = false;
+  PendingFrame slot;
+
+ private:
+  struct Trail {
+    std::deque<std::pair<float, float>> points;
+    int last_frame = 0;
+  };
+  bool watched() const;
+  double hz() const;
+  void update_trails(const FramePacket& p);
+  std::string frame_json(const FramePacket& p) const;
+
+  HttpServerImpl& server_;
+  const std::string name_;
+  const int index_;
+  std::shared_ptr<std::atomic<int>> watchers_;  // /ws/<name> sessions
+
+  // Pipeline thread only.
+  std::array<Clock::time_point, 16> times_{};
+  std::size_t n_times_ = 0;
+  Clock::time_point last_handoff_{};
+  std::unordered_map<int, Trail> trails_;
+  int last_frame_ = 0;
+};
+
+// ---------------------------------------------------------------------------
+
+struct HttpServerImpl {
+  // Declared first so it is destroyed last: sockets must die before it.
+  asio::io_context io{1};
+  tcp::acceptor acceptor{io};
+  asio::steady_timer accept_retry{io};
+  asio::executor_work_guard<asio::io_context::executor_type> work{io.get_executor()};
+
+  HttpConfig config;
+  StatusProvider status;
+  int bound_port = 0;
+  std::shared_ptr<Counters> counters = std::make_shared<Counters>();
+
+  // Feeds: created on demand, never removed (index = position).
+  mutable std::mutex feeds_mu;
+  std::deque<std::unique_ptr<ViewerFeed>> feeds;
+
+  // Encoder thread: takes ViewerFeed::slot when pending.
+  std::mutex enc_mu;
+  std::condition_variable enc_cv;
+  bool stopping = false;
+  std::thread encoder;
+
+  // I/O thread only.
+  std::vector<std::shared_ptr<WsSession>> viewers;
+  std::vector<std::shared_ptr<const std::string>> last_frame_msg, last_end_msg;  // per feed, for late viewers
+  std::thread io_thread;
+
+  HttpServerImpl(const HttpConfig& c, StatusProvider s) : config(c), status(std::move(s)) {}
+
+  void do_accept();
+  void encoder_loop();
+  void broadcast(int feed, std::shared_ptr<const std::string> msg, bool is_end);
+  void remove_viewer(const std::shared_ptr<WsSession>& s);
+  ViewerFeed* find_feed(const std::string& name) const {
+    std::lock_guard lock(feeds_mu);
+    for (auto& f : feeds)
+      if (f->name() == name) return f.get();
+    return nullptr;
+  }
+  HttpServer::Stats stats() const {
+    HttpServer::Stats s;
+    s.http_requests = counters->http_requests;
+    s.clients_rejected = counters->clients_rejected;
+    s.viewers = counters->viewers;
+    s.viewer_frames_encoded = counters->encoded;
+    s.viewer_frames_sent = counters->sent;
+    s.viewer_frames_dropped = counters->dropped;
+    return s;
+  }
+};
+
+// The header's pimpl is the core above (named so the sessions can see it).
+struct HttpServer::Impl : HttpServerImpl {
+  using HttpServerImpl::HttpServerImpl;
+};
+
+// ---------------------------------------------------------------------------
+// ViewerFeed
+
+bool ViewerFeed::watched() const {
+  return server_.counters->all_feed_viewers.load(std::memory_order_relaxed) > 0 ||
+         watchers_->load(std::memory_order_relaxed) > 0;
+}
+
+double ViewerFeed::hz() const {
+  const std::size_t n = std::min(n_times_, times_.size());
+  if (n < 2) return 0;
+  const auto newest = times_[(n_times_ - 1) % times_.size()];
+  const auto oldest = times_[(n_times_ - n) % times_.size()];
+  const double span = std::chrono::duration<double>(newest - oldest).count();
+  return span > 0 ? double(n - 1) / span : 0;
+}
+
+void ViewerFeed::update_trails(const FramePacket& p) {
+  const int len = server_.config.viewer_trail;
+  if (len <= 0) return;
+  if (p.frame < last_frame_) trails_.clear();  // the source restarted (loop)
+  for (const TrackOutput& t : p.tracks) {
+    Trail& tr = trails_[t.id];
+    tr.points.emplace_back(float(t.box.cx()), float(t.box.bottom()));
+    while (tr.points.size() > std::size_t(len)) tr.points.pop_front();
+    tr.last_frame = p.frame;
+  }
+  for (const TrackEnd& e : p.ended) trails_.erase(e.id);
+  std::erase_if(trails_, [&](const auto& kv) { return kv.second.last_frame < p.frame - len; });
+}
+
+std::string ViewerFeed::frame_json(const FramePacket& p) const {
+  std::string j = encode_frame_message(p);
+  j.pop_back();  // the closing brace: append the viewer's members
+  j += ",\"width\":" + std::to_string(p.width) + ",\"height\":" + std::to_string(p.height) + ",\"hz\":";
+  append_1dp(j, hz());
+  j += ",\"trails\":{";
+  bool first = true;
+  for (const auto& [id, tr] : trails_) {
+    if (tr.last_frame != p.frame) continue;  // only ids present in this frame
+    if (!first) j += ',';
+    first = false;
+    j += '"' + std::to_string(id) + "\":[";
+    for (std::size_t i = 0; i < tr.points.size(); ++i) {
+      if (i) j += ',';
+      j += '[';
+      append_1dp(j, tr.points[i].first);
+      j += ',';
+      append_1dp(j, tr.points[i].second);
+      j += ']';
+    }
+    j += ']';
+  }
+  j += "}}";
+  return j;
+}
+
+void ViewerFeed::consume(const FramePacket& p) {
+  const auto now = Clock::now();
+  times_[n_times_++ % times_.size()] = now;
+  if (!server_.config.enabled || !watched()) {
+    trails_.clear();
+    last_frame_ = p.frame;
+    return;
+  }
+  update_trails(p);
+  last_frame_ = p.frame;
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / server_.config.viewer_fps));
+  if (last_handoff_ != Clock::time_point{} && now - last_handoff_ < period) return;
+  last_handoff_ = now;
+
+  PendingFrame f;
+  f.has_frame = true;
+  f.json = frame_json(p);
+  if (p.has_pixels()) f.image = p.image.clone();  // the pipeline may reuse its buffer
+  bool replaced;
+  {
+    std::lock_guard lock(server_.enc_mu);
+    replaced = pending && slot.has_frame;
+    slot = std::move(f);  // an end still pending is obsolete: the source restarted
+    pending = true;
+  }
+  if (replaced) ++server_.counters->dropped;
+  server_.enc_cv.notify_one();
+}
+
+void ViewerFeed::finish(const std::string& source, int last_frame, int frames, const std::vector<TrackEnd>&) {
+  if (!server_.config.enabled) return;
+  trails_.clear();
+  {
+    std::lock_guard lock(server_.enc_mu);
+    slot.end = encode_end_of_stream(source.empty() ? name_ : source, frames);
+    pending = true;
+  }
+  server_.enc_cv.notify_one();
+}
+
+// ---------------------------------------------------------------------------
+// Sessions
+
+namespace {
+
+// A WebSocket viewer: every feed (/ws) or one (/ws/<feed>). Keeps at most
+// one unsent message per feed: a newer frame replaces an older one, so a
+// slow viewer costs bounded memory and never holds anything up.
+struct WsSession : std::enable_shared_from_this<WsSession> {
+  WsSession(HttpServerImpl& s, tcp::socket&& sock, std::unique_ptr<Slot> slot, int feed,
+            std::shared_ptr<std::atomic<int>> watch)
+      : srv(s), ws(std::move(sock)), slot(std::move(slot)), feed(feed), watch(std::move(watch)) {}
+  ~WsSession() {
+    if (registered) {
+      --*watch;
+      --slot->counters->viewers;
+    }
+  }
+
+  HttpServerImpl& srv;  // used by handlers only (they run while the server lives)
+  websocket::stream<beast::tcp_stream> ws;
+  std::unique_ptr<Slot> slot;
+  const int feed;  // -1: every feed
+  std::shared_ptr<std::atomic<int>> watch;
+  bool registered = false;
+  bool closed = false;
+  bool writing = false;
+  std::vector<std::shared_ptr<const std::string>> pending;  // per feed
+  std::size_t next = 0;  // round robin over feeds
+  std::shared_ptr<const std::string> current;
+  beast::flat_buffer rbuf;
+
+  bool wants(int f) const { return feed < 0 || feed == f; }
+
+  void start(http::request<http::string_body> req) {
+    websocket::stream_base::timeout t{};
+    t.handshake_timeout = std::chrono::seconds(10);
+    t.idle_timeout = std::chrono::seconds(30);
+    t.keep_alive_pings = true;
+    ws.set_option(t);
+    ws.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& r) { r.set(http::field::server, kServerName); }));
+    ws.read_message_max(64 * 1024);
+    ws.binary(true);
+    auto self = shared_from_this();
+    auto r = std::make_shared<http::request<http::string_body>>(std::move(req));
+    ws.async_accept(*r, [self, r](error_code ec) {
+      if (ec) return;  // handshake failed: the session just goes away
+      self->on_open();
+    });
+  }
+
+  void on_open() {
+    registered = true;
+    ++*watch;
+    ++slot->counters->viewers;
+    srv.viewers.push_back(shared_from_this());
+    // What a late viewer has missed: the latest frame (and end) of each feed.
+    for (std::size_t f = 0; f < srv.last_frame_msg.size(); ++f) {
+      if (!wants(int(f))) continue;
+      if (srv.last_frame_msg[f]) enqueue(int(f), srv.last_frame_msg[f], false);
+    }
+    for (std::size_t f = 0; f < srv.last_end_msg.size(); ++f)
+      if (wants(int(f)) && srv.last_end_msg[f]) ends.push_back(srv.last_end_msg[f]);
+    if (!writing) write_next();
+    do_read();
+  }
+
+  // Client messages are ignored; reading keeps control frames (ping, close) working.
+  void do_read() {
+    auto self = shared_from_this();
+    ws.async_read(rbuf, [self](error_code ec, std::size_t) {
+      if (ec) {
+        self->srv.remove_viewer(self);
+        return;
+      }
+      self->rbuf.consume(self->rbuf.size());
+      self->do_read();
+    });
+  }
+
+  // End messages are never replaced (they are one per stream end).
+  std::deque<std::shared_ptr<const std::string>> ends;
+
+  void enqueue(int f, std::shared_ptr<const std::string> msg, bool is_end) {
+    if (closed) return;
+    if (is_end) {
+      ends.push_back(std::move(msg));
+    } else {
+      if (pending.size() <= std::size_t(f)) pending.resize(std::size_t(f) + 1);
+      if (pending[std::size_t(f)]) ++slot->counters->dropped;
+      pending[std::size_t(f)] = std::move(msg);
+    }
+    if (!writing && registered) write_next();
+  }
+
+  void write_next() {
+    current.reset();
+    bool is_frame = false;
+    // Frames first, so an end message follows its feed's last frame.
+    for (std::size_t k = 0; k < pending.size() && !current; ++k) {
+      std::size_t i = (next + k) % pending.size();
+      if (pending[i]) {
+        current = std::move(pending[i]);
+        pending[i].reset();
+        next = i + 1;
+        is_frame = true;
+      }
+    }
+    if (!current && !ends.empty()) {
+      current = std::move(ends.front());
+      ends.pop_front();
+    }
+    if (!current || closed) {
+      writing = false;
+      return;
+    }
+    writing = true;
+    auto self = shared_from_this();
+    ws.async_write(asio::buffer(*current), [self, is_frame](error_code ec, std::size_t) {
+      if (ec) {
+        self->writing = false;
+        self->srv.remove_viewer(self);
+        return;
+      }
+      if (is_frame) ++self->slot->counters->sent;
+      self->write_next();
+    });
+  }
+
+  void close() {
+    closed = true;
+    pending.clear();
+    ends.clear();
+    error_code ignored;
+    beast::get_lowest_layer(ws).socket().shutdown(tcp::socket::shutdown_both, ignored);
+    beast::get_lowest_layer(ws).socket().close(ignored);
+  }
+};
+
+template <class Body>
+void common_headers(http::response<Body>& res, bool keep_alive) {
+  res.set(http::field::server, kServerName);
+  res.set(http::field::cache_control, "no-store");
+  res.keep_alive(keep_alive);
+}
+
+struct HttpSession : std::enable_shared_from_this<HttpSession> {
+  HttpSession(HttpServerImpl& s, tcp::socket&& sock, std::unique_ptr<Slot> slot)
+      : srv(s), stream(std::move(sock)), slot(std::move(slot)) {}
+
+  HttpServerImpl& srv;
+  beast::tcp_stream stream;
+  std::unique_ptr<Slot> slot;
+  beast::flat_buffer buffer;
+  std::optional<http::request_parser<http::string_body>> parser;
+
+  void do_read() {
+    parser.emplace();
+    parser->header_limit(kHeaderLimit);
+    parser->body_limit(kBodyLimit);
+    stream.expires_after(kRequestTimeout);
+    auto self = shared_from_this();
+    http::async_read(stream, buffer, *parser, [self](error_code ec, std::size_t) { self->on_read(ec); });
+  }
+
+  void on_read(error_code ec) {
+    if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == asio::error::operation_aborted ||
+        ec == asio::error::connection_reset || ec == asio::error::eof) {
+      close();
+      return;
+    }
+    if (ec) {
+      // Malformed or oversized request: say why, then close.
+      http::status st = http::status::bad_request;
+      if (ec == http::error::header_limit) st = http::status::request_header_fields_too_large;
+      if (ec == http::error::body_limit) st = http::status::payload_too_large;
+      send(text(st, std::string("bad request: ") + ec.message() + "\n", false), false);
+      return;
+    }
+    http::request<http::string_body> req = parser->release();
+    ++srv.counters->http_requests;
+
+    std::string_view target(req.target().data(), req.target().size());
+    std::string path = percent_decode(target.substr(0, target.find('?')));
+    if (websocket::is_upgrade(req) && (path == "/ws" || path.rfind("/ws/", 0) == 0)) {
+      upgrade(std::move(req), path);
+      return;
+    }
+    const bool keep = req.keep_alive();
+    if (req.method() != http::verb::get && req.method() != http::verb::head) {
+      auto res = text(http::status::method_not_allowed, "method not allowed (GET or HEAD)\n", keep);
+      res.set(http::field::allow, "GET, HEAD");
+      send(std::move(res), req.method() == http::verb::head);
+      return;
+    }
+    send(route(path, keep), req.method() == http::verb::head);
+  }
+
+  static http::response<http::string_body> text(http::status st, std::string body, bool keep,
+                                                const char* type = "text/plain; charset=utf-8") {
+    http::response<http::string_body> res{st, 11};
+    common_headers(res, keep);
+    res.set(http::field::content_type, type);
+    res.body() = std::move(body);
+    res.prepare_payload();
+    return res;
+  }
+
+  std::optional<DaemonStatus> read_status(std::string& error) {
+    if (!srv.status) {
+      error = "status unavailable: no status provider\n";
+      return std::nullopt;
+    }
+    try {
+      return srv.status();
+    } catch (const std::exception& e) {
+      error = std::string("status unavailable: ") + e.what() + "\n";
+    } catch (...) {
+      error = "status unavailable: unknown error\n";
+    }
+    return std::nullopt;
+  }
+
+  http::response<http::string_body> route(const std::string& path, bool keep) {
+    if (path == "/metrics" || path == "/healthz" || path == "/api/sources") {
+      std::string error;
+      auto st = read_status(error);
+      if (!st) return text(http::status::service_unavailable, error, keep);
+      try {
+        if (path == "/metrics")
+          return text(http::status::ok, render_metrics(*st, srv.stats()), keep, "text/plain; version=0.0.4; charset=utf-8");
+        if (path == "/healthz") {
+          Health h = evaluate_health(*st);
+          return h.ok ? text(http::status::ok, "ok\n", keep) : text(http::status::service_unavailable, h.reason + "\n", keep);
+        }
+        return text(http::status::ok, render_sources_json(*st), keep, "application/json");
+      } catch (const std::exception& e) {
+        return text(http::status::internal_server_error, std::string("internal error: ") + e.what() + "\n", keep);
+      }
+    }
+    if (path == "/ws" || path.rfind("/ws/", 0) == 0)
+      return text(http::status::upgrade_required, "this is a WebSocket endpoint\n", keep);
+    if (const HttpAsset* a = find_http_asset(path)) {
+      auto res = text(http::status::ok, std::string(a->body), keep);
+      res.set(http::field::content_type, std::string(a->content_type));
+      return res;
+    }
+    return text(http::status::not_found, "not found: " + path + "\n", keep);
+  }
+
+  void send(http::response<http::string_body>&& res, bool head) {
+    const bool eof = res.need_eof();
+    auto self = shared_from_this();
+    auto done = [self, eof](error_code ec, std::size_t) {
+      if (ec || eof) {
+        self->close();
+        return;
+      }
+      self->do_read();
+    };
+    stream.expires_after(kRequestTimeout);
+    if (head) {
+      auto r = std::make_shared<http::response<http::empty_body>>(std::move(res.base()));
+      http::async_write(stream, *r, [r, done](error_code ec, std::size_t n) { done(ec, n); });
+    } else {
+      auto r = std::make_shared<http::response<http::string_body>>(std::move(res));
+      http::async_write(stream, *r, [r, done](error_code ec, std::size_t n) { done(ec, n); });
+    }
+  }
+
+  void upgrade(http::request<http::string_body> req, const std::string& path) {
+    int feed = -1;
+    std::shared_ptr<std::atomic<int>> watch;
+    if (path == "/ws" || path == "/ws/") {
+      watch = std::shared_ptr<std::atomic<int>>(srv.counters, &srv.counters->all_feed_viewers);
+    } else {
+      ViewerFeed* f = srv.find_feed(path.substr(4));
+      if (!f) {
+        send(text(http::status::not_found, "no such feed: " + path.substr(4) + "\n", req.keep_alive()), false);
+        return;
+      }
+      feed = f->index();
+      watch = f->watchers();
+    }
+    stream.expires_never();
+    auto s = std::make_shared<WsSession>(srv, stream.release_socket(), std::move(slot), feed, std::move(watch));
+    s->start(std::move(req));
+  }
+
+  void close() {
+    error_code ignored;
+    stream.socket().shutdown(tcp::socket::shutdown_both, ignored);
+    stream.socket().close(ignored);
+  }
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Impl
+
+void HttpServerImpl::do_accept() {
+  acceptor.async_accept([this](error_code ec, tcp::socket s) {
+    if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;
+    if (ec) {
+      // E.g. EMFILE: retry later instead of spinning on the error.
+      accept_retry.expires_after(std::chrono::milliseconds(50));
+      accept_retry.async_wait([this](error_code e) {
+        if (!e) do_accept();
+      });
+      return;
+    }
+    error_code ignored;
+    s.set_option(tcp::no_delay(true), ignored);
+    if (counters->connections.load() >= config.max_clients) {
+      ++counters->clients_rejected;
+      auto sock = std::make_shared<tcp::socket>(std::move(s));
+      auto res = std::make_shared<std::string>(
+          "HTTP/1.1 503 Service Unavailable\r\nServer: cuetrack\r\nContent-Type: text/plain; charset=utf-8\r\n"
+          "Connection: close\r\nContent-Length: 18\r\n\r\ntoo many clients\r\n");
+      asio::async_write(*sock, asio::buffer(*res), [sock, res](error_code, std::size_t) {
+        error_code ignored2;
+        sock->shutdown(tcp::socket::shutdown_both, ignored2);
+        sock->close(ignored2);
+      });
+    } else {
+      std::make_shared<HttpSession>(*this, std::move(s), std::make_unique<Slot>(counters))->do_read();
+    }
+    do_accept();
+  });
+}
+
+void HttpServerImpl::remove_viewer(const std::shared_ptr<WsSession>& s) {
+  std::erase(viewers, s);
+  s->close();
+}
+
+void HttpServerImpl::broadcast(int feed, std::shared_ptr<const std::string> msg, bool is_end) {
+  auto& keep = is_end ? last_end_msg : last_frame_msg;
+  if (keep.size() <= std::size_t(feed)) keep.resize(std::size_t(feed) + 1);
+  keep[std::size_t(feed)] = msg;
+  if (!is_end && last_end_msg.size() > std::size_t(feed)) last_end_msg[std::size_t(feed)].reset();  // restarted
+  for (auto& v : viewers)
+    if (v->wants(feed)) v->enqueue(feed, msg, is_end);
+}
+
+void HttpServerImpl::encoder_loop() {
+  const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, config.jpeg_quality};
+  std::vector<unsigned char> jpeg;
+  cv::Mat scaled;
+  for (;;) {
+    ViewerFeed* feed = nullptr;
+    PendingFrame f;
+    {
+      std::unique_lock lock(enc_mu);
+      enc_cv.wait(lock, [&] {
+        if (stopping) return true;
+        std::lock_guard fl(feeds_mu);
+        return std::any_of(feeds.begin(), feeds.end(), [](const auto& x) { return x->pending; });
+      });
+      if (stopping) return;
+      std::lock_guard fl(feeds_mu);
+      for (auto& x : feeds)
+        if (x->pending) {
+          feed = x.get();
+          break;
+        }
+      f = std::move(feed->slot);
+      feed->slot = PendingFrame{};
+      feed->pending = false;
+    }
+    const int index = feed->index();
+    if (f.has_frame) {
+      jpeg.clear();
+      try {
+        const cv::Mat* img = &f.image;
+        if (!f.image.empty() && config.viewer_max_width > 0 && f.image.cols > config.viewer_max_width) {
+          const double s = double(config.viewer_max_width) / f.image.cols;
+          cv::resize(f.image, scaled, cv::Size(config.viewer_max_width, std::max(1, int(f.image.rows * s + 0.5))), 0, 0,
+                     cv::INTER_AREA);
+          img = &scaled;
+        }
+        if (!img->empty() && (img->depth() == CV_8U) && (img->channels() == 1 || img->channels() == 3)) {
+          cv::imencode(".jpg", *img, jpeg, params);
+          ++counters->encoded;
+        }
+      } catch (const std::exception&) {
+        jpeg.clear();  // an odd image: the viewer still gets the boxes
+      }
+      auto msg = pack(f.json, jpeg);
+      asio::post(io, [this, index, msg] { broadcast(index, msg, false); });
+    }
+    if (!f.end.empty()) {
+      auto msg = pack(f.end, {});
+      asio::post(io, [this, index, msg] { broadcast(index, msg, true); });
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+
+void validate(const HttpConfig& c) {
+  if (c.host.empty()) throw InputError("http.host: must not be empty");
+  if (c.port < 0 || c.port > 65535) throw InputError("http.port: " + std::to_string(c.port) + " is not a port (0..65535)");
+  if (c.viewer_fps < 1 || c.viewer_fps > 60)
+    throw InputError("http.viewer_fps: " + std::to_string(c.viewer_fps) + " is out of range (1..60)");
+  if (c.jpeg_quality < 1 || c.jpeg_quality > 100)
+    throw InputError("http.jpeg_quality: " + std::to_string(c.jpeg_quality) + " is out of range (1..100)");
+  if (c.max_clients < 1 || c.max_clients > 10000)
+    throw InputError("http.max_clients: " + std::to_string(c.max_clients) + " is out of range (1..10000)");
+  if (c.viewer_max_width < 0 || (c.viewer_max_width > 0 && c.viewer_max_width < 16))
+    throw InputError("http.viewer_max_width: " + std::to_string(c.viewer_max_width) + " must be 0 (no limit) or >= 16");
+  if (c.viewer_trail < 0 || c.viewer_trail > 1000)
+    throw InputError("http.viewer_trail: " + std::to_string(c.viewer_trail) + " is out of range (0..1000)");
+}
+
+HttpServer::HttpServer(const HttpConfig& config, StatusProvider status)
+    : impl_(std::make_unique<Impl>(config, std::move(status))) {
+  validate(config);
+  Impl& m = *impl_;
+  if (!config.enabled) return;
+
+  const std::string where = config.host + ":" + std::to_string(config.port);
+  error_code ec;
+  tcp::resolver resolver(m.io);
+  auto results = resolver.resolve(config.host, std::to_string(config.port),
+                                  tcp::resolver::passive | tcp::resolver::numeric_service, ec);
+  if (ec || results.empty())
+    throw InputError("http.host: cannot resolve \"" + config.host + "\": " + (ec ? ec.message() : std::string("no address")));
+  tcp::endpoint ep = results.begin()->endpoint();
+  m.acceptor.open(ep.protocol(), ec);
+  if (!ec) m.acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (ec) throw InputError("http.host: cannot open a socket for " + where + ": " + ec.message());
+  m.acceptor.bind(ep, ec);
+  if (ec) {
+    const char* key = ec == boost::system::errc::address_not_available ? "http.host" : "http.port";
+    throw InputError(std::string(key) + ": cannot listen on " + where + ": " + ec.message());
+  }
+  m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) throw InputError("http.port: cannot listen on " + where + ": " + ec.message());
+  m.bound_port = m.acceptor.local_endpoint().port();
+
+  m.do_accept();
+  m.io_thread = std::thread([&m] {
+    // Handlers do not throw by design; should one (e.g. bad_alloc), keep
+    // serving rather than take the daemon down.
+    for (;;) {
+      try {
+        m.io.run();
+        return;
+      } catch (...) {
+      }
+    }
+  });
+  m.encoder = std::thread([&m] {
+    for (;;) {
+      try {
+        m.encoder_loop();
+        return;
+      } catch (...) {
+      }
+    }
+  });
+}
+
+HttpServer::~HttpServer() {
+  Impl& m = *impl_;
+  {
+    std::lock_guard lock(m.enc_mu);
+    m.stopping = true;
+  }
+  m.enc_cv.notify_all();
+  if (m.encoder.joinable()) m.encoder.join();
+  if (m.io_thread.joinable()) {
+    asio::post(m.io, [&m] {
+      error_code ignored;
+      m.acceptor.close(ignored);
+      m.accept_retry.cancel();
+      auto all = std::move(m.viewers);
+      m.viewers.clear();
+      for (auto& v : all) v->close();
+      // Aborted handlers are destroyed with the io_context, not run.
+      m.io.stop();
+    });
+    m.work.reset();
+    m.io_thread.join();
+  }
+}
+
+int HttpServer::port() const { return impl_->bound_port; }
+
+FrameSink& HttpServer::viewer_sink(const std::string& feed_name) {
+  Impl& m = *impl_;
+  std::lock_guard lock(m.feeds_mu);
+  for (auto& f : m.feeds)
+    if (f->name() == feed_name) return *f;
+  m.feeds.push_back(std::make_unique<ViewerFeed>(m, feed_name, int(m.feeds.size())));
+  return *m.feeds.back();
+}
+
+HttpServer::Stats HttpServer::stats() const { return impl_->stats(); }
+
+}  // namespace cuetrack

@@ -1,0 +1,86 @@
+// The daemon's HTTP port (docs/http.md): Prometheus metrics, a health check,
+// a JSON API and a live viewer, all on one listening socket.
+//
+//   GET /metrics      Prometheus text exposition (per-source counters, latency histograms)
+//   GET /healthz      200 "ok" or 503 with the reason
+//   GET /api/sources  JSON array: every feed with its status
+//   GET /             the live viewer (embedded page; needs no files on disk)
+//   GET /ws, /ws/<feed>  WebSocket: viewer frames of every feed / of one feed
+//
+// The server reads the daemon's state through a StatusProvider, called on
+// the server's I/O thread for each /metrics, /healthz and /api/sources
+// request. Video for the viewer comes from one FrameSink per feed
+// (viewer_sink): it keeps the latest frame and, only while a viewer watches
+// that feed, hands at most viewer_fps frames a second to the server's
+// encoder thread (JPEG). consume() never waits on the network or on the
+// encoder; a slow viewer only ever gets the newest frame of each feed.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "net/status.h"
+#include "pipeline/output/sink.h"
+
+namespace cuetrack {
+
+struct HttpConfig {
+  // false: the server binds nothing, port() is 0 and the viewer sinks drop
+  // every frame at once (so the daemon can wire it unconditionally).
+  bool enabled = true;
+  std::string host = "127.0.0.1";  // address (or name) to listen on
+  int port = 8080;                 // 0 = ephemeral (tests); see port()
+  int viewer_fps = 5;              // viewer frames per second per feed (1..60)
+  int jpeg_quality = 70;           // 1..100
+  // Connections served at once (HTTP and WebSocket together); further ones
+  // get "503 too many clients" and are closed.
+  int max_clients = 16;
+  // Frames wider than this are scaled down before JPEG encoding (boxes keep
+  // source coordinates; the page scales). 0 = never scale.
+  int viewer_max_width = 1280;
+  int viewer_trail = 20;  // trail length per track id, in frames (0 = no trails)
+};
+
+// Checks every key without binding. Throws InputError naming the key
+// ("http.port: 70000 is not a port (0..65535)").
+void validate(const HttpConfig& config);
+
+class HttpServer {
+ public:
+  // Binds and starts the I/O and encoder threads (nothing when disabled).
+  // Throws InputError naming http.<key> for invalid values, and http.host /
+  // http.port when the address cannot be resolved or bound (with the OS
+  // reason). `status` may be empty: the status endpoints then answer 503.
+  HttpServer(const HttpConfig& config, StatusProvider status);
+  // Closes every connection and joins the threads. The sinks handed out by
+  // viewer_sink() die with the server: stop the pipeline first.
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  // The bound port (the real one when config.port was 0); 0 when disabled.
+  int port() const;
+
+  // The viewer sink of a feed, created on first use; the same name gives the
+  // same sink. Thread safe. The reference stays valid for the server's life.
+  // Each sink must be fed from one thread at a time (FrameSink contract).
+  FrameSink& viewer_sink(const std::string& feed_name);
+
+  struct Stats {
+    std::uint64_t http_requests = 0;           // requests answered (any status)
+    std::uint64_t clients_rejected = 0;        // over max_clients
+    std::size_t viewers = 0;                   // WebSocket viewers connected now
+    std::uint64_t viewer_frames_encoded = 0;   // frames JPEG-encoded for viewers
+    std::uint64_t viewer_frames_sent = 0;      // frame messages written to viewers
+    std::uint64_t viewer_frames_dropped = 0;   // replaced by a newer frame before a slow viewer took them
+  };
+  Stats stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cuetrack
