@@ -72,9 +72,10 @@ bool ReconnectingSource::reopen() {
       return true;
     } catch (const SourceLost& e) {
       reason = e.what();
-    } catch (const InputError& e) {
-      // The feed came back misconfigured (e.g. a different camera on the
-      // same node): keep trying, the error shows in health().
+    } catch (const std::exception& e) {
+      // The feed came back misconfigured (InputError: e.g. a different
+      // camera on the same node) or the backend threw: keep trying, the
+      // error shows in health().
       reason = e.what();
     }
     std::lock_guard lk(mu_);
