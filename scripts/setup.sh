@@ -12,7 +12,7 @@ PACKAGES=(
   libopencv-dev opencv-doc libtbb-dev libeigen3-dev libv4l-dev libsystemd-dev
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
-  netcat-openbsd
+  netcat-openbsd systemd
 )
 
 missing=()
