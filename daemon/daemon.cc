@@ -1,0 +1,248 @@
+#include "daemon/daemon.h"
+
+#include <systemd/sd-daemon.h>
+
+#include <sstream>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "core/error.h"
+#include "daemon/app.h"
+#include "daemon/stream_sink.h"
+#include "net/track_server.h"
+
+namespace cuetrack {
+
+enum class FeedState { Starting, Running, Ended, Failed, Stopped };
+
+static const char* state_name(FeedState s) {
+  switch (s) {
+    case FeedState::Starting: return "starting";
+    case FeedState::Running: return "running";
+    case FeedState::Ended: return "ended";
+    case FeedState::Failed: return "failed";
+    case FeedState::Stopped: return "stopped";
+  }
+  return "?";
+}
+
+struct Daemon::Feed {
+  FeedConfig cfg;
+  std::string kind;
+  std::atomic<bool> stop{false};
+  std::atomic<FeedState> state{FeedState::Starting};
+  std::thread thread;
+
+  mutable std::mutex mu;  // guards the members below
+  std::unique_ptr<Pipeline> pipeline;
+  std::string error;
+  // For the fps gauge: frames and time at the last status tick.
+  int fps_frames = 0;
+  std::chrono::steady_clock::time_point fps_time = std::chrono::steady_clock::now();
+  double fps = 0;
+};
+
+Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config_path)) {
+  spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
+  server_ = std::make_unique<TrackServer>(cfg_.server);
+  stream_ = std::make_unique<StreamSink>(*server_);
+  spdlog::info("serving tracks on {}:{}", cfg_.server.host, server_->port());
+  started_ = std::chrono::steady_clock::now();
+}
+
+Daemon::~Daemon() {
+  stop_feeds();
+}
+
+int Daemon::stream_port() const { return server_->port(); }
+
+void Daemon::start_feeds() {
+  std::lock_guard lk(feeds_mu_);
+  for (FeedConfig fc : cfg_.all_feeds()) {
+    auto feed = std::make_unique<Feed>();
+    const std::string what = resolve_detections(fc);
+    feed->cfg = fc;
+    feed->kind = fc.source.kind == "auto" ? resolve_source_kind(fc.source.uri) : fc.source.kind;
+    Feed* f = feed.get();
+    StreamSink* stream = stream_.get();
+    // Opening a source can take long (a camera, a stream): do it on the
+    // feed's own thread so other feeds start regardless.
+    f->thread = std::thread([f, stream, what] {
+      try {
+        std::unique_ptr<MotResultWriter> writer;
+        std::vector<FrameSink*> sinks{stream};
+        if (!f->cfg.output.mot_file.empty()) {
+          writer = std::make_unique<MotResultWriter>(f->cfg.output.mot_file);
+          sinks.push_back(writer.get());
+        }
+        {
+          auto p = build_pipeline(f->cfg, sinks);
+          std::lock_guard lk(f->mu);
+          f->pipeline = std::move(p);
+        }
+        spdlog::info("feed '{}': {} ({})", f->cfg.source.name, f->cfg.source.uri, what);
+        f->state = FeedState::Running;
+        RunSummary sum = f->pipeline->run(f->stop);
+        f->state = f->stop.load() ? FeedState::Stopped : FeedState::Ended;
+        std::ostringstream os;
+        print_summary(os, sum);
+        spdlog::info("feed '{}' {}\n{}", f->cfg.source.name, state_name(f->state), os.str());
+      } catch (const std::exception& e) {
+        {
+          std::lock_guard lk(f->mu);
+          f->error = e.what();
+        }
+        f->state = FeedState::Failed;
+        spdlog::error("feed '{}' failed: {}", f->cfg.source.name, e.what());
+      }
+    });
+    feeds_.push_back(std::move(feed));
+  }
+}
+
+void Daemon::stop_feeds() {
+  std::lock_guard lk(feeds_mu_);
+  for (auto& f : feeds_) f->stop = true;
+  for (auto& f : feeds_)
+    if (f->thread.joinable()) f->thread.join();
+  feeds_.clear();
+}
+
+bool Daemon::apply_reload() {
+  Config next;
+  try {
+    next = load_config(opt_.config_path);
+  } catch (const InputError& e) {
+    spdlog::error("reload refused, keeping the running config: {}", e.what());
+    return false;
+  }
+  spdlog::info("reloading {}", opt_.config_path);
+  stop_feeds();
+  const bool rebind = next.server.host != cfg_.server.host || next.server.port != cfg_.server.port ||
+                      next.server.client_queue != cfg_.server.client_queue ||
+                      next.server.slow_client_policy != cfg_.server.slow_client_policy ||
+                      next.server.max_clients != cfg_.server.max_clients;
+  if (rebind) {
+    try {
+      auto server = std::make_unique<TrackServer>(next.server);
+      stream_ = std::make_unique<StreamSink>(*server);
+      server_->flush(std::chrono::milliseconds(1000));
+      server_ = std::move(server);
+      spdlog::info("serving tracks on {}:{}", next.server.host, server_->port());
+    } catch (const InputError& e) {
+      spdlog::error("reload: cannot rebind the stream server ({}); keeping {}:{}", e.what(), cfg_.server.host,
+                    server_->port());
+      next.server = cfg_.server;
+    }
+  }
+  cfg_ = std::move(next);
+  spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
+  start_feeds();
+  return true;
+}
+
+DaemonStatus Daemon::status() const {
+  DaemonStatus st;
+  st.stream_clients = server_->client_count();
+  st.stream = server_->stats();
+  st.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  std::lock_guard lk(feeds_mu_);
+  for (const auto& f : feeds_) {
+    FeedStatus fs;
+    fs.name = f->cfg.source.name;
+    fs.uri = f->cfg.source.uri;
+    fs.kind = f->kind;
+    fs.live = fs.kind == "v4l2" || fs.kind == "stream";
+    fs.state = state_name(f->state.load());
+    std::lock_guard flk(f->mu);
+    if (f->pipeline) {
+      const PipelineSnapshot snap = f->pipeline->snapshot();
+      fs.source = f->pipeline->source_health();
+      fs.frames = std::uint64_t(snap.frames);
+      fs.dropped = snap.dropped;
+      fs.tracks = snap.tracks;
+      fs.last_frame = snap.last_frame;
+      fs.last_frame_unix_ns = snap.last_capture_unix_ns;
+      fs.latency = snap.latency;
+    }
+    if (f->state.load() == FeedState::Failed) {
+      fs.source.state = "failed";
+      fs.source.last_error = f->error;
+    }
+    fs.fps = f->fps;
+    st.feeds.push_back(std::move(fs));
+  }
+  return st;
+}
+
+void Daemon::log_status(double dt) {
+  std::lock_guard lk(feeds_mu_);
+  std::string status;
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& f : feeds_) {
+    std::lock_guard flk(f->mu);
+    if (!f->pipeline) continue;
+    const int n = f->pipeline->frames_done();
+    const double secs = std::chrono::duration<double>(now - f->fps_time).count();
+    f->fps = secs > 0 ? (n - f->fps_frames) / secs : 0;
+    f->fps_frames = n;
+    f->fps_time = now;
+    if (f->state.load() == FeedState::Running && dt > 0)
+      spdlog::info("{}: frame {} at {:.1f} Hz, {} client(s)", f->cfg.source.name, n, f->fps, server_->client_count());
+    if (!status.empty()) status += "; ";
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s: %s %.1f Hz", f->cfg.source.name.c_str(), state_name(f->state.load()), f->fps);
+    status += buf;
+  }
+  sd_notifyf(0, "STATUS=%s; %zu clients", status.c_str(), server_->client_count());
+}
+
+int Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>& reload) {
+  if (opt_.wait_for_clients > 0) {
+    spdlog::info("waiting for {} client(s) before starting", opt_.wait_for_clients);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(opt_.wait_timeout_s);
+    while (int(server_->client_count()) < opt_.wait_for_clients && !stop.load() &&
+           std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  start_feeds();
+  sd_notify(0, "READY=1");
+  auto last_log = std::chrono::steady_clock::now();
+  int code = 0;
+  while (!stop.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    sd_notify(0, "WATCHDOG=1");
+    if (reload.exchange(false)) {
+      sd_notify(0, "RELOADING=1");
+      apply_reload();
+      sd_notify(0, "READY=1");
+    }
+    const auto now = std::chrono::steady_clock::now();
+    const double dt = std::chrono::duration<double>(now - last_log).count();
+    if (dt >= 5.0) {
+      log_status(dt);
+      last_log = now;
+    }
+    bool all_done = true, any_failed = false;
+    {
+      std::lock_guard lk(feeds_mu_);
+      for (const auto& f : feeds_) {
+        const FeedState s = f->state.load();
+        all_done &= s == FeedState::Ended || s == FeedState::Failed;
+        any_failed |= s == FeedState::Failed;
+      }
+    }
+    if (all_done) {
+      code = any_failed ? 1 : 0;
+      spdlog::info("every feed has ended; exiting");
+      break;
+    }
+  }
+  sd_notify(0, "STOPPING=1");
+  stop_feeds();
+  server_->flush(std::chrono::milliseconds(3000));
+  return code;
+}
+
+}  // namespace cuetrack

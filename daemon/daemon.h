@@ -1,0 +1,59 @@
+// The daemon: several named feeds, each with its own pipeline on its own
+// thread, sharing one track stream server. One feed's failure never stalls
+// another; SIGHUP reloads the configuration (a broken file is refused and
+// the running one kept); SIGTERM drains every pipeline and flushes outputs.
+//
+//   feeds[i] ──► Pipeline (thread) ──► sinks: StreamSink ─► TrackServer (shared)
+//                                            MotResultWriter (output.mot_file)
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "config/config.h"
+#include "net/status.h"
+
+namespace cuetrack {
+
+class Daemon {
+ public:
+  struct Options {
+    std::string config_path;
+    int wait_for_clients = 0;   // hold the feeds until this many stream clients are connected
+    double wait_timeout_s = 30;
+  };
+
+  // Loads and validates the config; binds the servers. Throws InputError.
+  explicit Daemon(Options opt);
+  ~Daemon();
+
+  // Runs until `stop` is set or every feed has ended. `reload` is polled and
+  // cleared: when set, the config file is re-read and applied.
+  // Returns the exit code: 0 when every feed ended normally or on stop,
+  // 1 when a feed failed.
+  int run(const std::atomic<bool>& stop, std::atomic<bool>& reload);
+
+  DaemonStatus status() const;
+  int stream_port() const;
+
+ private:
+  struct Feed;
+  void start_feeds();
+  void stop_feeds();
+  bool apply_reload();
+  void log_status(double dt);
+
+  Options opt_;
+  Config cfg_;
+  std::unique_ptr<class TrackServer> server_;
+  std::unique_ptr<class StreamSink> stream_;
+  mutable std::mutex feeds_mu_;  // guards feeds_ (the vector), not the feeds' own state
+  std::vector<std::unique_ptr<Feed>> feeds_;
+  std::chrono::steady_clock::time_point started_;
+};
+
+}  // namespace cuetrack
