@@ -185,6 +185,7 @@ struct MqttPublisher::Impl {
   int backoff_s = 1;
   Clock::time_point next_attempt{};
   bool first_attempt = true;
+  bool refused = false;  // the broker answered CONNECT with a refusal
 
   std::mutex sinks_m;
   std::map<std::string, std::unique_ptr<FrameSink>> sinks;
@@ -236,7 +237,9 @@ struct MqttPublisher::Impl {
       if (s->st.connects > 1) ++s->st.reconnects;
       s->announce = true;
     } else {
-      s->st.last_error = std::string("broker refused the connection: ") + mosquitto_connack_string(rc);
+      s->refused = true;  // the disconnect that follows keeps this reason
+      s->st.last_error = "broker " + s->cfg.host + ":" + std::to_string(s->cfg.port) +
+                         " refused the connection: " + mosquitto_connack_string(rc);
     }
   }
   static void on_disconnect(mosquitto*, void* self, int rc) {
@@ -250,7 +253,7 @@ struct MqttPublisher::Impl {
       if (s->cfg.qos == 0) s->st.dropped += s->inflight_locked();
       s->sent = s->acked = 0;
     }
-    if (rc != 0)
+    if (rc != 0 && !s->refused)
       s->st.last_error = (s->session ? "connection lost: "
                                      : "cannot connect to " + s->cfg.host + ":" + std::to_string(s->cfg.port) + ": ") +
                          describe(rc);
@@ -328,6 +331,7 @@ struct MqttPublisher::Impl {
   }
 
   void try_connect() {
+    refused = false;
     int rc;
     if (first_attempt) {
       first_attempt = false;

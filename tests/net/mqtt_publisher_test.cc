@@ -18,6 +18,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -41,6 +42,7 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 constexpr const char* kMosquitto = "/usr/sbin/mosquitto";
+constexpr const char* kPasswd = "/usr/bin/mosquitto_passwd";
 
 bool have_mosquitto() { return ::access(kMosquitto, X_OK) == 0; }
 
@@ -100,10 +102,18 @@ class Broker {
   explicit Broker(int port) : port_(port) {
     char tmpl[] = "/tmp/cuetrack-mqtt-XXXXXX";
     if (::mkdtemp(tmpl)) dir_ = tmpl;
-    std::ofstream(dir_ + "/mosquitto.conf") << "listener " << port_ << " 127.0.0.1\n"
-                                            << "allow_anonymous true\n"
-                                            << "persistence false\n"
-                                            << "log_dest stderr\n";
+  }
+  // Requires a password (before start()). mosquitto drops root privileges
+  // to its own user, so the file must be readable by others.
+  bool add_user(const std::string& user, const std::string& password) {
+    const std::string file = dir_ + "/passwd";
+    const std::string cmd = std::string(kPasswd) + " -b " + (password_file_.empty() ? "-c " : "") + "'" + file +
+                            "' '" + user + "' '" + password + "' >/dev/null 2>&1";
+    if (std::system(cmd.c_str()) != 0) return false;
+    ::chmod(dir_.c_str(), 0755);
+    ::chmod(file.c_str(), 0644);
+    password_file_ = file;
+    return true;
   }
   ~Broker() {
     stop();
@@ -120,6 +130,16 @@ class Broker {
     if (dir_.empty()) return ::testing::AssertionFailure() << "mkdtemp failed";
     const std::string conf = dir_ + "/mosquitto.conf";
     const std::string log = dir_ + "/mosquitto.log";
+    {
+      std::ofstream out(conf);
+      out << "listener " << port_ << " 127.0.0.1\n"
+          << "persistence false\n"
+          << "log_dest stderr\n";
+      if (password_file_.empty())
+        out << "allow_anonymous true\n";
+      else
+        out << "allow_anonymous false\npassword_file " << password_file_ << "\n";
+    }
     pid_ = ::fork();
     if (pid_ == 0) {
       int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -172,6 +192,7 @@ class Broker {
  private:
   int port_;
   std::string dir_;
+  std::string password_file_;
   pid_t pid_ = -1;
 };
 
@@ -485,6 +506,35 @@ TEST(MqttPublisher, QoS1DeliversEverythingInOrder) {
   EXPECT_EQ(pub.stats().dropped, 0u);
 }
 
+TEST(MqttPublisher, SourcesFromSeveralThreadsKeepTheirOwnOrder) {
+  REQUIRE_MOSQUITTO();
+  Broker broker(free_port());
+  ASSERT_TRUE(broker.start());
+  Subscriber sub(broker.port(), "multi/+/tracks");
+  ASSERT_TRUE(sub.ok());
+  MqttConfig c = config_for(broker.port(), "multi");
+  c.max_queued = 10000;
+  MqttPublisher pub(c);
+  ASSERT_TRUE(wait_until([&] { return pub.connected(); }, 5s));
+  std::vector<std::thread> threads;
+  for (const char* name : {"a", "b", "c"})
+    threads.emplace_back([&pub, name] {
+      FrameSink& sink = pub.sink(name);
+      for (int f = 1; f <= 300; ++f) sink.consume(packet(name, f, {track(1, f)}));
+    });
+  for (auto& t : threads) t.join();
+  for (const char* name : {"a", "b", "c"}) {
+    const std::string topic = std::string("multi/") + name + "/tracks";
+    auto frames = sub.wait(topic, 300);
+    ASSERT_EQ(frames.size(), 300u) << topic;
+    auto got = frame_numbers(frames);
+    std::vector<int> want(300);
+    for (int i = 0; i < 300; ++i) want[i] = i + 1;
+    EXPECT_EQ(got, want) << topic;
+  }
+  EXPECT_EQ(pub.stats().dropped, 0u);
+}
+
 TEST(MqttPublisher, LastWillWhenThePublisherDiesUncleanly) {
   REQUIRE_MOSQUITTO();
   Broker broker(free_port());
@@ -619,6 +669,35 @@ TEST(MqttPublisher, ReconnectsAfterBrokerRestartAndReannounces) {
   ASSERT_TRUE(wait_until([&] { return frame_numbers(sub.on("re/s/tracks")).back() == 51; }, 5s));
   auto got = frame_numbers(sub.on("re/s/tracks"));
   EXPECT_TRUE(std::is_sorted(got.begin(), got.end()));  // frames 2..50 may still be in flight at subscribe time
+}
+
+TEST(MqttPublisher, UsesCredentialsAndReportsARefusal) {
+  REQUIRE_MOSQUITTO();
+  if (::access(kPasswd, X_OK) != 0) GTEST_SKIP() << kPasswd << " not found (Debian package 'mosquitto')";
+  Broker broker(free_port());
+  ASSERT_TRUE(broker.add_user("tracker", "s3cret"));
+  ASSERT_TRUE(broker.start());
+  MqttConfig c = config_for(broker.port(), "auth");
+  c.username = "tracker";
+  c.password = "s3cret";
+  {
+    MqttPublisher pub(c);
+    ASSERT_TRUE(wait_until([&] { return pub.connected(); }, 5s)) << pub.stats().last_error;
+  }
+  for (const auto& [user, password] : {std::pair<std::string, std::string>{"tracker", "wrong"}, {"", ""}}) {
+    c.username = user;
+    c.password = password;
+    auto pub = std::make_unique<MqttPublisher>(c);
+    ASSERT_TRUE(wait_until([&] { return pub->stats().last_error.find("refused") != std::string::npos; }, 5s))
+        << "user '" << user << "': " << pub->stats().last_error;
+    EXPECT_NE(pub->stats().last_error.find("not authorised"), std::string::npos) << pub->stats().last_error;
+    EXPECT_FALSE(pub->connected());
+    EXPECT_EQ(pub->stats().connects, 0u);
+    const auto t0 = Clock::now();
+    for (int f = 1; f <= 100; ++f) pub->sink("s").consume(packet("s", f));
+    pub.reset();
+    EXPECT_LT(ms_since(t0), 1000.0);
+  }
 }
 
 // Accepts one client, answers its CONNECT with a CONNACK, then never reads:
