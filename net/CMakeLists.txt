@@ -29,7 +29,7 @@ add_library(cuetrack_http STATIC
   http_endpoints.cc
   ${CMAKE_CURRENT_BINARY_DIR}/http_viewer_assets.cc)
 target_link_libraries(cuetrack_http
-  PUBLIC cuetrack_net cuetrack_output cuetrack_frame cuetrack_capture cuetrack_core Threads::Threads
+  PUBLIC cuetrack_net cuetrack_output cuetrack_frame cuetrack_core Threads::Threads
   PRIVATE Boost::headers nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc)
 
 # MQTT output (docs/mqtt.md): per-frame tracks, track events and per-source

@@ -672,6 +672,7 @@ void HttpServerImpl::encoder_loop() {
   const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, config.jpeg_quality};
   std::vector<unsigned char> jpeg;
   cv::Mat scaled;
+  std::size_t next_feed = 0;
   for (;;) {
     ViewerFeed* feed = nullptr;
     PendingFrame f;
@@ -684,11 +685,13 @@ void HttpServerImpl::encoder_loop() {
       });
       if (stopping) return;
       std::lock_guard fl(feeds_mu);
-      for (auto& x : feeds)
-        if (x->pending) {
-          feed = x.get();
-          break;
-        }
+      // Round robin, so a busy feed cannot starve the others when encoding
+      // falls behind.
+      for (std::size_t k = 0; k < feeds.size() && !feed; ++k) {
+        ViewerFeed* x = feeds[(next_feed + k) % feeds.size()].get();
+        if (x->pending) feed = x;
+      }
+      next_feed = std::size_t(feed->index()) + 1;
       f = std::move(feed->slot);
       feed->slot = PendingFrame{};
       feed->pending = false;
