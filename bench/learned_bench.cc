@@ -9,6 +9,7 @@
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <random>
 
@@ -22,7 +23,9 @@
 namespace cuetrack {
 namespace {
 
-const std::string kModels = std::string(CUETRACK_SOURCE_DIR) + "/models";
+// The trained models: $CUETRACK_MODELS_DIR, else the repository's models/.
+const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
+                                                                : std::string(CUETRACK_SOURCE_DIR) + "/models";
 
 struct Threads {
   tbb::global_control gc;

@@ -30,15 +30,27 @@ CueNetwork CueNetwork::load(const CtwFile& f, int cue, int din) {
                        " is not a multiple of the cue's input size " + std::to_string(n.din));
     n.hist_steps = n.hist.in / n.din;
   }
-  const DenseLayer fc = DenseLayer::load(f, p + ".fc", 2 * n.H, 0);
+  const DenseLayer fc = DenseLayer::load(f, p + ".fc", 0, 0);
+  if (fc.in != 2 * n.H && !(cue == kCueA && fc.in == 2 * n.H + n.din))
+    throw InputError(f.path() + ": tensor '" + p + ".fc.weight': expected " + std::to_string(2 * n.H) +
+                     (cue == kCueA ? " or " + std::to_string(2 * n.H + n.din) : std::string()) + " columns, got " +
+                     std::to_string(fc.in));
   n.k = fc.out;
   n.fc_h = fc.columns(0, n.H, true);
   n.fc_g = fc.columns(n.H, n.H, false);
+  n.mult = fc.in == 2 * n.H + n.din;
+  if (n.mult) n.fc_x = fc.columns(2 * n.H, n.din, false);
+  if (cue == kCueA) n.in_scale = float(std::sqrt(double(n.din)));
   n.cls = DenseLayer::load(f, p + ".cls", n.k, 2);
   return n;
 }
 
-void CueNetwork::phi(const float* xs, int L, const float* c, std::vector<float>& out) const {
+void CueNetwork::phi(const float* xs_raw, int L, const float* c_raw, std::vector<float>& out) const {
+  std::vector<float> xsv(xs_raw, xs_raw + std::size_t(L) * din), cv(c_raw, c_raw + din);
+  for (auto& v : xsv) v *= in_scale;
+  for (auto& v : cv) v *= in_scale;
+  const float* xs = xsv.data();
+  const float* c = cv.data();
   std::vector<float> h;  // steps x H
   int steps = 0;
   if (lstm) {
@@ -61,9 +73,15 @@ void CueNetwork::phi(const float* xs, int L, const float* c, std::vector<float>&
   cand.forward(c, 1, g.data(), true);
   fc_g.forward(g.data(), 1, gk.data(), false);
   out.resize(std::size_t(steps) * k);
+  std::vector<float> u(std::size_t(din), 0.f);
   for (int t = 0; t < steps; ++t) {
     float* o = out.data() + std::size_t(t) * k;
     fc_h.forward(h.data() + std::size_t(t) * H, 1, o, false);
+    if (mult) {  // x_t * c, the FC variant uses its single (most recent) step
+      const float* xt = xs + std::size_t(lstm ? t : L - 1) * din;
+      for (int d = 0; d < din; ++d) u[std::size_t(d)] = xt[d] * c[d];
+      fc_x.accumulate(u.data(), 1, o);
+    }
     for (int i = 0; i < k; ++i) o[i] = std::max(0.f, o[i] + gk[std::size_t(i)]);
   }
 }

@@ -2,10 +2,13 @@
 // training/cues.py and exported to CTW1 files (docs/training.md):
 //
 //   cue X in {A, M, I}, input size D (A: the CNN embedding, M: 2, I: 49):
+//     A's inputs (history and candidate) are the L2-normalised embeddings times sqrt(D)
 //     h_1..h_L = LSTM(x_1..x_L)                 (or, variant "fc": one step
 //                                                h = relu(W_hist [x_L; x_L-1; ...; 0]))
 //     g        = relu(W_cand x_cand + b_cand)
 //     phi_X(t) = relu(W_fc [h_t; g] + b_fc)      (k), every step t
+//                A (W_fc is k x (2H + D)): relu(W_fc [h_t; g; x_t * x_cand] + b_fc),
+//                x_t * x_cand elementwise (variant "fc": x_L * x_cand)
 //     p_X      = softmax(W_cls phi_X(L) + b_cls)[1]   (pretraining head)
 //   target O over the model's cues C:
 //     q = LSTM([phi_A(t); phi_M(t); phi_I(t)], t = 1..L)_L   (or relu(W_in [..](L) + b_in))
@@ -41,13 +44,17 @@ struct CueNetwork {
   DenseLayer hist;
   int hist_steps = 0;
   DenseLayer cand;      // D -> H
-  DenseLayer fc_h, fc_g;  // the two halves of fc (k x 2H): fc_h carries the bias
+  DenseLayer fc_h, fc_g;  // the [h_t; g] parts of fc: fc_h carries the bias
+  bool mult = false;      // fc also takes x_t * x_cand (A: fc is k x (2H + D))
+  DenseLayer fc_x;        // that third part (k x D, no bias)
+  float in_scale = 1.f;   // inputs are multiplied by this (A: sqrt(D), training/cues.py A_SCALE)
   DenseLayer cls;       // k -> 2
 
   // Loads the tensors "<X>.*" of `f` (X = kCueNames[cue]); din = 0 accepts any input size.
   static CueNetwork load(const CtwFile& f, int cue, int din);
 
   // Reference: xs (L x din, step after step), cand (din) -> phi (steps x k, steps = L or 1 for "fc").
+  // xs and cand are the raw inputs (A: unit embeddings); in_scale is applied here.
   void phi(const float* xs, int L, const float* cand, std::vector<float>& out) const;
   // softmax(cls(phi))[1].
   float prob(const float* phi) const;

@@ -64,7 +64,7 @@ struct Slot {
 };
 
 struct Workspace {
-  std::vector<float> xs, gates, hbuf, h, c, z, q, qc, phi, logits, g, gm, cvel, flat;
+  std::vector<float> xs, gates, hbuf, h, c, z, q, qc, phi, logits, g, gm, cvel, flat, gx, u;
   std::vector<int> cand[2];
 };
 
@@ -91,6 +91,7 @@ struct LearnedSimilarity::Impl {
   std::vector<float> det_grid;     // ndet x 49
   std::vector<char> det_app;       // has a usable feature
   std::vector<float> det_x, det_g;  // packed inputs, candidate branch
+  std::vector<float> det_ax;        // A's scaled candidate inputs, ndet x D
   std::array<std::array<std::vector<float>, 3>, 2> G;  // [model][cue]: ndet x k (A and I)
 
   std::vector<int> slot_of;  // per target of the current score()
@@ -137,15 +138,15 @@ struct LearnedSimilarity::Impl {
     s.cache[0].valid = s.cache[1].valid = false;
   }
 
-  // The history inputs of cue `cue` (L x din) into xs; a = first window observation.
-  void history_inputs(const Slot& s, int cue, int din, float* xs) const {
+  // The history inputs of cue `cue` (L x din) into xs (A: times `scale`).
+  void history_inputs(const Slot& s, int cue, int din, float* xs, float scale = 1.f) const {
     const int L = s.L(p.window), a0 = s.n - L;
     const double href = std::max(1e-6, s.obs[std::size_t(s.n - 1)].h);
     for (int t = 0; t < L; ++t) {
       const Obs& o = s.obs[std::size_t(a0 + t)];
       float* x = xs + std::size_t(t) * din;
       if (cue == kCueA) {
-        std::copy(o.app.begin(), o.app.end(), x);
+        for (int d = 0; d < din; ++d) x[d] = o.app[std::size_t(d)] * scale;
       } else if (cue == kCueM) {
         if (a0 + t == 0) {
           x[0] = x[1] = 0.f;
@@ -177,7 +178,7 @@ struct LearnedSimilarity::Impl {
     for (const CueNetwork& net : md.nets()) {
       const int H = net.H;
       float* xs = room(w.xs, std::size_t(L) * net.din);
-      history_inputs(s, net.cue, net.din, xs);
+      history_inputs(s, net.cue, net.din, xs, net.in_scale);
       std::vector<float>& P = c.P[std::size_t(net.cue)];
       if (net.lstm) {
         float* gates = room(w.gates, std::size_t(4 * H) * L);
@@ -237,10 +238,10 @@ struct LearnedSimilarity::Impl {
               throw InputError(md.path() + ": tensor 'A.cand.weight' expects " + std::to_string(din) +
                                "-d appearance features, the detections have " + std::to_string(f.size()) +
                                " (set features.kind: cnn with the model this cue was trained on)");
-            if (ok) std::copy(f.begin(), f.end(), xj);
-            else std::fill(xj, xj + din, 0.f);
+            for (int d = 0; d < din; ++d) xj[d] = ok ? f[std::size_t(d)] * net.in_scale : 0.f;
           }
         }
+        if (net.cue == kCueA) std::copy(x, x + nd * din, room(det_ax, nd * din));  // for x_t * x_cand
         float* g = room(det_g, nd * net.H);
         net.cand.forward(x, int(nd), g, true);
         net.fc_g.forward(g, int(nd), room(G[m][std::size_t(net.cue)], nd * md.k()), false);
@@ -265,6 +266,9 @@ struct LearnedSimilarity::Impl {
       GM = room(w.gm, std::size_t(k) * n);
       net.fc_g.forward(g, n, GM, false);
     }
+    // A with x_t * x_cand: fc_x (x_t * x_cand) for every candidate, per step.
+    const CueNetwork* na = md.has(kCueA) && md.cue(kCueA).mult ? &md.cue(kCueA) : nullptr;
+    float* GX = na ? room(w.gx, std::size_t(k) * n) : nullptr;
     float* z = room(w.z, std::size_t(zin) * n);
     const bool olstm = md.target_lstm();
     const int Ho = olstm ? md.o_rnn().hidden : md.o_fc_in().out;
@@ -272,6 +276,17 @@ struct LearnedSimilarity::Impl {
     float* qc = room(w.qc, std::size_t(Ho) * n);
     float* gates = olstm ? room(w.gates, std::size_t(4 * Ho) * n) : nullptr;
     for (int t = olstm ? 0 : c.steps - 1; t < c.steps; ++t) {
+      if (na) {
+        const int din = na->din;
+        const int step = na->lstm ? t : s.L(p.window) - 1;
+        const Obs& o = s.obs[std::size_t(s.n - s.L(p.window) + step)];
+        float* u = room(w.u, std::size_t(din) * n);
+        for (int j = 0; j < n; ++j) {
+          const float* cj = det_ax.data() + std::size_t(J[std::size_t(j)]) * din;
+          for (int d = 0; d < din; ++d) u[std::size_t(j) * din + d] = o.app[std::size_t(d)] * na->in_scale * cj[d];
+        }
+        gemm_rowmajor(na->fc_x.w.data(), k, din, u, n, GX, false);
+      }
       for (std::size_t sidx = 0; sidx < md.nets().size(); ++sidx) {
         const int cue = md.nets()[sidx].cue;
         const float* P = c.P[std::size_t(cue)].data() + std::size_t(t) * k;
@@ -279,7 +294,12 @@ struct LearnedSimilarity::Impl {
           const float* Gj = cue == kCueM ? GM + std::size_t(j) * k
                                          : G[std::size_t(m)][std::size_t(cue)].data() + std::size_t(J[std::size_t(j)]) * k;
           float* zj = z + std::size_t(j) * zin + sidx * k;
-          for (int e = 0; e < k; ++e) zj[e] = std::max(0.f, P[e] + Gj[e]);
+          if (cue == kCueA && na) {
+            const float* X = GX + std::size_t(j) * k;
+            for (int e = 0; e < k; ++e) zj[e] = std::max(0.f, P[e] + Gj[e] + X[e]);
+          } else {
+            for (int e = 0; e < k; ++e) zj[e] = std::max(0.f, P[e] + Gj[e]);
+          }
         }
       }
       if (olstm) md.o_rnn().step(z, n, q, qc, gates, t == 0);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -24,7 +25,9 @@ namespace {
 
 const std::string kTiny = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/features/data/tiny_b4.onnx";
 const std::string kOsnet = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
-const std::string kModels = std::string(CUETRACK_SOURCE_DIR) + "/models";
+// The trained models: $CUETRACK_MODELS_DIR, else the repository's models/.
+const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
+                                                                : std::string(CUETRACK_SOURCE_DIR) + "/models";
 
 // The fixture: feature = W . mean(normalised input) + B.
 const double kW[3][3] = {{1.0, 0.5, -0.25}, {0.0, 2.0, 0.5}, {-1.0, 0.25, 1.5}};

@@ -19,6 +19,7 @@ struct RandomModelSpec {
   std::string cues = "AMI";
   std::string variant = "lstm";  // lstm | fcO | fcall
   int H = 16, k = 12, dA = 10, hist = 6;
+  bool mult = true;  // A's fc also takes x_t * x_cand (training/cues.py MULT)
   unsigned seed = 1;
   float scale = 0.4f;
 };
@@ -52,7 +53,7 @@ inline std::vector<CtwTensor> random_model_tensors(const RandomModelSpec& s) {
     }
     add(p + ".cand.weight", {H, d});
     add(p + ".cand.bias", {H});
-    add(p + ".fc.weight", {k, 2 * H});
+    add(p + ".fc.weight", {k, 2 * H + (c == 'A' && s.mult ? d : 0u)});
     add(p + ".fc.bias", {k});
     add(p + ".cls.weight", {2, k});
     add(p + ".cls.bias", {2});
@@ -129,8 +130,15 @@ inline std::vector<Vec> ref_lstm(const Weights& w, const std::string& p, const s
   return out;
 }
 
-inline std::vector<Vec> ref_cue_phi(const Weights& w, const std::string& p, const std::vector<Vec>& xs, const Vec& cand,
+inline std::vector<Vec> ref_cue_phi(const Weights& w, const std::string& p, std::vector<Vec> xs, Vec cand,
                                     int hist_steps = 6) {
+  if (p == "A") {  // A_SCALE = sqrt(D)
+    const double sc = std::sqrt(double(cand.size()));
+    for (auto& x : xs)
+      for (auto& v : x) v *= sc;
+    for (auto& v : cand) v *= sc;
+  }
+  const bool mult = w.at(p + ".fc.weight")->shape[1] == 2 * w.at(p + ".cand.weight")->shape[0] + cand.size();
   std::vector<Vec> h;
   if (w.count(p + ".lstm.weight_ih")) {
     h = ref_lstm(w, p + ".lstm", xs);
@@ -143,9 +151,13 @@ inline std::vector<Vec> ref_cue_phi(const Weights& w, const std::string& p, cons
   }
   const Vec g = relu(addv(matvec(*w.at(p + ".cand.weight"), cand), *w.at(p + ".cand.bias")));
   std::vector<Vec> out;
-  for (const auto& ht : h) {
-    Vec cat = ht;
+  for (std::size_t t = 0; t < h.size(); ++t) {
+    Vec cat = h[t];
     cat.insert(cat.end(), g.begin(), g.end());
+    if (mult) {
+      const Vec& xt = h.size() == xs.size() ? xs[t] : xs.back();
+      for (std::size_t d = 0; d < cand.size(); ++d) cat.push_back(xt[d] * cand[d]);
+    }
     out.push_back(relu(addv(matvec(*w.at(p + ".fc.weight"), cat), *w.at(p + ".fc.bias"))));
   }
   return out;

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -570,7 +571,11 @@ TEST(LearnedTracker, TracksWalkersWithoutPixelsThroughTheFallbackModel) {
 
 // ---------------------------------------------------------------- golden parity
 
-std::string models_dir() { return std::string(CUETRACK_SOURCE_DIR) + "/models"; }
+// The trained models: $CUETRACK_MODELS_DIR, else the repository's models/.
+std::string models_dir() {
+  const char* e = std::getenv("CUETRACK_MODELS_DIR");
+  return e ? std::string(e) : std::string(CUETRACK_SOURCE_DIR) + "/models";
+}
 
 std::vector<std::string> golden_files() {
   std::vector<std::string> out;
