@@ -3,8 +3,12 @@
 #include "net/http_endpoints.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -122,6 +126,25 @@ TEST(HttpMetrics, LatencyHistogramIsCumulativeAndMatchesSamples) {
   }
   EXPECT_EQ(stages, (std::set<std::string>{"capture", "detection", "features", "scoring", "association", "output",
                                            "total"}));
+}
+
+// An independent check of the format, where Prometheus' own linter is
+// installed (Debian package prometheus): no errors and no lint problems.
+TEST(HttpMetrics, PromtoolAcceptsTheExposition) {
+  if (std::system("command -v promtool >/dev/null 2>&1") != 0) GTEST_SKIP() << "promtool not installed";
+  const std::string path = ::testing::TempDir() + "cuetrack_metrics_" + std::to_string(::getpid()) + ".txt";
+  {
+    std::ofstream out(path);
+    out << render_metrics(fake_status(), {});
+  }
+  const std::string cmd = "promtool check metrics < " + path + " > " + path + ".out 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(path + ".out");
+  std::string report((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::remove(path.c_str());
+  std::remove((path + ".out").c_str());
+  EXPECT_EQ(rc, 0) << report;
+  EXPECT_EQ(report, "");
 }
 
 TEST(HttpMetrics, LabelValuesAreEscaped) {
