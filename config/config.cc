@@ -93,6 +93,13 @@ void read_source(Section s, SourceConfig& c) {
   s.get("width", c.width);
   s.get("height", c.height);
   s.get("fps", c.fps);
+  s.get("pixel_format", c.pixel_format);
+  s.get("buffers", c.buffers);
+  s.get("reconnect", c.reconnect);
+  s.get("reconnect_initial_ms", c.reconnect_initial_ms);
+  s.get("reconnect_max_ms", c.reconnect_max_ms);
+  s.get("read_timeout_ms", c.read_timeout_ms);
+  s.get("open_timeout_ms", c.open_timeout_ms);
   s.done();
 }
 
@@ -181,6 +188,23 @@ void read_server(Section s, ServerConfig& c) {
   s.done();
 }
 
+void read_mqtt(Section s, MqttConfig& c) {
+  s.get("enabled", c.enabled);
+  s.get("host", c.host);
+  s.get("port", c.port);
+  s.get("topic_prefix", c.topic_prefix);
+  s.get("client_id", c.client_id);
+  s.get("qos", c.qos);
+  s.get("keepalive_s", c.keepalive_s);
+  s.get("username", c.username);
+  s.get("password", c.password);
+  s.get("max_queued", c.max_queued);
+  s.get("reconnect_min_s", c.reconnect_min_s);
+  s.get("reconnect_max_s", c.reconnect_max_s);
+  s.get("shutdown_timeout_ms", c.shutdown_timeout_ms);
+  s.done();
+}
+
 void read_output(Section s, OutputConfig& c) {
   s.get("mot_file", c.mot_file);
   s.get("progress", c.progress);
@@ -225,8 +249,7 @@ void validate_feed(const FeedConfig& cfg) {
   make_appearance_extractor(cfg.features);  // validates its keys
   validate(cfg.tracker);
   validate(cfg.pipeline);
-  if (cfg.source.max_frames < 0)
-    throw InputError("source.max_frames: must be >= 0, got " + std::to_string(cfg.source.max_frames));
+  validate(cfg.source);
 }
 
 void validate_config(const Config& cfg) {
@@ -242,6 +265,7 @@ void validate_config(const Config& cfg) {
   if (!levels.count(cfg.log.level))
     throw InputError("log.level: unknown value '" + cfg.log.level + "' (expected trace|debug|info|warn|error|off)");
   validate(cfg.server);
+  validate(cfg.mqtt);
 }
 
 FeedConfig Config::top_feed() const { return FeedConfig{source, detector, features, tracker, pipeline, output}; }
@@ -265,6 +289,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   read_tracker(top.child("tracker"), cfg.tracker);
   read_pipeline(top.child("pipeline"), cfg.pipeline);
   read_server(top.child("server"), cfg.server);
+  read_mqtt(top.child("mqtt"), cfg.mqtt);
   read_output(top.child("output"), cfg.output);
   read_log(top.child("log"), cfg.log);
   read_feeds(static_cast<const YAML::Node&>(root)["feeds"], name, cfg);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "net/mqtt_publisher.h"
 #include "net/track_server.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/capture/source.h"
@@ -47,6 +48,7 @@ struct Config {
   OutputConfig output;
   // Daemon-wide sections.
   ServerConfig server;
+  MqttConfig mqtt;
   LogConfig log;
   // `feeds:` entries, each the top-level sections overridden by its own
   // keys. Empty when the file has no `feeds:` list.

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "daemon/app.h"
 #include "daemon/stream_sink.h"
+#include "net/mqtt_publisher.h"
 #include "net/track_server.h"
 
 namespace cuetrack {
@@ -48,7 +49,16 @@ Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config
   server_ = std::make_unique<TrackServer>(cfg_.server);
   stream_ = std::make_unique<StreamSink>(*server_);
   spdlog::info("serving tracks on {}:{}", cfg_.server.host, server_->port());
+  start_mqtt();
   started_ = std::chrono::steady_clock::now();
+}
+
+void Daemon::start_mqtt() {
+  mqtt_.reset();
+  if (!cfg_.mqtt.enabled) return;
+  mqtt_ = std::make_unique<MqttPublisher>(cfg_.mqtt);
+  spdlog::info("publishing to MQTT {}:{} under '{}/' as {}", cfg_.mqtt.host, cfg_.mqtt.port, cfg_.mqtt.topic_prefix,
+               mqtt_->client_id());
 }
 
 Daemon::~Daemon() {
@@ -65,13 +75,14 @@ void Daemon::start_feeds() {
     feed->cfg = fc;
     feed->kind = fc.source.kind == "auto" ? resolve_source_kind(fc.source.uri) : fc.source.kind;
     Feed* f = feed.get();
-    StreamSink* stream = stream_.get();
+    std::vector<FrameSink*> shared_sinks{stream_.get()};
+    if (mqtt_) shared_sinks.push_back(&mqtt_->sink(fc.source.name));
     // Opening a source can take long (a camera, a stream): do it on the
     // feed's own thread so other feeds start regardless.
-    f->thread = std::thread([f, stream, what] {
+    f->thread = std::thread([f, shared_sinks, what] {
       try {
         std::unique_ptr<MotResultWriter> writer;
-        std::vector<FrameSink*> sinks{stream};
+        std::vector<FrameSink*> sinks = shared_sinks;
         if (!f->cfg.output.mot_file.empty()) {
           writer = std::make_unique<MotResultWriter>(f->cfg.output.mot_file);
           sinks.push_back(writer.get());
@@ -109,6 +120,14 @@ void Daemon::stop_feeds() {
   feeds_.clear();
 }
 
+static bool same_mqtt(const MqttConfig& a, const MqttConfig& b) {
+  return a.enabled == b.enabled && a.host == b.host && a.port == b.port && a.topic_prefix == b.topic_prefix &&
+         a.client_id == b.client_id && a.qos == b.qos && a.keepalive_s == b.keepalive_s &&
+         a.username == b.username && a.password == b.password && a.max_queued == b.max_queued &&
+         a.reconnect_min_s == b.reconnect_min_s && a.reconnect_max_s == b.reconnect_max_s &&
+         a.shutdown_timeout_ms == b.shutdown_timeout_ms;
+}
+
 bool Daemon::apply_reload() {
   Config next;
   try {
@@ -136,8 +155,10 @@ bool Daemon::apply_reload() {
       next.server = cfg_.server;
     }
   }
+  const bool mqtt_changed = !same_mqtt(next.mqtt, cfg_.mqtt);
   cfg_ = std::move(next);
   spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
+  if (mqtt_changed) start_mqtt();
   start_feeds();
   return true;
 }

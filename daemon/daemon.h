@@ -43,6 +43,7 @@ class Daemon {
  private:
   struct Feed;
   void start_feeds();
+  void start_mqtt();
   void stop_feeds();
   bool apply_reload();
   void log_status(double dt);
@@ -51,6 +52,7 @@ class Daemon {
   Config cfg_;
   std::unique_ptr<class TrackServer> server_;
   std::unique_ptr<class StreamSink> stream_;
+  std::unique_ptr<class MqttPublisher> mqtt_;  // when mqtt.enabled
   mutable std::mutex feeds_mu_;  // guards feeds_ (the vector), not the feeds' own state
   std::vector<std::unique_ptr<Feed>> feeds_;
   std::chrono::steady_clock::time_point started_;

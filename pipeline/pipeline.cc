@@ -40,6 +40,7 @@ class LiveQueue {
       closing_ = true;
     }
     cv_.notify_all();
+    src_.interrupt();  // a source waiting to reconnect must not hold up a stop
     thread_.join();
   }
   // Blocks until a frame is ready or the source ended; false at the end.
