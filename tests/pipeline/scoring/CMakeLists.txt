@@ -4,3 +4,6 @@ cuetrack_add_test(scoring_test
 cuetrack_add_test(learned_test
   SOURCES learned_test.cc
   LIBS cuetrack_association cuetrack_scoring)
+cuetrack_add_test(learned_alloc_test
+  SOURCES learned_alloc_test.cc
+  LIBS cuetrack_scoring)
