@@ -299,6 +299,11 @@ def main(argv=None):
                            "resize": "crop the box (clipped, zero outside the image), resize to 64x128 (w x h) bilinear",
                            "output": "feature (N,128); embedding = feature / sqrt(sum(feature^2) + 1e-12)",
                            "dim": cnn.EMB, "macs": metrics["cnn_macs"]},
+        "appearance": {"input": "L2-normalised CNN embedding times a_scale (history steps and candidate)",
+                       "a_scale": cues.A_SCALE, "fc_input": "[h_t; g; x_t * x_cand] (k x (2H+128))"},
+        "fc_input_other_cues": "[h_t; g] (k x 2H)",
+        "lstm": {"gate_order": "i,f,g,o", "bias": "b_ih + b_hh", "h0": 0, "c0": 0},
+        "match_probability": "softmax(W_cls phi + b_cls)[1]",
         "models": {},
     }
     for c in "AMI":
