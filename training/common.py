@@ -17,7 +17,11 @@ import struct
 
 import numpy as np
 
-DATA = os.environ.get("CUETRACK_DATA", "/work/shared/data")
+_REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# CUETRACK_DATA, else the shared/ folder beside the repository (as CI lays it out), else /work/shared
+DATA = os.environ.get("CUETRACK_DATA") or next(
+    (p for p in (os.path.join(os.path.dirname(_REPO), "shared", "data"), "/work/shared/data") if os.path.isdir(p)),
+    "/work/shared/data")
 MOT = os.path.join(DATA, "mot")
 REID = os.path.join(DATA, "reid")
 CACHE = os.environ.get("CUETRACK_TRAIN_CACHE", "/tmp/cuetrack-train-cache")
