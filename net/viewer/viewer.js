@@ -99,7 +99,11 @@ function draw(p, msg, bitmap) {
   const total = typeof lat.total === 'number' ? lat.total.toFixed(1) : '?';
   const det = typeof lat.detection === 'number' ? lat.detection.toFixed(1) : '?';
   let line = `frame ${msg.frame}  ${hz} Hz  latency ${total} ms (detection ${det} ms)  tracks ${tracked}`;
-  if (p.status) line += `\nprocessed ${p.status.frames}  dropped ${p.status.dropped}  p99 ${p.status.latency.total.p99_ms.toFixed(1)} ms`;
+  const p99 = p.status?.latency?.total?.p99_ms;
+  if (p.status) {
+    line += `\nprocessed ${p.status.frames}  dropped ${p.status.dropped}`;
+    if (typeof p99 === 'number') line += `  p99 ${p99.toFixed(1)} ms`;
+  }
   p.stats.textContent = line;
   p.canvas.dataset.frame = String(msg.frame);
   p.canvas.dataset.tracks = String(tracked);
