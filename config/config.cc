@@ -63,6 +63,25 @@ class Section {
 
   void ignore(const std::string& key) { seen_.insert(key); }
 
+  // A list of numbers, e.g. `mean: [0.485, 0.456, 0.406]`.
+  void get_list(const std::string& key, std::vector<double>& out, std::size_t size) {
+    seen_.insert(key);
+    if (t_key_log) t_key_log->push_back(path_.empty() ? key : path_ + "." + key);
+    if (!node_ || !node_.IsMap()) return;
+    const YAML::Node v = node_[key];
+    if (!v || v.IsNull()) return;
+    if (!v.IsSequence() || v.size() != size) fail(key, "must be a list of " + std::to_string(size) + " numbers");
+    std::vector<double> vals;
+    for (const auto& e : v) {
+      try {
+        vals.push_back(e.as<double>());
+      } catch (const YAML::Exception&) {
+        fail(key, "must be a list of " + std::to_string(size) + " numbers, got '" + (e.IsScalar() ? e.Scalar() : "?") + "'");
+      }
+    }
+    out = std::move(vals);
+  }
+
   Section child(const std::string& key) {
     seen_.insert(key);
     return Section(node_ && node_.IsMap() ? node_[key] : YAML::Node(), path_.empty() ? key : path_ + "." + key, file_);
@@ -143,6 +162,15 @@ void read_features(Section s, FeaturesConfig& c) {
   s.get("sat_bins", c.sat_bins);
   s.get("val_bins", c.val_bins);
   s.get("grain", c.grain);
+  s.get("model", c.model);
+  s.get("input_width", c.input_width);
+  s.get("input_height", c.input_height);
+  s.get("batch", c.batch);
+  s.get("rgb", c.rgb);
+  s.get("scale", c.scale);
+  s.get_list("mean", c.mean, 3);
+  s.get_list("std", c.stddev, 3);
+  s.get("nets", c.nets);
   s.done();
 }
 

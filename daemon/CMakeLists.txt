@@ -3,7 +3,7 @@ add_library(cuetrack_app STATIC app.cc daemon.cc stream_sink.cc)
 target_link_libraries(cuetrack_app PUBLIC cuetrack_config cuetrack_net PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog PkgConfig::SYSTEMD)
 
 add_executable(cuetrack cuetrack_main.cc)
-target_link_libraries(cuetrack PRIVATE cuetrack_app cuetrack_eval spdlog::spdlog)
+target_link_libraries(cuetrack PRIVATE cuetrack_app cuetrack_eval cuetrack_reid_eval spdlog::spdlog)
 
 add_executable(cuetrackd cuetrackd_main.cc)
 target_link_libraries(cuetrackd PRIVATE cuetrack_app spdlog::spdlog PkgConfig::SYSTEMD)

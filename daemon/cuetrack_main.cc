@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "daemon/app.h"
 #include "eval/eval_command.h"
+#include "eval/reid_eval.h"
 #include "net/watch.h"
 
 namespace {
@@ -123,13 +124,34 @@ int main(int argc, char** argv) {
   watch->add_option("HOST:PORT", host_port, "where cuetrackd serves tracks, e.g. 127.0.0.1:7878")->required();
   watch->add_option("--count", max_messages, "stop after this many messages");
 
+  cuetrack::ReidEvalOptions ro;
+  std::string reid_kind = "cnn";
+  bool reid_bgr = false;
+  auto* reid = app.add_subcommand("reid-eval", "Re-identification figures of an appearance model: CMC rank-1/5/10/20 and mAP");
+  reid->add_option("--probe", ro.probe, "folder of probe (query) crops")->required();
+  reid->add_option("--gallery", ro.gallery, "folder of gallery crops")->required();
+  reid->add_option("--model", ro.model, "ONNX re-ID model (default: the project's CNN)");
+  reid->add_option("--id-regex", ro.id_regex, "regex whose first group is the identity (default: file-name prefix before the first _)");
+  reid->add_option("--camera-regex", ro.camera_regex, "regex whose first group is the camera (same-camera matches are excluded)");
+  reid->add_option("--features", reid_kind, "cnn | histogram");
+  reid->add_option("--input-width", ro.features.input_width, "model input width");
+  reid->add_option("--input-height", ro.features.input_height, "model input height");
+  reid->add_option("--batch", ro.features.batch, "the ONNX file's fixed batch size");
+  reid->add_flag("--bgr", reid_bgr, "feed BGR instead of RGB");
+  reid->add_option("--scale", ro.features.scale, "pixel scale before mean/std (e.g. 0.00392157 for x/255)");
+  reid->add_option("--mean", ro.features.mean, "per-channel mean, 3 values")->expected(3);
+  reid->add_option("--std", ro.features.stddev, "per-channel std, 3 values")->expected(3);
+
   CLI11_PARSE(app, argc, argv);
+  ro.features.kind = reid_kind;
+  ro.features.rgb = !reid_bgr;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   try {
     if (*track) return run_track(input, det, out, config, threads, summary, quiet);
     if (*eval) return cuetrack::run_eval(eo, std::cout, std::cerr);
     if (*watch) return cuetrack::run_watch(host_port, std::cout, std::cerr, max_messages);
+    if (*reid) return cuetrack::run_reid_eval(ro, std::cout, std::cerr);
   } catch (const cuetrack::InputError& e) {
     std::cerr << "cuetrack: error: " << e.what() << "\n";
     return 1;
