@@ -4,7 +4,7 @@
 //
 //   learned_eval [--images] [--models DIR] [--min-score S] [key=value ...] SEQ_DIR...
 // --images loads SEQ_DIR/img1/NNNNNN.jpg and fills the features with the
-// project CNN (DIR/appearance_cnn_b16.onnx); without it the pairs have no
+// project CNN (DIR/appearance_cnn_b1.onnx); without it the pairs have no
 // appearance and go to the model without A. learned_fps is taken from each
 // sequence's seqinfo.ini. Keys: similarity (0 = handcrafted, for comparison)
 // and the numeric TrackerConfig fields below.
@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     if (images) {
       cuetrack::FeaturesConfig fc;
       fc.kind = "cnn";
-      fc.model = models + "/appearance_cnn_b16.onnx";
+      fc.model = models + "/appearance_cnn_b1.onnx";  // the one kept in git
       cnn = std::make_unique<cuetrack::CnnAppearanceExtractor>(fc);
     }
     std::printf("%-22s %6s %6s %6s %6s %6s %5s %5s %6s %9s %9s\n", "sequence", "MOTA", "IDF1", "FP", "FN", "IDsw",

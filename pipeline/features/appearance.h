@@ -26,12 +26,13 @@ struct FeaturesConfig {
 
   // kind: cnn (cnn_appearance.h, docs/learned-model.md): an ONNX re-ID model through cv::dnn.
   // Input value of channel c = (pixel * scale - mean[c]) / std[c], NCHW float32.
-  // The defaults are the project's CNN (models/appearance_cnn_b16.onnx: RGB 0..255, normalisation
-  // inside the graph); e.g. OSNet: input 128 x 256, scale 1/255, ImageNet mean/std, batch 1.
-  std::string model = "models/appearance_cnn_b16.onnx";
+  // The defaults are the project's CNN (models/appearance_cnn_b1.onnx, the one kept in git: RGB
+  // 0..255, normalisation inside the graph; appearance_cnn_b16.onnx with batch 16 when generated);
+  // e.g. OSNet: input 128 x 256, scale 1/255, ImageNet mean/std, batch 1.
+  std::string model = "models/appearance_cnn_b1.onnx";
   int input_width = 64;
   int input_height = 128;
-  int batch = 16;                  // the ONNX file's batch size (fixed batch: the last batch is padded)
+  int batch = 1;                   // the ONNX file's batch size (fixed batch: the last batch is padded)
   bool rgb = true;                 // feed channels as RGB (true) or BGR
   double scale = 1.0;
   std::vector<double> mean = {0.0, 0.0, 0.0};
