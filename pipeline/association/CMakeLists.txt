@@ -1,6 +1,11 @@
-# Association stage: TrackerConfig, the Tracker seam and the baseline lifecycle.
+# Association stage: TrackerConfig, the Tracker seam, the baseline lifecycle
+# and the MDP lifecycle (with its optical-flow single-object tracker, whose
+# source lives with the scoring stage but is built here with the MDP).
 add_library(cuetrack_association STATIC
   tracker.cc
   baseline_tracker.cc
+  mdp_tracker.cc
+  ${CMAKE_SOURCE_DIR}/pipeline/scoring/optical_flow.cc
 )
-target_link_libraries(cuetrack_association PUBLIC cuetrack_scoring cuetrack_frame cuetrack_core)
+target_link_libraries(cuetrack_association PUBLIC cuetrack_scoring cuetrack_frame cuetrack_core
+  PRIVATE opencv_video opencv_imgproc)

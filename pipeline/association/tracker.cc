@@ -2,10 +2,12 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 
 #include "core/error.h"
 #include "pipeline/association/baseline_tracker.h"
+#include "pipeline/association/mdp_tracker.h"
 #include "pipeline/scoring/learned_similarity.h"
 #include "pipeline/scoring/similarity.h"
 
@@ -59,6 +61,30 @@ void validate_learned(const TrackerConfig& c) {
   non_negative("learned_gate_max_center_dist", c.learned_gate_max_center_dist);
 }
 
+void validate_mdp(const TrackerConfig& c) {
+  auto int_range = [](const char* key, int v, int lo, int hi) {
+    if (v < lo || v > hi) bad(key, "must be in [" + str(lo) + ", " + str(hi) + "], got " + str(v));
+  };
+  int_range("mdp_active_frames", c.mdp_active_frames, 1, 1000);
+  if (std::isnan(c.mdp_accept_min_score) || c.mdp_accept_min_score == std::numeric_limits<double>::infinity())
+    bad("mdp_accept_min_score", "must be a number or -inf (scores not read), got " + str(c.mdp_accept_min_score));
+  in_range("mdp_track_min_iou", c.mdp_track_min_iou, 0.0, 1.0);
+  if (!(c.mdp_track_min_iou > 0)) bad("mdp_track_min_iou", "must be > 0, got " + str(c.mdp_track_min_iou));
+  int_range("mdp_max_unsupported", c.mdp_max_unsupported, 0, 1000);
+  int_range("mdp_max_unsupported_no_pixels", c.mdp_max_unsupported_no_pixels, 0, 1000);
+  int_range("mdp_max_lost", c.mdp_max_lost, 1, 100000);
+  in_range("mdp_birth_max_iou", c.mdp_birth_max_iou, 0.0, 1.0);
+  if (!(c.mdp_birth_max_iou > 0)) bad("mdp_birth_max_iou", "must be > 0, got " + str(c.mdp_birth_max_iou));
+  int_range("mdp_flow_grid", c.mdp_flow_grid, 2, 50);
+  int_range("mdp_flow_window", c.mdp_flow_window, 3, 101);
+  int_range("mdp_flow_levels", c.mdp_flow_levels, 0, 8);
+  positive("mdp_flow_max_fb_error", c.mdp_flow_max_fb_error);
+  in_range("mdp_flow_min_reliable", c.mdp_flow_min_reliable, 0.0, 1.0);
+  if (!(c.mdp_flow_min_reliable > 0)) bad("mdp_flow_min_reliable", "must be > 0, got " + str(c.mdp_flow_min_reliable));
+  if (!(std::isfinite(c.mdp_flow_max_scale_change) && c.mdp_flow_max_scale_change >= 1))
+    bad("mdp_flow_max_scale_change", "must be a finite number >= 1, got " + str(c.mdp_flow_max_scale_change));
+}
+
 }  // namespace
 
 // The model files of `similarity: learned` (see TrackerConfig).
@@ -87,7 +113,9 @@ std::string learned_model_no_appearance_path(const TrackerConfig& c) {
 Tracker::~Tracker() = default;
 
 void validate(const TrackerConfig& c) {
-  if (c.lifecycle != "baseline") bad("lifecycle", "unknown '" + c.lifecycle + "' (known: baseline)");
+  if (c.lifecycle != "baseline" && c.lifecycle != "mdp")
+    bad("lifecycle", "unknown '" + c.lifecycle + "' (known: baseline, mdp)");
+  if (c.lifecycle == "mdp") validate_mdp(c);
   // Keep the two names below in sync with make_similarity / make_tracker.
   if (c.similarity != "handcrafted" && c.similarity != "learned")
     bad("similarity", "unknown '" + c.similarity + "' (known: handcrafted, learned)");
@@ -149,7 +177,7 @@ std::unique_ptr<Similarity> make_similarity(const TrackerConfig& c) {
 
 std::unique_ptr<Tracker> make_tracker(const TrackerConfig& c) {
   validate(c);
-  // Issue 4 adds the MDP lifecycle here ("mdp"), keyed by c.lifecycle.
+  if (c.lifecycle == "mdp") return std::make_unique<MdpTracker>(c, make_similarity(c));
   return std::make_unique<BaselineTracker>(c, make_similarity(c));
 }
 

@@ -7,6 +7,7 @@
 // can switch them without code changes elsewhere.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -67,6 +68,27 @@ struct TrackerConfig {
   bool learned_prefilter = true;    // never score pairs outside the hand-crafted position / height gates
   double learned_gate_min_iou = 0.3;          // pre-filter: IoU that passes the position gate, [0, 1]
   double learned_gate_max_center_dist = 1.0;  // ... or centre distance in predicted heights, >= 0
+
+  // MDP lifecycle (lifecycle: mdp; docs/mdp.md). Active -> Tracked | Inactive,
+  // Tracked <-> Lost, Lost -> Inactive. Also read: similarity keys (Lost
+  // targets), history_length, feature_momentum, kalman_*, kill_outside_frame,
+  // report_filtered_box, lost_score_decay.
+  int mdp_active_frames = 2;  // consecutive matched frames (birth included) that accept an Active target, [1, 1000]
+  // Acceptance also needs the mean detection score of those frames >= this,
+  // in the detector's own units (MOT15 ACF ~ -0.5..140, DPM -0.5..5, modern
+  // 0..1). -inf (the default): scores are not read, only consistency counts.
+  double mdp_accept_min_score = -std::numeric_limits<double>::infinity();
+  double mdp_track_min_iou = 0.5;   // IoU(flow- or Kalman-predicted box, detection) that supports a Tracked/Active target, (0, 1]
+  int mdp_max_unsupported = 3;      // frames a Tracked target follows the optical flow alone before it is Lost, [0, 1000]
+  int mdp_max_unsupported_no_pixels = 1;  // the same when Kalman prediction stands in for the flow (no pixels), [0, 1000]
+  int mdp_max_lost = 30;            // frames a target may stay Lost before it becomes Inactive, [1, 100000]
+  double mdp_birth_max_iou = 0.5;   // an unexplained detection overlapping a Tracked target more than this starts nothing, (0, 1]
+  int mdp_flow_grid = 10;           // optical flow: grid points per box side, [2, 50]
+  int mdp_flow_window = 15;         // Lucas-Kanade window side (pixels), [3, 101]
+  int mdp_flow_levels = 3;          // pyramid levels above the base, [0, 8]
+  double mdp_flow_max_fb_error = 2.0;     // forward-backward error (pixels) above which a point is dropped, > 0
+  double mdp_flow_min_reliable = 0.25;    // flow fails below this fraction of reliable points, (0, 1]
+  double mdp_flow_max_scale_change = 1.3; // flow fails when the box scales by more than this (or 1/this) in a frame, >= 1
 };
 
 // Throws InputError naming the first bad key ("tracker.max_age: must be >= 1, got 0").

@@ -1,3 +1,7 @@
 cuetrack_add_test(association_test
   SOURCES tracker_test.cc alloc_test.cc
   LIBS cuetrack_association)
+# The MDP lifecycle and its optical-flow tracker (docs/mdp.md).
+cuetrack_add_test(mdp_test
+  SOURCES mdp_flow_test.cc mdp_test.cc
+  LIBS cuetrack_association opencv_imgproc opencv_imgcodecs)

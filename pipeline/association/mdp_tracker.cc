@@ -1,0 +1,384 @@
+#include "pipeline/association/mdp_tracker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "core/error.h"
+
+namespace cuetrack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// Running mean of L2-normalised features (as the baseline), renormalised in place.
+void blend_feature(std::vector<float>& mean, const std::vector<float>& f, double momentum) {
+  if (f.empty()) return;
+  if (mean.empty()) {
+    mean = f;
+    return;
+  }
+  if (mean.size() != f.size())
+    throw InputError("tracker: appearance features differ in size (" + std::to_string(mean.size()) + " vs " +
+                     std::to_string(f.size()) + "); the features stage must keep one layout per source");
+  double norm = 0;
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    mean[k] = float(momentum * mean[k] + (1.0 - momentum) * f[k]);
+    norm += double(mean[k]) * mean[k];
+  }
+  if (norm > 0) {
+    const float inv = float(1.0 / std::sqrt(norm));
+    for (float& v : mean) v *= inv;
+  }
+}
+
+bool outside(const Box& b, int width, int height) {
+  if (width <= 0 || height <= 0) return false;  // frame size unknown: never end for it
+  return b.right() <= 0 || b.bottom() <= 0 || b.x >= width || b.y >= height;
+}
+
+FlowParams flow_params(const TrackerConfig& c) {
+  FlowParams p;
+  p.grid = c.mdp_flow_grid;
+  p.window = c.mdp_flow_window;
+  p.levels = c.mdp_flow_levels;
+  p.max_fb_error = c.mdp_flow_max_fb_error;
+  p.min_reliable = c.mdp_flow_min_reliable;
+  p.max_scale_change = c.mdp_flow_max_scale_change;
+  return p;
+}
+
+}  // namespace
+
+const char* mdp_state_name(MdpState s) {
+  switch (s) {
+    case MdpState::Active: return "active";
+    case MdpState::Tracked: return "tracked";
+    case MdpState::Lost: return "lost";
+    case MdpState::Inactive: return "inactive";
+  }
+  return "?";
+}
+
+MdpTracker::MdpTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity)
+    : cfg_(cfg),
+      kf_(KalmanParams{cfg.kalman_std_position, cfg.kalman_std_velocity}),
+      sim_(std::move(similarity)),
+      flow_(flow_params(cfg)) {}
+
+MdpTracker::~MdpTracker() = default;
+
+MdpState MdpTracker::state_of(int id) const {
+  for (const Slot& s : live_)
+    if (s.t->id == id) return s.state;
+  return MdpState::Inactive;
+}
+
+void MdpTracker::iou_cost(const std::vector<Detection>& dets) {
+  cost_.rows = group_idx_.size();
+  cost_.cols = dets.size();
+  cost_.cost.resize(cost_.rows * cost_.cols);
+  for (std::size_t i = 0; i < cost_.rows; ++i) {
+    const Box& b = live_[std::size_t(group_idx_[i])].pred;
+    for (std::size_t j = 0; j < cost_.cols; ++j) {
+      const double o = usable_box(dets[j].box) ? iou(b, dets[j].box) : 0.0;
+      cost_.at(i, j) = o >= cfg_.mdp_track_min_iou ? 1.0 - o : CostMatrix::kForbidden;
+    }
+  }
+}
+
+void MdpTracker::solve_group() {
+  for (std::size_t j = 0; j < cost_.cols; ++j)
+    if (slot_of_det_[j] >= 0)
+      for (std::size_t i = 0; i < cost_.rows; ++i) cost_.at(i, j) = CostMatrix::kForbidden;
+  const std::vector<int>& r2c = solver_.solve(cost_);
+  for (std::size_t a = 0; a < r2c.size(); ++a) {
+    if (r2c[a] < 0) continue;
+    const int s = group_idx_[a];
+    det_of_slot_[std::size_t(s)] = r2c[a];
+    slot_of_det_[std::size_t(r2c[a])] = s;
+  }
+}
+
+Target& MdpTracker::spawn(const Detection& d, int frame) {
+  std::unique_ptr<Target> t;
+  if (!spare_.empty()) {
+    t = std::move(spare_.back());
+    spare_.pop_back();
+  } else {
+    t = std::make_unique<Target>(std::size_t(cfg_.history_length));
+  }
+  t->id = next_id_++;
+  t->status = TargetStatus::Tentative;
+  t->kalman = kf_.initiate(d.box);
+  t->predicted = d.box;
+  t->history.clear();
+  t->feature.clear();
+  t->birth_frame = frame;
+  t->age = 0;
+  t->first_tracked_frame = t->last_tracked_frame = t->tracked_frames = 0;
+  TargetObservation& o = t->history.push();
+  o.frame = frame;
+  o.box = d.box;
+  o.score = d.score;
+  o.feature = d.feature;
+  blend_feature(t->feature, d.feature, cfg_.feature_momentum);
+  t->last_seen_frame = frame;
+  t->hits = t->hit_streak = 1;
+  t->time_since_update = 0;
+  t->score = d.score;
+  Slot s;
+  s.t = std::move(t);
+  s.state = MdpState::Active;
+  s.box = s.pred = d.box;
+  s.active_hits = 1;
+  s.score_sum = d.score;
+  live_.push_back(std::move(s));
+  return *live_.back().t;
+}
+
+void MdpTracker::absorb(Target& t, const Detection& d, int frame) {
+  kf_.update(t.kalman, d.box);
+  TargetObservation& o = t.history.push();
+  o.frame = frame;
+  o.box = d.box;
+  o.score = d.score;
+  o.feature = d.feature;
+  blend_feature(t.feature, d.feature, cfg_.feature_momentum);
+  ++t.hits;
+  t.hit_streak = t.last_seen_frame == frame - 1 ? t.hit_streak + 1 : 1;
+  t.time_since_update = 0;
+  t.last_seen_frame = frame;
+  t.score = d.score;
+}
+
+void MdpTracker::end_target(Target& t, FramePacket& p) {
+  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
+  sim_->on_target_removed(t.id);
+}
+
+void MdpTracker::update(FramePacket& p) {
+  const auto t_start = Clock::now();
+  double scoring_ms = 0;
+  if (frames_seen_ > 0 && p.frame <= last_frame_)
+    throw InputError(p.source + ": frame " + std::to_string(p.frame) + " after frame " + std::to_string(last_frame_) +
+                     ": the tracker needs increasing frame numbers");
+  const int steps = frames_seen_ > 0 ? p.frame - last_frame_ : 1;
+  ++frames_seen_;
+  last_frame_ = p.frame;
+  p.tracks.clear();
+  p.ended.clear();
+  const std::vector<Detection>& dets = p.detections;
+
+  {
+    const auto t0 = Clock::now();
+    sim_->begin_frame(p);
+    scoring_ms += ms_since(t0);
+  }
+
+  // 0. The frame's pyramid; the flow runs only between consecutive frames
+  //    of the same size, otherwise Kalman prediction stands in.
+  bool have_flow = false;
+  if (p.has_pixels()) {
+    cur_.build(p.image, flow_.params());
+    have_flow = prev_flow_frame_ > 0 && prev_flow_frame_ == p.frame - 1 && !prev_.empty() &&
+                prev_.width() == cur_.width() && prev_.height() == cur_.height();
+  }
+  const int max_unsupported = p.has_pixels() ? cfg_.mdp_max_unsupported : cfg_.mdp_max_unsupported_no_pixels;
+
+  // 1. Predict every target (Kalman; bounded: a target that long unseen ends anyway).
+  const int predict_steps = std::min(steps, cfg_.mdp_max_lost + cfg_.mdp_max_unsupported + 2);
+  for (Slot& s : live_) {
+    Target& t = *s.t;
+    for (int k = 0; k < predict_steps; ++k) kf_.predict(t.kalman);
+    t.predicted = t.kalman.box();
+    t.time_since_update += steps;
+    t.age += steps;
+    s.pred = usable_box(t.predicted) ? t.predicted : s.box;
+    s.flow_ok = false;
+    if (s.state == MdpState::Tracked && have_flow) {
+      const FlowResult r = flow_.track(prev_, cur_, s.box);
+      if (r.ok && usable_box(r.box)) {
+        s.pred = r.box;
+        s.flow_ok = true;
+      }
+    }
+  }
+
+  const std::size_t n = live_.size();
+  det_of_slot_.assign(n, -1);
+  slot_of_det_.assign(dets.size(), -1);
+
+  // 2. Match in the MDP's order: Tracked targets take the detection that
+  //    overlaps their predicted box best; Lost targets compete for what is
+  //    left by the similarity (Hungarian); Active targets last, by overlap.
+  for (int pass = 0; pass < 3; ++pass) {
+    const MdpState want = pass == 0 ? MdpState::Tracked : pass == 1 ? MdpState::Lost : MdpState::Active;
+    group_.clear();
+    group_idx_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (live_[i].state != want) continue;
+      group_.push_back(live_[i].t.get());
+      group_idx_.push_back(int(i));
+    }
+    if (group_.empty() || dets.empty()) continue;
+    const auto t0 = Clock::now();
+    if (pass == 1) sim_->score(group_, dets, cost_);
+    else iou_cost(dets);
+    scoring_ms += ms_since(t0);
+    solve_group();
+  }
+
+  // 3. Transitions.
+  ended_.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    Slot& s = live_[i];
+    Target& t = *s.t;
+    const int di = det_of_slot_[i];
+    const Detection* d = di >= 0 ? &dets[std::size_t(di)] : nullptr;
+    if (d) absorb(t, *d, p.frame);
+    const Box corrected = d ? (cfg_.report_filtered_box ? t.kalman.box() : d->box) : Box{};
+    switch (s.state) {
+      case MdpState::Active:
+        if (!d) {
+          s.state = MdpState::Inactive;  // rejected: not consistent
+          break;
+        }
+        s.box = corrected;
+        ++s.active_hits;
+        s.score_sum += d->score;
+        if (s.active_hits >= cfg_.mdp_active_frames)
+          s.state = s.score_sum / s.active_hits >= cfg_.mdp_accept_min_score ? MdpState::Tracked : MdpState::Inactive;
+        break;
+      case MdpState::Tracked:
+        if (d) {
+          s.box = corrected;
+          s.unsupported = 0;
+        } else {
+          const bool followed = have_flow ? s.flow_ok : true;
+          ++s.unsupported;
+          if (!followed || s.unsupported > max_unsupported) {
+            s.state = MdpState::Lost;
+            s.lost_frames = 1;
+            s.box = t.predicted;
+          } else {
+            s.box = s.pred;
+            if (s.flow_ok) {
+              kf_.update(t.kalman, s.pred);
+              ++flow_tracked_;
+            }
+          }
+        }
+        break;
+      case MdpState::Lost:
+        if (d) {
+          s.state = MdpState::Tracked;
+          s.box = corrected;
+          s.unsupported = 0;
+          s.lost_frames = 0;
+        } else {
+          ++s.lost_frames;
+          s.box = t.predicted;
+          if (s.lost_frames > cfg_.mdp_max_lost) s.state = MdpState::Inactive;
+        }
+        break;
+      case MdpState::Inactive: break;
+    }
+    if (s.state != MdpState::Inactive && cfg_.kill_outside_frame && outside(s.box, p.width, p.height))
+      s.state = MdpState::Inactive;
+    if (!usable_box(s.box)) s.state = MdpState::Inactive;
+    if (s.state == MdpState::Inactive) {
+      ended_[i] = 1;
+      continue;
+    }
+    t.status = s.state == MdpState::Active ? TargetStatus::Tentative : TargetStatus::Confirmed;
+    if (s.state == MdpState::Lost) t.hit_streak = 0;
+
+    TrackOutput out;
+    out.id = t.id;
+    out.box = s.box;
+    switch (s.state) {
+      case MdpState::Active: out.state = TrackState::Tentative, out.score = d->score; break;
+      case MdpState::Tracked:
+        out.state = TrackState::Tracked;
+        out.score = d ? d->score : t.score * std::pow(cfg_.lost_score_decay, s.unsupported);
+        break;
+      default: out.state = TrackState::Lost, out.score = t.score * std::pow(cfg_.lost_score_decay, t.time_since_update);
+    }
+    if (out.state == TrackState::Tracked) {
+      if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
+      t.last_tracked_frame = p.frame;
+      ++t.tracked_frames;
+    }
+    p.tracks.push_back(out);
+    sim_->on_target_updated(t, d);
+  }
+
+  // 4. End the Inactive ones (keeping creation order).
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (ended_[i]) {
+      end_target(*live_[i].t, p);
+      spare_.push_back(std::move(live_[i].t));
+    } else {
+      if (w != i) live_[w] = std::move(live_[i]);
+      ++w;
+    }
+  }
+  live_.resize(w);
+
+  // 5. Births: an unexplained detection that no Tracked target covers starts an Active target.
+  const std::size_t survivors = live_.size();
+  for (std::size_t j = 0; j < dets.size(); ++j) {
+    if (slot_of_det_[j] >= 0 || !usable_box(dets[j].box)) continue;
+    bool covered = false;
+    for (std::size_t i = 0; i < survivors && !covered; ++i)
+      covered = live_[i].state == MdpState::Tracked && iou(live_[i].box, dets[j].box) > cfg_.mdp_birth_max_iou;
+    if (covered) continue;
+    Target& t = spawn(dets[j], p.frame);
+    Slot& s = live_.back();
+    sim_->on_target_created(t, dets[j]);
+    if (s.active_hits >= cfg_.mdp_active_frames && !(dets[j].score >= cfg_.mdp_accept_min_score)) {
+      // Rejected at once (mdp_active_frames 1 and a low score): never reported.
+      end_target(t, p);
+      spare_.push_back(std::move(s.t));
+      live_.pop_back();
+      continue;
+    }
+    if (s.active_hits >= cfg_.mdp_active_frames) s.state = MdpState::Tracked, t.status = TargetStatus::Confirmed;
+    TrackOutput out;
+    out.id = t.id;
+    out.box = dets[j].box;
+    out.score = dets[j].score;
+    out.state = s.state == MdpState::Tracked ? TrackState::Tracked : TrackState::Tentative;
+    if (out.state == TrackState::Tracked) {
+      t.first_tracked_frame = t.last_tracked_frame = p.frame;
+      t.tracked_frames = 1;
+    }
+    p.tracks.push_back(out);
+  }
+
+  // 6. This frame's pyramid becomes the previous one (buffers swap, no copy).
+  if (p.has_pixels()) {
+    prev_.swap(cur_);
+    prev_flow_frame_ = p.frame;
+  } else {
+    prev_flow_frame_ = 0;
+  }
+
+  const double total_ms = ms_since(t_start);
+  p.stage_ms[int(Stage::Scoring)] = scoring_ms;
+  p.stage_ms[int(Stage::Association)] = std::max(0.0, total_ms - scoring_ms);
+}
+
+void MdpTracker::finish(FramePacket& last) {
+  for (Slot& s : live_) {
+    end_target(*s.t, last);
+    spare_.push_back(std::move(s.t));
+  }
+  live_.clear();
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,103 @@
+// The MDP target lifecycle (Xiang, Alahi, Savarese, ICCV 2015), into which
+// "Tracking The Untrackable" (ICCV 2017, sec. 4.1) plugs its learned
+// similarity: every target is a small Markov decision process with the
+// states Active, Tracked, Lost and Inactive.
+//
+//   Active   a detection no target explains. Accepted (-> Tracked) once it
+//            was matched mdp_active_frames frames in a row with a mean score
+//            >= mdp_accept_min_score; rejected (-> Inactive) when it misses
+//            a frame before that, or its score is too low.
+//   Tracked  followed frame to frame by the median-flow single-object
+//            tracker (Kalman prediction where the frame has no pixels) and
+//            corrected by the detection that overlaps the predicted box
+//            best; -> Lost when the flow fails or no detection supports it
+//            for more than mdp_max_unsupported frames.
+//   Lost     matched to the frame's unexplained detections with the
+//            Hungarian algorithm on Similarity::score (the hand-crafted or
+//            the learned phi(t, d)); a match -> Tracked with its old id;
+//            more than mdp_max_lost frames Lost -> Inactive.
+//   Inactive ended: a TrackEnd once (when it was ever reported Tracked).
+//
+// Streamed as Active -> Tentative, Tracked -> Tracked, Lost -> Lost. See
+// docs/mdp.md for the per-frame order, the keys and the measured figures.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "core/hungarian.h"
+#include "pipeline/association/tracker.h"
+#include "pipeline/scoring/kalman.h"
+#include "pipeline/scoring/optical_flow.h"
+#include "pipeline/scoring/similarity.h"
+#include "pipeline/scoring/target.h"
+
+namespace cuetrack {
+
+enum class MdpState : int { Active = 0, Tracked, Lost, Inactive };
+const char* mdp_state_name(MdpState s);
+
+class MdpTracker final : public Tracker {
+ public:
+  // cfg must be valid (make_tracker validates); `similarity` must not be null.
+  MdpTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity);
+  ~MdpTracker() override;
+
+  void update(FramePacket& p) override;
+  void finish(FramePacket& last) override;
+
+  // Introspection for tests and diagnostics.
+  // The state of a target id; Inactive for ended or unknown ids.
+  MdpState state_of(int id) const;
+  std::size_t live_targets() const { return live_.size(); }
+  std::size_t pooled_targets() const { return spare_.size(); }
+  int next_id() const { return next_id_; }
+  // Frames in which a Tracked target was moved by the optical flow (not Kalman).
+  long flow_tracked() const { return flow_tracked_; }
+
+ private:
+  struct Slot {
+    std::unique_ptr<Target> t;
+    MdpState state = MdpState::Active;
+    Box box;           // the box reported (and tracked from) at the last frame
+    Box pred;          // this frame's prediction (flow or Kalman)
+    bool flow_ok = false;
+    int active_hits = 0;
+    double score_sum = 0;
+    int unsupported = 0;  // Tracked frames without a supporting detection, in a row
+    int lost_frames = 0;  // frames Lost, in a row
+  };
+
+  // Hungarian match of the slots in group_idx_ to the unclaimed detections,
+  // on cost_ (filled by the caller, group_idx_.size() x dets).
+  void solve_group();
+  void iou_cost(const std::vector<Detection>& dets);
+  Target& spawn(const Detection& d, int frame);
+  void absorb(Target& t, const Detection& d, int frame);
+  void end_target(Target& t, FramePacket& p);
+
+  TrackerConfig cfg_;
+  KalmanBoxFilter kf_;
+  std::unique_ptr<Similarity> sim_;
+  AssignmentSolver solver_;
+  MedianFlowTracker flow_;
+  FlowFrame prev_, cur_;
+  int prev_flow_frame_ = 0;  // frame number of prev_ (0: none)
+
+  std::vector<Slot> live_;                      // creation order: deterministic output order
+  std::vector<std::unique_ptr<Target>> spare_;  // ended targets, reused
+  int next_id_ = 1;
+  int last_frame_ = 0;
+  long frames_seen_ = 0;
+  long flow_tracked_ = 0;
+
+  // Per-frame buffers, reused.
+  std::vector<const Target*> group_;
+  std::vector<int> group_idx_;
+  std::vector<int> det_of_slot_;
+  std::vector<int> slot_of_det_;
+  std::vector<char> ended_;
+  CostMatrix cost_;
+};
+
+}  // namespace cuetrack
