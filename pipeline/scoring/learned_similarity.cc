@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <tuple>
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -249,24 +250,30 @@ struct LearnedSimilarity::Impl {
     }
   }
 
-  // Scores target row i against its candidate detections for model m.
-  void score_group(const Slot& s, int m, const std::vector<int>& J, const std::vector<Detection>& dets, std::size_t i,
-                   CostMatrix& cost, Workspace& w) {
+  // One (target, detection) pair to score: its row, column, target slot, model and O's steps.
+  struct PairRef {
+    int i = 0, j = 0, slot = 0, m = 0, steps = 0;
+  };
+
+  // Scores n pairs that share the model m and the number of steps, batched as the columns of
+  // every product (the pairs may belong to different targets).
+  void score_chunk(const PairRef* pr, int n, const std::vector<Detection>& dets, CostMatrix& cost, Workspace& w) {
+    const int m = pr[0].m, steps = pr[0].steps;
     const LearnedModel& md = models[std::size_t(m)];
-    const Cache& c = s.cache[m];
-    const int n = int(J.size()), k = md.k(), zin = int(md.nets().size()) * k;
+    const int k = md.k(), zin = int(md.nets().size()) * k;
     const std::size_t nd = dets.size();
+    auto slot = [&](int j) -> const Slot& { return slots[std::size_t(pr[j].slot)]; };
     float* GM = nullptr;
     if (md.has(kCueM)) {
       const CueNetwork& net = md.cue(kCueM);
       float* v = room(w.cvel, std::size_t(2) * n);
-      for (int j = 0; j < n; ++j) candidate_velocity(s, dets[std::size_t(J[std::size_t(j)])], v + 2 * j);
+      for (int j = 0; j < n; ++j) candidate_velocity(slot(j), dets[std::size_t(pr[j].j)], v + 2 * j);
       float* g = room(w.g, std::size_t(net.H) * n);
       net.cand.forward(v, n, g, true);
       GM = room(w.gm, std::size_t(k) * n);
       net.fc_g.forward(g, n, GM, false);
     }
-    // A with x_t * x_cand: fc_x (x_t * x_cand) for every candidate, per step.
+    // A with x_t * x_cand: fc_x (x_t * x_cand) for every pair, per step.
     const CueNetwork* na = md.has(kCueA) && md.cue(kCueA).mult ? &md.cue(kCueA) : nullptr;
     float* GX = na ? room(w.gx, std::size_t(k) * n) : nullptr;
     float* z = room(w.z, std::size_t(zin) * n);
@@ -275,24 +282,25 @@ struct LearnedSimilarity::Impl {
     float* q = room(w.q, std::size_t(Ho) * n);
     float* qc = room(w.qc, std::size_t(Ho) * n);
     float* gates = olstm ? room(w.gates, std::size_t(4 * Ho) * n) : nullptr;
-    for (int t = olstm ? 0 : c.steps - 1; t < c.steps; ++t) {
+    for (int t = olstm ? 0 : steps - 1; t < steps; ++t) {
       if (na) {
         const int din = na->din;
-        const int step = na->lstm ? t : s.L(p.window) - 1;
-        const Obs& o = s.obs[std::size_t(s.n - s.L(p.window) + step)];
         float* u = room(w.u, std::size_t(din) * n);
         for (int j = 0; j < n; ++j) {
-          const float* cj = det_ax.data() + std::size_t(J[std::size_t(j)]) * din;
+          const Slot& s = slot(j);
+          const int L = s.L(p.window);
+          const Obs& o = s.obs[std::size_t(s.n - L + (na->lstm ? t : L - 1))];
+          const float* cj = det_ax.data() + std::size_t(pr[j].j) * din;
           for (int d = 0; d < din; ++d) u[std::size_t(j) * din + d] = o.app[std::size_t(d)] * na->in_scale * cj[d];
         }
         gemm_rowmajor(na->fc_x.w.data(), k, din, u, n, GX, false);
       }
       for (std::size_t sidx = 0; sidx < md.nets().size(); ++sidx) {
         const int cue = md.nets()[sidx].cue;
-        const float* P = c.P[std::size_t(cue)].data() + std::size_t(t) * k;
         for (int j = 0; j < n; ++j) {
+          const float* P = slot(j).cache[m].P[std::size_t(cue)].data() + std::size_t(t) * k;
           const float* Gj = cue == kCueM ? GM + std::size_t(j) * k
-                                         : G[std::size_t(m)][std::size_t(cue)].data() + std::size_t(J[std::size_t(j)]) * k;
+                                         : G[std::size_t(m)][std::size_t(cue)].data() + std::size_t(pr[j].j) * k;
           float* zj = z + std::size_t(j) * zin + sidx * k;
           if (cue == kCueA && na) {
             const float* X = GX + std::size_t(j) * k;
@@ -310,12 +318,16 @@ struct LearnedSimilarity::Impl {
     float* l = room(w.logits, std::size_t(2) * n);
     md.o_cls().forward(phi, n, l, false);
     for (int j = 0; j < n; ++j) {
-      const std::size_t dj = std::size_t(J[std::size_t(j)]);
-      const float pr = match_probability(l[2 * j], l[2 * j + 1]);
-      probs[i * nd + dj] = pr;
-      cost.at(i, dj) = pr >= p.min_prob ? 1.0 - double(pr) : CostMatrix::kForbidden;
+      const std::size_t i = std::size_t(pr[j].i), dj = std::size_t(pr[j].j);
+      const float prob = match_probability(l[2 * j], l[2 * j + 1]);
+      probs[i * nd + dj] = prob;
+      cost.at(i, dj) = prob >= p.min_prob ? 1.0 - double(prob) : CostMatrix::kForbidden;
     }
   }
+
+  std::vector<PairRef> pairs;                     // this score()'s pairs, reused
+  std::vector<std::pair<int, int>> chunks;        // [begin, end) into pairs
+  std::vector<char> need;                         // per target: bit m = model m is needed
 };
 
 LearnedSimilarity::LearnedSimilarity(const LearnedParams& p) : impl_(std::make_unique<Impl>(p)) {
@@ -430,26 +442,51 @@ void LearnedSimilarity::score(const std::vector<const Target*>& targets, const s
       throw InputError("tracker.learned_model_no_appearance: " + main.path() + " uses appearance (cues " + main.cues() +
                        ") but some detections or targets have no features; set a model without A (e.g. target_MI.ctw)");
   }
+  // 1. The pairs that pass the pre-filter, and the model each one uses.
+  s.pairs.clear();
+  s.need.assign(nt, 0);
+  for (std::size_t i = 0; i < nt; ++i) {
+    const Slot& sl = s.slots[std::size_t(s.slot_of[i])];
+    const bool app_ok = !main.has(kCueA) || sl.app_ok(s.p.window);
+    for (std::size_t j = 0; j < nd; ++j) {
+      if (!std::isfinite(cost.at(i, j))) continue;
+      const int m = (!main.has(kCueA) || (app_ok && s.det_app[j])) ? 0 : 1;
+      s.pairs.push_back({int(i), int(j), s.slot_of[i], m, 0});
+      s.need[i] = char(s.need[i] | (1 << m));
+    }
+  }
+  // 2. Per target: the cue LSTMs over its window, where its history changed (parallel).
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, std::size_t(s.p.grain)),
                     [&](const tbb::blocked_range<std::size_t>& r) {
                       Workspace& w = s.ws.local();
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                        Slot& sl = s.slots[std::size_t(s.slot_of[i])];
-                        const bool app_ok = !main.has(kCueA) || sl.app_ok(s.p.window);
-                        w.cand[0].clear();
-                        w.cand[1].clear();
-                        for (std::size_t j = 0; j < nd; ++j) {
-                          if (!std::isfinite(cost.at(i, j))) continue;
-                          const bool use_main = !main.has(kCueA) || (app_ok && s.det_app[j]);
-                          w.cand[use_main ? 0 : 1].push_back(int(j));
-                        }
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
                         for (int m = 0; m < 2; ++m) {
-                          if (w.cand[m].empty()) continue;
-                          if (!sl.cache[m].valid) s.compute_cache(sl, m, w);
-                          s.score_group(sl, m, w.cand[m], dets, i, cost, w);
+                          Slot& sl = s.slots[std::size_t(s.slot_of[i])];
+                          if ((s.need[i] >> m & 1) && !sl.cache[m].valid) s.compute_cache(sl, m, w);
                         }
-                      }
                     });
+  // 3. Pairs grouped by (model, steps), in chunks of at most kChunk columns, scored in parallel.
+  constexpr int kChunk = 16;
+  for (auto& pr : s.pairs) pr.steps = s.slots[std::size_t(pr.slot)].cache[pr.m].steps;
+  std::sort(s.pairs.begin(), s.pairs.end(), [](const Impl::PairRef& a, const Impl::PairRef& b) {
+    return std::tie(a.m, a.steps, a.i, a.j) < std::tie(b.m, b.steps, b.i, b.j);
+  });
+  s.chunks.clear();
+  for (int b = 0; b < int(s.pairs.size());) {
+    int e = b + 1;
+    while (e < int(s.pairs.size()) && e - b < kChunk && s.pairs[std::size_t(e)].m == s.pairs[std::size_t(b)].m &&
+           s.pairs[std::size_t(e)].steps == s.pairs[std::size_t(b)].steps)
+      ++e;
+    s.chunks.push_back({b, e});
+    b = e;
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    Workspace& w = s.ws.local();
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      const auto [b, e] = s.chunks[c];
+      s.score_chunk(s.pairs.data() + b, e - b, dets, cost, w);
+    }
+  });
 }
 
 PairInputs LearnedSimilarity::pair_inputs(int target_id, std::size_t dj, const std::vector<Detection>& dets,
