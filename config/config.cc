@@ -216,6 +216,18 @@ void read_server(Section s, ServerConfig& c) {
   s.done();
 }
 
+void read_http(Section s, HttpConfig& c) {
+  s.get("enabled", c.enabled);
+  s.get("host", c.host);
+  s.get("port", c.port);
+  s.get("viewer_fps", c.viewer_fps);
+  s.get("jpeg_quality", c.jpeg_quality);
+  s.get("max_clients", c.max_clients);
+  s.get("viewer_max_width", c.viewer_max_width);
+  s.get("viewer_trail", c.viewer_trail);
+  s.done();
+}
+
 void read_mqtt(Section s, MqttConfig& c) {
   s.get("enabled", c.enabled);
   s.get("host", c.host);
@@ -293,6 +305,7 @@ void validate_config(const Config& cfg) {
   if (!levels.count(cfg.log.level))
     throw InputError("log.level: unknown value '" + cfg.log.level + "' (expected trace|debug|info|warn|error|off)");
   validate(cfg.server);
+  validate(cfg.http);
   validate(cfg.mqtt);
 }
 
@@ -317,6 +330,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   read_tracker(top.child("tracker"), cfg.tracker);
   read_pipeline(top.child("pipeline"), cfg.pipeline);
   read_server(top.child("server"), cfg.server);
+  read_http(top.child("http"), cfg.http);
   read_mqtt(top.child("mqtt"), cfg.mqtt);
   read_output(top.child("output"), cfg.output);
   read_log(top.child("log"), cfg.log);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "net/http_server.h"
 #include "net/mqtt_publisher.h"
 #include "net/track_server.h"
 #include "pipeline/association/tracker.h"
@@ -48,6 +49,7 @@ struct Config {
   OutputConfig output;
   // Daemon-wide sections.
   ServerConfig server;
+  HttpConfig http;
   MqttConfig mqtt;
   LogConfig log;
   // `feeds:` entries, each the top-level sections overridden by its own

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "daemon/app.h"
 #include "daemon/stream_sink.h"
+#include "net/http_server.h"
 #include "net/mqtt_publisher.h"
 #include "net/track_server.h"
 
@@ -50,8 +51,18 @@ Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config
   stream_ = std::make_unique<StreamSink>(*server_);
   spdlog::info("serving tracks on {}:{}", cfg_.server.host, server_->port());
   start_mqtt();
+  start_http();
   started_ = std::chrono::steady_clock::now();
 }
+
+void Daemon::start_http() {
+  http_.reset();
+  if (!cfg_.http.enabled) return;
+  http_ = std::make_unique<HttpServer>(cfg_.http, [this] { return status(); });
+  spdlog::info("http: metrics, health and viewer on http://{}:{}/", cfg_.http.host, http_->port());
+}
+
+int Daemon::http_port() const { return http_ ? http_->port() : 0; }
 
 void Daemon::start_mqtt() {
   mqtt_.reset();
@@ -62,6 +73,7 @@ void Daemon::start_mqtt() {
 }
 
 Daemon::~Daemon() {
+  http_.reset();  // its thread calls status(): stop it while the feeds still exist
   stop_feeds();
 }
 
@@ -77,6 +89,7 @@ void Daemon::start_feeds() {
     Feed* f = feed.get();
     std::vector<FrameSink*> shared_sinks{stream_.get()};
     if (mqtt_) shared_sinks.push_back(&mqtt_->sink(fc.source.name));
+    if (http_) shared_sinks.push_back(&http_->viewer_sink(fc.source.name));
     // Opening a source can take long (a camera, a stream): do it on the
     // feed's own thread so other feeds start regardless.
     f->thread = std::thread([f, shared_sinks, what] {
@@ -156,9 +169,21 @@ bool Daemon::apply_reload() {
     }
   }
   const bool mqtt_changed = !same_mqtt(next.mqtt, cfg_.mqtt);
+  const HttpConfig& a = next.http, &b = cfg_.http;
+  const bool http_changed = a.enabled != b.enabled || a.host != b.host || a.port != b.port ||
+                            a.viewer_fps != b.viewer_fps || a.jpeg_quality != b.jpeg_quality ||
+                            a.max_clients != b.max_clients || a.viewer_max_width != b.viewer_max_width ||
+                            a.viewer_trail != b.viewer_trail;
   cfg_ = std::move(next);
   spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
   if (mqtt_changed) start_mqtt();
+  if (http_changed) {
+    try {
+      start_http();
+    } catch (const InputError& e) {
+      spdlog::error("reload: cannot start the HTTP server: {}", e.what());
+    }
+  }
   start_feeds();
   return true;
 }

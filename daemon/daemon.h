@@ -39,11 +39,13 @@ class Daemon {
 
   DaemonStatus status() const;
   int stream_port() const;
+  int http_port() const;
 
  private:
   struct Feed;
   void start_feeds();
   void start_mqtt();
+  void start_http();
   void stop_feeds();
   bool apply_reload();
   void log_status(double dt);
@@ -53,6 +55,7 @@ class Daemon {
   std::unique_ptr<class TrackServer> server_;
   std::unique_ptr<class StreamSink> stream_;
   std::unique_ptr<class MqttPublisher> mqtt_;  // when mqtt.enabled
+  std::unique_ptr<class HttpServer> http_;     // /metrics, /healthz, /api/sources, viewer
   mutable std::mutex feeds_mu_;  // guards feeds_ (the vector), not the feeds' own state
   std::vector<std::unique_ptr<Feed>> feeds_;
   std::chrono::steady_clock::time_point started_;

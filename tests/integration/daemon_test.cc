@@ -125,7 +125,7 @@ int port_from_log(Process& p, double timeout_s) {
 void daemon_matches_cli(const std::string& name, const std::string& config_yaml, int expect_frames) {
   const fs::path dir = scratch(name);
   const std::string cfg = (dir / "cuetrackd.yaml").string();
-  std::ofstream(cfg) << config_yaml << "server: {host: 127.0.0.1, port: 0}\noutput: {mot_file: "
+  std::ofstream(cfg) << config_yaml << "server: {host: 127.0.0.1, port: 0}\nhttp: {port: 0}\noutput: {mot_file: "
                      << (dir / "daemon.txt").string() << "}\n";
 
   Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "d.out").string(),
@@ -222,7 +222,7 @@ TEST(Daemon, SigtermDrainsAndKeepsResults) {
   if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
   const fs::path dir = scratch("sigterm");
   const std::string cfg = (dir / "c.yaml").string(), res = (dir / "res.txt").string();
-  std::ofstream(cfg) << "source: {uri: " << seq << ", realtime: true}\nserver: {port: 0}\noutput: {mot_file: " << res << "}\n";
+  std::ofstream(cfg) << "source: {uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\noutput: {mot_file: " << res << "}\n";
   Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
   ASSERT_GT(port_from_log(d, 30), 0) << d.err();
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
@@ -241,7 +241,7 @@ TEST(Daemon, SeveralFeedsAndOneFailureDoesNotStallTheOthers) {
   if (!fs::exists(a) || !fs::exists(b)) GTEST_SKIP() << "shared data not found under " << kMot;
   const fs::path dir = scratch("feeds");
   const std::string cfg = (dir / "c.yaml").string();
-  std::ofstream(cfg) << "server: {port: 0}\n"
+  std::ofstream(cfg) << "server: {port: 0}\nhttp: {port: 0}\n"
                         "feeds:\n"
                         "  - source: {name: campus, uri: " << a << "}\n"
                         "  - source: {name: broken, uri: /nonexistent/cam.avi}\n"
@@ -278,7 +278,7 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
   if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
   const fs::path dir = scratch("sighup");
   const std::string cfg = (dir / "c.yaml").string();
-  std::ofstream(cfg) << "source: {name: a, uri: " << seq << ", realtime: true}\nserver: {port: 0}\n";
+  std::ofstream(cfg) << "source: {name: a, uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\n";
   Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
   const int port = port_from_log(d, 30);
   ASSERT_GT(port, 0) << d.err();
@@ -300,7 +300,7 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
   }
   EXPECT_TRUE(a_seen);
 
-  std::ofstream(cfg, std::ios::trunc) << "source: {name: b, uri: " << seq << ", realtime: true}\nserver: {port: " << port << "}\n";
+  std::ofstream(cfg, std::ios::trunc) << "source: {name: b, uri: " << seq << ", realtime: true}\nserver: {port: " << port << "}\nhttp: {port: 0}\n";
   d.signal(SIGHUP);
   bool b_seen = false;
   for (int i = 0; i < 400 && !b_seen; ++i) {
@@ -309,6 +309,40 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
     b_seen = nlohmann::json::parse(*line)["source"] == "b";
   }
   EXPECT_TRUE(b_seen) << d.err();
+  d.signal(SIGTERM);
+  auto rc = d.wait(20);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+}
+
+TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
+  const std::string seq = kMot + "/MOT17-04-DPM";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  const fs::path dir = scratch("http");
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {name: mot4, uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
+  ASSERT_GT(port_from_log(d, 30), 0) << d.err();
+  const std::regex re("http: metrics, health and viewer on http://[^:]+:([0-9]+)/");
+  std::smatch m;
+  std::string err;
+  for (int i = 0; i < 200 && !std::regex_search(err, m, re); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    err = d.err();
+  }
+  ASSERT_TRUE(std::regex_search(err, m, re)) << err;
+  const std::string base = "http://127.0.0.1:" + m[1].str();
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  std::string out;
+  ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/metrics"}, &out, &err, 10), 0) << err;
+  EXPECT_NE(out.find("source=\"mot4\""), std::string::npos) << out.substr(0, 2000);
+  EXPECT_NE(out.find("cuetrack_stage_latency_seconds_bucket"), std::string::npos);
+  ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/healthz"}, &out, &err, 10), 0) << err;
+  ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/api/sources"}, &out, &err, 10), 0) << err;
+  auto j = nlohmann::json::parse(out);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_EQ(j[0]["name"], "mot4");
   d.signal(SIGTERM);
   auto rc = d.wait(20);
   ASSERT_TRUE(rc.has_value());
