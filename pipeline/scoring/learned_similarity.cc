@@ -65,8 +65,7 @@ struct Slot {
 };
 
 struct Workspace {
-  std::vector<float> xs, gates, hbuf, h, c, z, q, qc, phi, logits, g, gm, cvel, flat, gx, u;
-  std::vector<int> cand[2];
+  std::vector<float> xs, gates, hbuf, h, c, z, q, qc, phi, logits, g, gm, cvel, flat, gx, u, pall;
 };
 
 }  // namespace
@@ -209,6 +208,50 @@ struct LearnedSimilarity::Impl {
     c.valid = true;
   }
 
+  // compute_cache for n targets at once (model m, LSTM cue networks, all with the same window
+  // length L): the columns of every product are (step t, target q) at t * n + q.
+  void compute_caches(const int* slot_ids, int n, int m, Workspace& w) {
+    const LearnedModel& md = models[std::size_t(m)];
+    if (!md.subnet_lstm() || n == 1) {
+      for (int q = 0; q < n; ++q) compute_cache(slots[std::size_t(slot_ids[q])], m, w);
+      return;
+    }
+    const int L = slots[std::size_t(slot_ids[0])].L(p.window), k = md.k();
+    const std::size_t cols = std::size_t(L) * n;
+    for (const CueNetwork& net : md.nets()) {
+      const int H = net.H, din = net.din;
+      float* xs = room(w.xs, std::size_t(din) * cols);
+      float* one = room(w.flat, std::size_t(din) * L);
+      for (int q = 0; q < n; ++q) {
+        history_inputs(slots[std::size_t(slot_ids[q])], net.cue, din, one, net.in_scale);
+        for (int t = 0; t < L; ++t)
+          std::copy(one + std::size_t(t) * din, one + std::size_t(t + 1) * din, xs + (std::size_t(t) * n + q) * din);
+      }
+      float* gates = room(w.gates, std::size_t(4 * H) * cols);
+      float* hb = room(w.hbuf, std::size_t(H) * cols);
+      float* cc = room(w.c, std::size_t(H) * n);
+      net.rnn.project(xs, int(cols), gates);
+      for (int t = 0; t < L; ++t) {
+        float* ht = hb + std::size_t(t) * n * H;
+        if (t > 0) std::copy(ht - std::size_t(n) * H, ht, ht);
+        net.rnn.step_projected(n, ht, cc, gates + std::size_t(t) * n * 4 * H, t == 0);
+      }
+      float* P = room(w.pall, std::size_t(k) * cols);
+      net.fc_h.forward(hb, int(cols), P, false);
+      for (int q = 0; q < n; ++q) {
+        std::vector<float>& dst = slots[std::size_t(slot_ids[q])].cache[m].P[std::size_t(net.cue)];
+        room(dst, std::size_t(L) * k);
+        for (int t = 0; t < L; ++t)
+          std::copy(P + (std::size_t(t) * n + q) * k, P + (std::size_t(t) * n + q + 1) * k, dst.begin() + std::ptrdiff_t(t) * k);
+      }
+    }
+    for (int q = 0; q < n; ++q) {
+      Cache& cch = slots[std::size_t(slot_ids[q])].cache[m];
+      cch.steps = L;
+      cch.valid = true;
+    }
+  }
+
   void prepare_detections(const std::vector<Detection>& dets) {
     if (det_serial == frame_serial && det_data == dets.data() && det_count == dets.size()) return;
     det_serial = frame_serial;
@@ -328,6 +371,9 @@ struct LearnedSimilarity::Impl {
   std::vector<PairRef> pairs;                     // this score()'s pairs, reused
   std::vector<std::pair<int, int>> chunks;        // [begin, end) into pairs
   std::vector<char> need;                         // per target: bit m = model m is needed
+  std::vector<std::array<int, 3>> todo;           // (model, window length, slot) of caches to compute
+  std::vector<int> todo_slots;
+  std::vector<std::pair<int, int>> todo_chunks;
 };
 
 LearnedSimilarity::LearnedSimilarity(const LearnedParams& p) : impl_(std::make_unique<Impl>(p)) {
@@ -455,16 +501,34 @@ void LearnedSimilarity::score(const std::vector<const Target*>& targets, const s
       s.need[i] = char(s.need[i] | (1 << m));
     }
   }
-  // 2. Per target: the cue LSTMs over its window, where its history changed (parallel).
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, std::size_t(s.p.grain)),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      Workspace& w = s.ws.local();
-                      for (std::size_t i = r.begin(); i != r.end(); ++i)
-                        for (int m = 0; m < 2; ++m) {
-                          Slot& sl = s.slots[std::size_t(s.slot_of[i])];
-                          if ((s.need[i] >> m & 1) && !sl.cache[m].valid) s.compute_cache(sl, m, w);
-                        }
-                    });
+  // 2. The cue LSTMs over the window of every target whose history changed, batched across
+  //    targets with the same model and window length (chunks of up to 16), in parallel.
+  s.todo.clear();
+  for (std::size_t i = 0; i < nt; ++i)
+    for (int m = 0; m < 2; ++m) {
+      const Slot& sl = s.slots[std::size_t(s.slot_of[i])];
+      if ((s.need[i] >> m & 1) && !sl.cache[m].valid) s.todo.push_back({m, sl.L(s.p.window), s.slot_of[i]});
+    }
+  std::sort(s.todo.begin(), s.todo.end());
+  s.todo_slots.resize(s.todo.size());
+  s.todo_chunks.clear();
+  for (int b = 0; b < int(s.todo.size());) {
+    int e = b;
+    while (e < int(s.todo.size()) && e - b < 16 && s.todo[std::size_t(e)][0] == s.todo[std::size_t(b)][0] &&
+           s.todo[std::size_t(e)][1] == s.todo[std::size_t(b)][1]) {
+      s.todo_slots[std::size_t(e)] = s.todo[std::size_t(e)][2];
+      ++e;
+    }
+    s.todo_chunks.push_back({b, e});
+    b = e;
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.todo_chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    Workspace& w = s.ws.local();
+    for (std::size_t ch = r.begin(); ch != r.end(); ++ch) {
+      const auto [b, e] = s.todo_chunks[ch];
+      s.compute_caches(s.todo_slots.data() + b, e - b, s.todo[std::size_t(b)][0], w);
+    }
+  });
   // 3. Pairs grouped by (model, steps), in chunks of at most kChunk columns, scored in parallel.
   constexpr int kChunk = 16;
   for (auto& pr : s.pairs) pr.steps = s.slots[std::size_t(pr.slot)].cache[pr.m].steps;
