@@ -10,7 +10,7 @@
 //     half of each cue's fc layer. Targets that were missed keep their cache.
 //   * per detection, once per score(): the candidate branches of A and I.
 //   * per pair that passes the pre-filter gate: the candidate branch of M,
-//     the per-step cue features and O (batched over the target's candidates).
+//     the per-step cue features and O (batched across pairs, up to 16 per product).
 // The pre-filter is the hand-crafted position / height-ratio gate, so pairs
 // far apart are never run through the networks (they get +inf).
 //
@@ -37,7 +37,7 @@ struct LearnedParams {
   double min_prob = 0.3;            // pairs with p(match) below are forbidden
   bool prefilter = true;            // gate pairs with the hand-crafted position / height gates first
   HandcraftedParams gate;           // the pre-filter's gates (its weights and appearance gate are unused)
-  int grain = 1;                    // targets per parallel task
+  int grain = 1;                    // kept for compatibility (parallel work is chunked by pairs and targets)
 };
 
 class LearnedSimilarity final : public Similarity {
