@@ -4,6 +4,7 @@
 # configures and builds into build/.
 #   scripts/setup.sh            # packages + build
 #   CUETRACK_SKIP_BUILD=1 scripts/setup.sh   # packages only
+#   CUETRACK_WITH_TRAINING=1 / CUETRACK_WITH_BROWSER=1: also PyTorch / Chromium
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,6 +17,15 @@ PACKAGES=(
   libmosquitto-dev mosquitto mosquitto-clients
   python3-gi gir1.2-gst-rtsp-server-1.0 gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav
 )
+
+# Training the models (and its CI smoke test) needs PyTorch.
+if [ "${CUETRACK_WITH_TRAINING:-0}" = 1 ]; then
+  PACKAGES+=(python3-torch python3-onnx python3-numpy python3-pil python3-matplotlib libopenblas0-pthread)
+fi
+# The live viewer's browser test.
+if [ "${CUETRACK_WITH_BROWSER:-0}" = 1 ]; then
+  PACKAGES+=(chromium nodejs npm)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -2,5 +2,5 @@
 # Sets everything up and runs the whole test suite (CI runs exactly this).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/setup.sh
+CUETRACK_WITH_TRAINING=1 CUETRACK_WITH_BROWSER=1 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
