@@ -380,7 +380,6 @@ LearnedSimilarity::LearnedSimilarity(const LearnedParams& p) : impl_(std::make_u
   if (!(std::isfinite(p.fps) && p.fps > 0)) throw InputError("tracker.learned_fps: must be > 0");
   if (p.window < 1 || p.window > 1000) throw InputError("tracker.learned_window: must be in [1, 1000]");
   if (!(p.min_prob >= 0 && p.min_prob <= 1)) throw InputError("tracker.learned_min_prob: must be in [0, 1]");
-  if (p.grain < 1) throw InputError("tracker.learned_grain: must be >= 1");
   if (p.model.empty()) throw InputError("tracker.learned_model: a model file is needed for similarity: learned");
   impl_->models.push_back(LearnedModel::load(p.model));
   const LearnedModel& m = impl_->models[0];

@@ -37,7 +37,6 @@ struct LearnedParams {
   double min_prob = 0.3;            // pairs with p(match) below are forbidden
   bool prefilter = true;            // gate pairs with the hand-crafted position / height gates first
   HandcraftedParams gate;           // the pre-filter's gates (its weights and appearance gate are unused)
-  int grain = 1;                    // kept for compatibility (parallel work is chunked by pairs and targets)
 };
 
 class LearnedSimilarity final : public Similarity {

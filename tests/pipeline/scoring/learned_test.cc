@@ -11,6 +11,8 @@
 #include <fstream>
 #include <functional>
 #include <set>
+
+#include <tbb/global_control.h>
 #include <random>
 
 #include "core/error.h"
@@ -499,14 +501,14 @@ TEST(LearnedSimilarity, ParallelEqualsSerial) {
   lp.prefilter = false;
   lp.min_prob = 0;
   std::vector<float> a, b;
-  for (int grain : {1, 1000}) {
-    lp.grain = grain;
+  for (int threads : {1, 2}) {
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
     LearnedSimilarity sim(lp);
     Scene sc;
     std::vector<Detection> dets;
     CostMatrix cost;
     run_walkers(sim, 12, 8, s.dA, true, sc, dets, cost);
-    (grain == 1 ? a : b) = sim.last_probabilities();
+    (threads == 1 ? a : b) = sim.last_probabilities();
   }
   EXPECT_EQ(a, b);
 }
