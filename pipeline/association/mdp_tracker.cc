@@ -178,11 +178,12 @@ void MdpTracker::update(FramePacket& p) {
     scoring_ms += ms_since(t0);
   }
 
-  // 0. The frame's pyramid; the flow runs only between consecutive frames
-  //    of the same size, otherwise Kalman prediction stands in.
+  // 0. The frame in grey; its pyramid is built only when a target needs the
+  //    flow. The flow runs only between consecutive frames of the same size,
+  //    otherwise Kalman prediction stands in.
   bool have_flow = false;
   if (p.has_pixels()) {
-    cur_.build(p.image, flow_.params());
+    cur_.set_image(p.image);
     have_flow = prev_flow_frame_ > 0 && prev_flow_frame_ == p.frame - 1 && !prev_.empty() &&
                 prev_.width() == cur_.width() && prev_.height() == cur_.height();
   }
@@ -198,34 +199,42 @@ void MdpTracker::update(FramePacket& p) {
     t.age += steps;
     s.pred = usable_box(t.predicted) ? t.predicted : s.box;
     s.flow_ok = false;
-    if (s.state == MdpState::Tracked && have_flow) {
-      const FlowResult r = flow_.track(prev_, cur_, s.box);
-      if (r.ok && usable_box(r.box)) {
-        s.pred = r.box;
-        s.flow_ok = true;
-      }
-    }
   }
 
   const std::size_t n = live_.size();
   det_of_slot_.assign(n, -1);
   slot_of_det_.assign(dets.size(), -1);
 
-  // 2. Match in the MDP's order: Tracked targets take the detection that
-  //    overlaps their predicted box best; Lost targets compete for what is
-  //    left by the similarity (Hungarian); Active targets last, by overlap.
-  for (int pass = 0; pass < 3; ++pass) {
-    const MdpState want = pass == 0 ? MdpState::Tracked : pass == 1 ? MdpState::Lost : MdpState::Active;
+  // 2. Match in the MDP's order: (0) Tracked targets take the detection that
+  //    overlaps their motion-predicted box best; (1) a Tracked target no
+  //    detection overlaps is followed by the optical flow, and the flow box
+  //    may still find its detection; (2) Lost targets compete for what is
+  //    left by the similarity (Hungarian); (3) Active targets last, by overlap.
+  for (int pass = 0; pass < 4; ++pass) {
+    const MdpState want = pass <= 1 ? MdpState::Tracked : pass == 2 ? MdpState::Lost : MdpState::Active;
+    if (pass == 1 && !have_flow) continue;
     group_.clear();
     group_idx_.clear();
     for (std::size_t i = 0; i < n; ++i) {
-      if (live_[i].state != want) continue;
+      if (live_[i].state != want || (pass == 1 && det_of_slot_[i] >= 0)) continue;
       group_.push_back(live_[i].t.get());
       group_idx_.push_back(int(i));
     }
+    if (pass == 1 && !group_.empty()) {
+      prev_.ensure_pyramid(flow_.params());
+      cur_.ensure_pyramid(flow_.params());
+      for (int i : group_idx_) {
+        Slot& s = live_[std::size_t(i)];
+        const FlowResult r = flow_.track(prev_, cur_, s.box);
+        if (r.ok && usable_box(r.box)) {
+          s.pred = r.box;
+          s.flow_ok = true;
+        }
+      }
+    }
     if (group_.empty() || dets.empty()) continue;
     const auto t0 = Clock::now();
-    if (pass == 1) sim_->score(group_, dets, cost_);
+    if (pass == 2) sim_->score(group_, dets, cost_);
     else iou_cost(dets);
     scoring_ms += ms_since(t0);
     solve_group();

@@ -7,11 +7,13 @@
 //            was matched mdp_active_frames frames in a row with a mean score
 //            >= mdp_accept_min_score; rejected (-> Inactive) when it misses
 //            a frame before that, or its score is too low.
-//   Tracked  followed frame to frame by the median-flow single-object
-//            tracker (Kalman prediction where the frame has no pixels) and
-//            corrected by the detection that overlaps the predicted box
-//            best; -> Lost when the flow fails or no detection supports it
-//            for more than mdp_max_unsupported frames.
+//   Tracked  corrected by the detection that overlaps its predicted box
+//            best (Kalman first; when none overlaps, the median-flow
+//            single-object tracker follows it from its last box, and the
+//            flow box may still find its detection); -> Lost when the flow
+//            fails or no detection supports it for more than
+//            mdp_max_unsupported frames (no pixels: Kalman stands in for
+//            the flow, mdp_max_unsupported_no_pixels).
 //   Lost     matched to the frame's unexplained detections with the
 //            Hungarian algorithm on Similarity::score (the hand-crafted or
 //            the learned phi(t, d)); a match -> Tracked with its old id;

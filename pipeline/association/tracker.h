@@ -73,13 +73,13 @@ struct TrackerConfig {
   // Tracked <-> Lost, Lost -> Inactive. Also read: similarity keys (Lost
   // targets), history_length, feature_momentum, kalman_*, kill_outside_frame,
   // report_filtered_box, lost_score_decay.
-  int mdp_active_frames = 2;  // consecutive matched frames (birth included) that accept an Active target, [1, 1000]
+  int mdp_active_frames = 3;  // consecutive matched frames (birth included) that accept an Active target, [1, 1000]
   // Acceptance also needs the mean detection score of those frames >= this,
   // in the detector's own units (MOT15 ACF ~ -0.5..140, DPM -0.5..5, modern
   // 0..1). -inf (the default): scores are not read, only consistency counts.
   double mdp_accept_min_score = -std::numeric_limits<double>::infinity();
   double mdp_track_min_iou = 0.5;   // IoU(flow- or Kalman-predicted box, detection) that supports a Tracked/Active target, (0, 1]
-  int mdp_max_unsupported = 3;      // frames a Tracked target follows the optical flow alone before it is Lost, [0, 1000]
+  int mdp_max_unsupported = 1;      // frames a Tracked target follows the optical flow alone before it is Lost, [0, 1000]
   int mdp_max_unsupported_no_pixels = 1;  // the same when Kalman prediction stands in for the flow (no pixels), [0, 1000]
   int mdp_max_lost = 30;            // frames a target may stay Lost before it becomes Inactive, [1, 100000]
   double mdp_birth_max_iou = 0.5;   // an unexplained detection overlapping a Tracked target more than this starts nothing, (0, 1]

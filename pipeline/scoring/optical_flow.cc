@@ -23,16 +23,22 @@ double median(std::vector<double>& v) {
 
 }  // namespace
 
-void FlowFrame::build(const cv::Mat& image, const FlowParams& p) {
+void FlowFrame::set_image(const cv::Mat& image) {
   if (image.channels() == 3) cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
   else if (image.channels() == 4) cv::cvtColor(image, gray_, cv::COLOR_BGRA2GRAY);
   else image.copyTo(gray_);
+  built_ = false;
+}
+
+void FlowFrame::ensure_pyramid(const FlowParams& p) {
+  if (built_ || gray_.empty()) return;
   cv::buildOpticalFlowPyramid(gray_, pyramid_, cv::Size(p.window, p.window), p.levels, true);
+  built_ = true;
 }
 
 FlowResult MedianFlowTracker::track(const FlowFrame& prev, const FlowFrame& cur, const Box& box) {
   FlowResult r;
-  if (prev.empty() || cur.empty() || prev.width() != cur.width() || prev.height() != cur.height()) return r;
+  if (!prev.has_pyramid() || !cur.has_pyramid() || prev.width() != cur.width() || prev.height() != cur.height()) return r;
   if (!(std::isfinite(box.x) && std::isfinite(box.y) && std::isfinite(box.w) && std::isfinite(box.h))) return r;
   // Grid over the part of the box inside the image.
   const double x0 = std::max(box.x, 0.0), y0 = std::max(box.y, 0.0);

@@ -12,6 +12,7 @@
 // every target of a frame shares them. All buffers are kept between calls.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -30,24 +31,40 @@ struct FlowParams {
 };
 
 // One frame, as LK wants it: grayscale and its pyramid (with derivatives).
+// The pyramid can be built lazily (set_image, then ensure_pyramid when a
+// target actually needs the flow), so frames where every target is explained
+// by a detection cost only the grey conversion.
 class FlowFrame {
  public:
-  // Converts a BGR (or already gray) image and builds the pyramid. Buffers
-  // are reused when the frame size stays the same.
-  void build(const cv::Mat& image, const FlowParams& p);
-  bool empty() const { return pyramid_.empty(); }
+  // Converts a BGR (or already gray) image; the pyramid becomes stale.
+  // Buffers are reused when the frame size stays the same.
+  void set_image(const cv::Mat& image);
+  // Builds the pyramid of the current image once (no-op when built).
+  void ensure_pyramid(const FlowParams& p);
+  // set_image + ensure_pyramid.
+  void build(const cv::Mat& image, const FlowParams& p) {
+    set_image(image);
+    ensure_pyramid(p);
+  }
+  bool empty() const { return gray_.empty(); }
+  bool has_pyramid() const { return built_; }
   int width() const { return gray_.cols; }
   int height() const { return gray_.rows; }
   const std::vector<cv::Mat>& pyramid() const { return pyramid_; }
-  void clear() { pyramid_.clear(); }
+  void clear() {
+    gray_.release();
+    built_ = false;
+  }
   void swap(FlowFrame& o) {
     cv::swap(gray_, o.gray_);
     pyramid_.swap(o.pyramid_);
+    std::swap(built_, o.built_);
   }
 
  private:
   cv::Mat gray_;
   std::vector<cv::Mat> pyramid_;
+  bool built_ = false;
 };
 
 struct FlowResult {
@@ -63,7 +80,8 @@ class MedianFlowTracker {
  public:
   explicit MedianFlowTracker(const FlowParams& p = {}) : p_(p) {}
   const FlowParams& params() const { return p_; }
-  // Tracks `box` from prev to cur (both built with the same params and size).
+  // Tracks `box` from prev to cur (both with pyramids built with these
+  // params, same size; fails otherwise).
   // Never throws for a bad box: a box that does not overlap the image, or is
   // degenerate, fails (ok = false).
   FlowResult track(const FlowFrame& prev, const FlowFrame& cur, const Box& box);

@@ -109,7 +109,7 @@ TEST(MdpTransitions, ActiveToTrackedAfterConsistentFrames) {
 
 TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
   {
-    auto tr = make_mdp(mdp_cfg());  // mdp_active_frames 2
+    auto tr = make_mdp(mdp_cfg());  // mdp_active_frames 3
     FramePacket p = step(*tr, 1, {det(100, 200)});
     EXPECT_EQ(tr->state_of(1), MdpState::Active);
     p = step(*tr, 2, {});
@@ -122,6 +122,7 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
     // DPM-like scale (-0.5..5): accept only a mean score >= 1.
     TrackerConfig c = mdp_cfg();
     c.mdp_accept_min_score = 1.0;
+    c.mdp_active_frames = 2;
     auto tr = make_mdp(c);
     step(*tr, 1, {det(100, 200, 40, 100, 0.4), det(400, 200, 40, 100, 3.0)});
     FramePacket p = step(*tr, 2, {det(101, 200, 40, 100, 0.8), det(401, 200, 40, 100, 2.0)});
@@ -285,10 +286,12 @@ TEST(MdpFlow, OpticalFlowCarriesATrackedTargetThroughMissedDetections) {
   std::vector<Mover> ms = {Mover{texture(40, 100, 5), 100, 150, 4, 1}};
   ms[0].no_det_from = 8;
   ms[0].no_det_to = 10;  // 3 frames = mdp_max_unsupported
-  auto tr = make_mdp(mdp_cfg());
+  TrackerConfig c = mdp_cfg();
+  c.mdp_max_unsupported = 3;
+  auto tr = make_mdp(c);
   for (int f = 1; f <= 14; ++f) {
     FramePacket p = step(*tr, f, detect(ms, f), render(ms, f));
-    if (f < 2) continue;
+    if (f < 3) continue;  // Active (Tentative) in frames 1-2
     ASSERT_EQ(p.tracks.size(), 1u) << f;
     EXPECT_EQ(p.tracks[0].id, 1);
     EXPECT_EQ(p.tracks[0].state, TrackState::Tracked) << f;
@@ -385,7 +388,13 @@ TEST(MdpReplay, TudCampusWithPixelsIsDeterministicAndMatchesTheGolden) {
   ASSERT_TRUE(in) << "missing " << golden << " (regenerate: see the top of this file)";
   std::stringstream g;
   g << in.rdbuf();
-  EXPECT_EQ(a, g.str()) << "output differs from " << golden;
+  const std::string want = g.str();
+  if (a != want) {
+    std::size_t k = 0, line = 1;
+    for (; k < a.size() && k < want.size() && a[k] == want[k]; ++k) line += a[k] == '\n';
+    ADD_FAILURE() << "output differs from " << golden << " at line " << line << " (sizes " << a.size() << " vs "
+                  << want.size() << ")";
+  }
 }
 
 }  // namespace
