@@ -203,6 +203,17 @@ std::optional<std::string> validate_track_end(const json& m) {
   return std::nullopt;
 }
 
+std::optional<std::string> validate_source_state(const json& m) {
+  CUETRACK_CHECK(need_string(m, "", "source"));
+  CUETRACK_CHECK(need_string(m, "", "state"));
+  const std::string& st = m["state"].get_ref<const std::string&>();
+  if (st != "streaming" && st != "reconnecting" && st != "ended" && st != "failed")
+    return "state: unknown state \"" + st + "\" (expected streaming, reconnecting, ended or failed)";
+  CUETRACK_CHECK(need_int(m, "", "reconnects", 0));
+  CUETRACK_CHECK(need_string(m, "", "error"));
+  return std::nullopt;
+}
+
 }  // namespace
 
 std::string encode_frame_message(const FramePacket& p) {
@@ -277,6 +288,20 @@ std::string encode_end_of_stream(const std::string& source, int frames) {
   return out;
 }
 
+std::string encode_source_state(const std::string& source, const std::string& state,
+                                std::uint64_t reconnects, const std::string& error) {
+  std::string out = "{\"type\":\"source_state\",\"source\":";
+  append_string(out, source);
+  out += ",\"state\":";
+  append_string(out, state);
+  out += ",\"reconnects\":";
+  append_int(out, reconnects);
+  out += ",\"error\":";
+  append_string(out, error);
+  out += '}';
+  return out;
+}
+
 std::string encode_error(const std::string& message) {
   std::string out = "{\"type\":\"error\",\"message\":";
   append_string(out, message);
@@ -320,6 +345,7 @@ std::optional<std::string> validate_message(std::string_view line) {
     CUETRACK_CHECK(need_int(m, "", "frames", 0));
     return std::nullopt;
   }
+  if (t == "source_state") return validate_source_state(m);
   if (t == "error") return need_string(m, "", "message");
   return "type: unknown message type \"" + t + "\"";
 }

@@ -29,8 +29,15 @@ std::string encode_track_end(const std::string& source, int frame, const TrackEn
 // {"type":"end","source":...,"frames":N}
 std::string encode_end_of_stream(const std::string& source, int frames);
 
+// {"type":"source_state","source":...,"state":...,"reconnects":N,"error":...}:
+// a source's connection state changed. `state` is one of "streaming",
+// "reconnecting", "ended", "failed"; `reconnects` counts reconnection
+// attempts so far; `error` is the last error ("" when none).
+std::string encode_source_state(const std::string& source, const std::string& state,
+                                std::uint64_t reconnects, const std::string& error);
+
 // {"type":"error","message":...}: the server's only message to a client it
-// rejects (too many clients). Sent with seq 0.
+// rejects (too many clients, bad token). Sent with seq 0.
 std::string encode_error(const std::string& message);
 
 // Inserts "seq":N as the first member of `object` ("{...}"). Throws

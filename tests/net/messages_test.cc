@@ -176,6 +176,49 @@ TEST(Messages, ValidateRejectsBadMessages) {
   }
 }
 
+TEST(Messages, SourceStateRoundTrip) {
+  json m = json::parse(encode_source_state("cam1", "reconnecting", 3, "connection refused"));
+  EXPECT_EQ(m, json::parse(R"({"type":"source_state","source":"cam1","state":"reconnecting",)"
+                           R"("reconnects":3,"error":"connection refused"})"));
+  // Member order is fixed: type first.
+  EXPECT_EQ(encode_source_state("a", "streaming", 0, ""),
+            R"({"type":"source_state","source":"a","state":"streaming","reconnects":0,"error":""})");
+  for (const char* st : {"streaming", "reconnecting", "ended", "failed"})
+    EXPECT_EQ(validate_message(insert_seq(encode_source_state("s", st, 7, ""), 4)), std::nullopt) << st;
+  // Escaping and huge counters survive.
+  std::string text = encode_source_state("x\"\n\xff", "failed", 18446744073709551615ull, "bad \"url\"\n");
+  EXPECT_EQ(text.find('\n'), std::string::npos);
+  EXPECT_EQ(validate_message(insert_seq(text, 0)), std::nullopt);
+  json f = json::parse(text);
+  EXPECT_EQ(f["reconnects"].get<std::uint64_t>(), 18446744073709551615ull);
+  EXPECT_EQ(f["error"], "bad \"url\"\n");
+}
+
+TEST(Messages, SourceStateRejectsBadMembers) {
+  std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"seq":0,"type":"source_state","state":"streaming","reconnects":0,"error":""})", "source: missing"},
+      {R"({"seq":0,"type":"source_state","source":"v","reconnects":0,"error":""})", "state: missing"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"paused","reconnects":0,"error":""})",
+       "state: unknown state"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":3,"reconnects":0,"error":""})", "state"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"ended","error":""})", "reconnects: missing"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"ended","reconnects":-1,"error":""})",
+       "reconnects"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"ended","reconnects":1.5,"error":""})",
+       "reconnects"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"ended","reconnects":"2","error":""})",
+       "reconnects"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"ended","reconnects":2})", "error: missing"},
+      {R"({"seq":0,"type":"source_state","source":"v","state":"ended","reconnects":2,"error":null})",
+       "error: expected a string"},
+  };
+  for (const auto& [line, expect] : cases) {
+    auto v = validate_message(line);
+    ASSERT_TRUE(v.has_value()) << "accepted: " << line;
+    EXPECT_NE(v->find(expect), std::string::npos) << "line: " << line << "\nviolation: " << *v;
+  }
+}
+
 TEST(Messages, NonFiniteNumbersAreFlagged) {
   FramePacket p = sample_packet();
   p.tracks[0].box.w = std::numeric_limits<double>::quiet_NaN();
