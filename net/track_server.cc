@@ -13,6 +13,8 @@
 #include <utility>
 #include <boost/asio.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include "core/error.h"
 #include "net/messages.h"
 
@@ -21,6 +23,9 @@ namespace {
 
 namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
+// Every client socket (TCP or Unix) is held as a generic stream socket, so
+// one code path serves both.
+using stream_socket = asio::generic::stream_protocol::socket;
 using boost::system::error_code;
 
 // Messages taken from a client's queue into one gather write. Bounds the
@@ -35,10 +40,16 @@ struct Entry {
   std::shared_ptr<const std::string> body;
 };
 
+// Longest first line accepted while waiting for the token.
+constexpr std::size_t kMaxAuthLine = 4096;
+
 struct Client {
-  explicit Client(tcp::socket s) : socket(std::move(s)) {}
-  tcp::socket socket;
+  Client(stream_socket s, bool authed_) : socket(std::move(s)), auth_timer(socket.get_executor()), authed(authed_) {}
+  stream_socket socket;
+  asio::steady_timer auth_timer;  // I/O thread only
+  asio::streambuf auth_buf{kMaxAuthLine};
   // Guarded by Impl::mu.
+  bool authed;  // false until the token was accepted: gets no messages
   std::deque<Entry> queue;  // not yet handed to the socket
   std::uint64_t next_seq = 0;
   bool writing = false;  // a write is scheduled or in flight
@@ -48,6 +59,48 @@ struct Client {
   std::vector<asio::const_buffer> buffers;
   std::array<char, 4096> discard{};  // client input is read and thrown away
 };
+
+// Equal strings, in time that depends only on the lengths (not on where the
+// first difference is).
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  std::size_t n = std::max(a.size(), b.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff |= static_cast<unsigned char>(x ^ y);
+  }
+  volatile unsigned char result = diff;
+  return result == 0;
+}
+
+// The token a client sent as its first line: {"token":"..."} or the bare
+// token. Surrounding whitespace (and the \r of \r\n) is ignored.
+std::string token_from_line(std::string line) {
+  auto first = line.find_first_not_of(" \t\r\n");
+  if (first == std::string::npos) return {};
+  auto last = line.find_last_not_of(" \t\r\n");
+  line = line.substr(first, last - first + 1);
+  if (line.front() == '{') {
+    auto j = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (j.is_object()) {
+      auto it = j.find("token");
+      if (it != j.end() && it->is_string()) return it->get<std::string>();
+      return {};
+    }
+  }
+  return line;
+}
+
+bool is_loopback_host(const std::string& host) {
+  if (host == "localhost") return true;
+  error_code ec;
+  auto addr = asio::ip::make_address(host, ec);
+  if (ec) return false;
+  if (addr.is_v6() && addr.to_v6().is_v4_mapped())
+    return asio::ip::make_address_v4(asio::ip::v4_mapped, addr.to_v6()).is_loopback();
+  return addr.is_loopback();
+}
 
 }  // namespace
 
@@ -92,32 +145,126 @@ struct TrackServer::Impl {
   void on_accept(tcp::socket s) {
     error_code ignored;
     s.set_option(tcp::no_delay(true), ignored);
+    on_accept_stream(stream_socket(std::move(s)));
+  }
+
+  // Both transports: limits, authentication, then serving.
+  void on_accept_stream(stream_socket s) {
+    error_code ignored;
     if (config.send_buffer_bytes > 0)
       s.set_option(asio::socket_base::send_buffer_size(config.send_buffer_bytes), ignored);
+    bool need_token = !config.token.empty();
     std::unique_lock lock(mu);
+    // Clients still authenticating count toward max_clients, so a flood of
+    // silent connections cannot grow without bound.
     if (clients.size() >= static_cast<std::size_t>(config.max_clients)) {
       ++stats.clients_rejected;
       lock.unlock();
-      reject(std::move(s));
+      reject(std::move(s), "too many clients (max " + std::to_string(config.max_clients) + ")");
       return;
     }
-    auto c = std::make_shared<Client>(std::move(s));
+    auto c = std::make_shared<Client>(std::move(s), !need_token);
     clients.push_back(c);
-    ++stats.clients_accepted;
+    if (!need_token) ++stats.clients_accepted;
     lock.unlock();
-    start_read(c);
+    if (need_token)
+      start_auth(c);
+    else
+      start_read(c);
   }
 
   // One error line, then close. The socket lives in the handler.
-  void reject(tcp::socket s) {
-    auto sock = std::make_shared<tcp::socket>(std::move(s));
-    auto line = std::make_shared<std::string>(
-        insert_seq(encode_error("too many clients (max " + std::to_string(config.max_clients) + ")"), 0) +
-        "\n");
+  void reject(stream_socket s, const std::string& message) {
+    auto sock = std::make_shared<stream_socket>(std::move(s));
+    auto line = std::make_shared<std::string>(insert_seq(encode_error(message), 0) + "\n");
     asio::async_write(*sock, asio::buffer(*line), [sock, line](error_code, std::size_t) {
       error_code ignored;
-      sock->shutdown(tcp::socket::shutdown_both, ignored);
+      sock->shutdown(stream_socket::shutdown_both, ignored);
       sock->close(ignored);
+    });
+  }
+
+  // Waits for the first line (the token) or the deadline, whichever first.
+  void start_auth(const std::shared_ptr<Client>& c) {
+    c->auth_timer.expires_after(std::chrono::milliseconds(config.auth_timeout_ms));
+    c->auth_timer.async_wait([this, c](error_code ec) {
+      if (ec) return;  // cancelled: the line came first
+      fail_auth(c, "authentication required: no token within " + std::to_string(config.auth_timeout_ms) +
+                       " ms");
+    });
+    asio::async_read_until(c->socket, c->auth_buf, '\n', [this, c](error_code ec, std::size_t n) {
+      {
+        std::lock_guard lock(mu);
+        if (c->closed) return;  // timed out meanwhile (the timer is the linger timer now)
+      }
+      c->auth_timer.cancel();
+      if (ec == asio::error::not_found) {  // line longer than kMaxAuthLine
+        fail_auth(c, "authentication failed: invalid token");
+        return;
+      }
+      if (ec) {  // went away before sending a line
+        {
+          std::lock_guard lock(mu);
+          if (!c->closed) ++stats.clients_rejected;
+        }
+        drop(c);
+        return;
+      }
+      std::string line(asio::buffers_begin(c->auth_buf.data()), asio::buffers_begin(c->auth_buf.data()) + n);
+      c->auth_buf.consume(c->auth_buf.size());  // anything after the line is input too: discarded
+      if (!constant_time_equal(token_from_line(std::move(line)), config.token)) {
+        fail_auth(c, "authentication failed: invalid token");
+        return;
+      }
+      {
+        std::lock_guard lock(mu);
+        if (c->closed) return;
+        c->authed = true;
+        ++stats.clients_accepted;
+      }
+      start_read(c);
+    });
+  }
+
+  // Removes an unauthenticated client and sends it one error line.
+  void fail_auth(const std::shared_ptr<Client>& c, const std::string& message) {
+    {
+      std::lock_guard lock(mu);
+      if (c->closed) return;
+      c->closed = true;
+      std::erase(clients, c);
+      ++stats.clients_rejected;
+    }
+    c->auth_timer.cancel();
+    error_code ignored;
+    c->socket.cancel(ignored);  // the pending read completes as aborted
+    auto line = std::make_shared<std::string>(insert_seq(encode_error(message), 0) + "\n");
+    asio::async_write(c->socket, asio::buffer(*line), [this, c, line](error_code ec, std::size_t) {
+      if (ec) {
+        close_socket(*c);
+        return;
+      }
+      // Lingering close: closing with unread input would reset the
+      // connection and could destroy the error line in flight. Send FIN,
+      // read what the client still sends until its EOF, at most 1 s.
+      error_code ignored;
+      c->socket.shutdown(stream_socket::shutdown_send, ignored);
+      c->auth_timer.expires_after(std::chrono::seconds(1));
+      c->auth_timer.async_wait([c](error_code e) {
+        if (!e) close_socket(*c);
+      });
+      linger_read(c);
+    });
+  }
+
+  void linger_read(const std::shared_ptr<Client>& c) {
+    c->socket.async_read_some(asio::buffer(c->discard), [this, c](error_code ec, std::size_t) {
+      if (ec) {
+        c->auth_timer.cancel();
+        close_socket(*c);
+        return;
+      }
+      linger_read(c);
     });
   }
 
@@ -182,7 +329,7 @@ struct TrackServer::Impl {
   static void close_socket(Client& c) {
     error_code ignored;
     if (c.socket.is_open()) {
-      c.socket.shutdown(tcp::socket::shutdown_both, ignored);
+      c.socket.shutdown(stream_socket::shutdown_both, ignored);
       c.socket.close(ignored);
     }
   }
@@ -202,6 +349,12 @@ void validate(const ServerConfig& config) {
   if (config.client_queue < 1) throw InputError("server.client_queue: must be >= 1");
   if (config.max_clients < 1) throw InputError("server.max_clients: must be >= 1");
   if (config.send_buffer_bytes < 0) throw InputError("server.send_buffer_bytes: must be >= 0");
+  if (config.auth_timeout_ms < 1) throw InputError("server.auth_timeout_ms: must be >= 1");
+  if (config.token.empty() && !is_loopback_host(config.host))
+    throw InputError("server.token: required when server.host is not a loopback address (host is \"" +
+                     config.host + "\")");
+  if (config.token.find_first_of("\r\n") != std::string::npos)
+    throw InputError("server.token: must not contain a line break");
 }
 
 TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {
@@ -284,6 +437,7 @@ void TrackServer::publish(std::string_view object) {
     std::lock_guard lock(m.mu);
     ++m.stats.messages_published;
     for (auto& c : m.clients) {
+      if (!c->authed) continue;  // nothing until the token was accepted
       if (c->queue.size() >= m.config.client_queue) {
         if (!m.drop_oldest) {
           c->closed = true;
@@ -313,7 +467,8 @@ void TrackServer::publish(std::string_view object) {
 
 std::size_t TrackServer::client_count() const {
   std::lock_guard lock(impl_->mu);
-  return impl_->clients.size();
+  return static_cast<std::size_t>(
+      std::count_if(impl_->clients.begin(), impl_->clients.end(), [](const auto& c) { return c->authed; }));
 }
 
 TrackServer::Stats TrackServer::stats() const {

@@ -31,10 +31,18 @@ struct ServerConfig {
   // default. Smaller values make the policy act sooner on a stalled client
   // instead of letting the kernel buffer megabytes for it.
   int send_buffer_bytes = 0;
+  // Shared secret. Empty = no authentication, allowed only when `host` is a
+  // loopback address (127.0.0.0/8, ::1, "localhost"). When set, a client's
+  // first line must be the token, plain or as {"token":"..."}, within
+  // auth_timeout_ms; until then it receives nothing. A wrong or missing
+  // token gets one error line and is closed (clients_rejected).
+  std::string token;
+  int auth_timeout_ms = 3000;  // >= 1
 };
 
 // Checks every key without binding. Throws InputError naming the key
-// ("server.port: 70000 is not a port (0..65535)").
+// ("server.port: 70000 is not a port (0..65535)", "server.token: required
+// when server.host is not a loopback address").
 void validate(const ServerConfig& config);
 
 class TrackServer {
@@ -60,14 +68,15 @@ class TrackServer {
   // not brace-delimited or contains a newline.
   void publish(std::string_view object_without_seq);
 
-  // Clients currently connected and being served (rejected ones excluded).
+  // Clients currently connected and being served (rejected ones and those
+  // still to send their token excluded).
   std::size_t client_count() const;
 
   struct Stats {
     std::uint64_t messages_published = 0;         // publish() calls
     std::uint64_t messages_dropped = 0;           // dropped from queues by drop_oldest
-    std::uint64_t clients_accepted = 0;
-    std::uint64_t clients_rejected = 0;           // over max_clients
+    std::uint64_t clients_accepted = 0;           // served (token accepted, if one is set)
+    std::uint64_t clients_rejected = 0;           // over max_clients, or wrong/missing token
     std::uint64_t clients_disconnected_slow = 0;  // closed by the disconnect policy
   };
   Stats stats() const;

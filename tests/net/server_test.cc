@@ -274,7 +274,12 @@ TEST(TrackServer, BadConfigNamesTheKey) {
   expect_key(c, "server.slow_client_policy");
   c = test_config();
   c.host = "192.0.2.1";  // TEST-NET-1: a valid address that is not local
+  expect_key(c, "server.token");  // no token for a non-loopback bind
+  c.token = "secret";
   expect_key(c, "server.host");
+  c = test_config();
+  c.auth_timeout_ms = 0;
+  expect_key(c, "server.auth_timeout_ms");
   c = test_config();
   c.port = 70000;
   expect_key(c, "server.port");
@@ -284,6 +289,109 @@ TEST(TrackServer, BadConfigNamesTheKey) {
   c = test_config();
   c.max_clients = 0;
   expect_key(c, "server.max_clients");
+}
+
+// --- shared token -----------------------------------------------------------
+
+ServerConfig token_config(const std::string& token, int timeout_ms = 3000) {
+  ServerConfig c = test_config();
+  c.token = token;
+  c.auth_timeout_ms = timeout_ms;
+  return c;
+}
+
+void expect_error_then_eof(TestClient& c, const std::string& what) {
+  auto line = c.read_line();
+  ASSERT_TRUE(line) << "no error line";
+  EXPECT_EQ(validate_message(*line), std::nullopt) << *line;
+  json m = json::parse(*line);
+  EXPECT_EQ(m["type"], "error");
+  EXPECT_EQ(m["seq"], 0);
+  EXPECT_NE(m["message"].get<std::string>().find(what), std::string::npos) << *line;
+  EXPECT_FALSE(c.read_line(2s));
+  EXPECT_TRUE(c.at_eof());
+}
+
+TEST(TrackServerToken, RightTokenStreamsPlainOrJson) {
+  TrackServer server(token_config("s3cr\"et"));
+  TestClient plain(server.port());
+  TestClient as_json(server.port());
+  TestClient silent(server.port());  // connected, has not authenticated yet
+  ASSERT_TRUE(plain.send_text("s3cr\"et\r\n"));
+  ASSERT_TRUE(as_json.send_text(R"({"token":"s3cr\"et"})" "\n"));
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+  for (int i = 0; i < 5; ++i) server.publish(test_message(i));
+  for (auto* c : {&plain, &as_json})
+    for (int i = 0; i < 5; ++i) EXPECT_EQ(seq_n(c->read_line().value_or("")), std::make_pair(long(i), long(i)));
+  // Until it authenticates a client receives nothing.
+  EXPECT_FALSE(silent.read_line(100ms));
+  EXPECT_FALSE(silent.at_eof());
+  EXPECT_EQ(server.stats().clients_accepted, 2u);
+  EXPECT_EQ(server.stats().clients_rejected, 0u);
+  // Later input of an authenticated client is discarded as before.
+  ASSERT_TRUE(plain.send_text("more\n"));
+  server.publish(test_message(5));
+  EXPECT_EQ(seq_n(plain.read_line().value_or("")).first, 5);
+}
+
+TEST(TrackServerToken, WrongTokenGetsErrorAndIsClosed) {
+  TrackServer server(token_config("secret"));
+  for (const std::string bad : {"secreT\n", "secret2\n", "\n", R"({"token":7})" "\n", R"({"tok":"secret"})" "\n"}) {
+    TestClient c(server.port());
+    ASSERT_TRUE(c.send_text(bad));
+    expect_error_then_eof(c, "invalid token");
+  }
+  // A first line longer than any token is refused without waiting for '\n'.
+  TestClient huge(server.port());
+  ASSERT_TRUE(huge.send_text(std::string(10000, 's')));
+  expect_error_then_eof(huge, "invalid token");
+  EXPECT_TRUE(wait_until([&] { return server.stats().clients_rejected == 6; }));
+  EXPECT_EQ(server.stats().clients_accepted, 0u);
+  EXPECT_EQ(server.client_count(), 0u);
+  server.publish(test_message(0));
+  EXPECT_EQ(server.stats().messages_dropped, 0u);
+}
+
+TEST(TrackServerToken, NoTokenWithinTimeoutIsClosed) {
+  TrackServer server(token_config("secret", 150));
+  TestClient c(server.port());
+  auto t0 = std::chrono::steady_clock::now();
+  server.publish(test_message(0));  // not delivered: not authenticated
+  expect_error_then_eof(c, "no token within 150 ms");
+  auto took = std::chrono::steady_clock::now() - t0;
+  EXPECT_GE(took, 100ms);
+  EXPECT_LT(took, 2s);
+  EXPECT_EQ(server.stats().clients_rejected, 1u);
+  EXPECT_EQ(server.stats().clients_accepted, 0u);
+}
+
+TEST(TrackServerToken, LoopbackBindNeedsNoToken) {
+  for (const char* host : {"127.0.0.1", "localhost", "::1", "127.3.4.5"}) {
+    ServerConfig c = test_config();
+    c.host = host;
+    EXPECT_NO_THROW(validate(c)) << host;
+  }
+  for (const char* host : {"0.0.0.0", "::", "192.0.2.1", "example.com"}) {
+    ServerConfig c = test_config();
+    c.host = host;
+    try {
+      validate(c);
+      ADD_FAILURE() << "no token required for " << host;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("server.token: required when server.host is not a loopback address", 0),
+                0u)
+          << e.what();
+    }
+    c.token = "t";
+    EXPECT_NO_THROW(validate(c)) << host;
+  }
+  // Without a token the first line is ordinary (discarded) input.
+  TrackServer server(test_config());
+  TestClient c(server.port());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  ASSERT_TRUE(c.send_text("whatever\n"));
+  server.publish(test_message(0));
+  EXPECT_EQ(seq_n(c.read_line().value_or("")).first, 0);
 }
 
 TEST(TrackServer, PublishRejectsNonObjects) {
