@@ -1,6 +1,13 @@
 #include "net/track_server.h"
 
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <array>
 #include <condition_variable>
 #include <deque>
@@ -23,6 +30,7 @@ namespace {
 
 namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
+using unix_stream = asio::local::stream_protocol;
 // Every client socket (TCP or Unix) is held as a generic stream socket, so
 // one code path serves both.
 using stream_socket = asio::generic::stream_protocol::socket;
@@ -109,6 +117,13 @@ struct TrackServer::Impl {
   asio::io_context io{1};
   tcp::acceptor acceptor{io};
   asio::steady_timer accept_retry{io};
+  unix_stream::acceptor unix_acceptor{io};
+  asio::steady_timer unix_accept_retry{io};
+  // The socket file we created (device, inode), removed on shutdown only if
+  // it is still ours.
+  bool unix_created = false;
+  dev_t unix_dev = 0;
+  ino_t unix_ino = 0;
   asio::executor_work_guard<asio::io_context::executor_type> work{io.get_executor()};
 
   ServerConfig config;
@@ -141,6 +156,71 @@ struct TrackServer::Impl {
       do_accept();
     });
   }
+
+  void do_accept_unix() {
+    unix_acceptor.async_accept([this](error_code ec, unix_stream::socket s) {
+      if (ec == asio::error::operation_aborted || !unix_acceptor.is_open()) return;
+      if (ec) {
+        unix_accept_retry.expires_after(std::chrono::milliseconds(50));
+        unix_accept_retry.async_wait([this](error_code e) {
+          if (!e) do_accept_unix();
+        });
+        return;
+      }
+      on_accept_stream(stream_socket(std::move(s)));
+      do_accept_unix();
+    });
+  }
+
+  // Creates, secures and listens on config.unix_path (I/O thread not yet
+  // running). Throws InputError naming server.unix_path.
+  void open_unix(const std::string& path) {
+    auto fail = [&](const std::string& why) {
+      throw InputError("server.unix_path: cannot listen on " + path + ": " + why);
+    };
+    struct stat st {};
+    if (::lstat(path.c_str(), &st) == 0) {
+      if (!S_ISSOCK(st.st_mode)) fail("exists and is not a socket (not removed)");
+      // A socket file: live if someone accepts on it, stale otherwise.
+      int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+      if (fd < 0) fail(std::strerror(errno));
+      sockaddr_un a{};
+      a.sun_family = AF_UNIX;
+      std::memcpy(a.sun_path, path.c_str(), path.size() + 1);
+      int r = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+      int err = errno;
+      ::close(fd);
+      if (r == 0) fail("another process is serving on it");
+      if (err != ECONNREFUSED && err != ENOENT) fail(std::strerror(err));
+      if (::unlink(path.c_str()) != 0 && errno != ENOENT) fail(std::string("cannot remove the stale socket: ") +
+                                                               std::strerror(errno));
+    }
+    error_code ec;
+    unix_stream::endpoint ep(path);
+    unix_acceptor.open(ep.protocol(), ec);
+    if (!ec) unix_acceptor.bind(ep, ec);
+    if (ec) fail(ec.message());
+    unix_created = true;
+    if (::lstat(path.c_str(), &st) == 0) {
+      unix_dev = st.st_dev;
+      unix_ino = st.st_ino;
+    }
+    // Mode before listen: until listen() nobody can connect, so there is no
+    // window with looser permissions.
+    if (::chmod(path.c_str(), 0660) != 0) fail(std::string("chmod 0660: ") + std::strerror(errno));
+    unix_acceptor.listen(asio::socket_base::max_listen_connections, ec);
+    if (ec) fail(ec.message());
+  }
+
+  void remove_unix_file() {
+    if (!unix_created) return;
+    unix_created = false;
+    struct stat st {};
+    if (::lstat(config.unix_path.c_str(), &st) == 0 && st.st_dev == unix_dev && st.st_ino == unix_ino)
+      ::unlink(config.unix_path.c_str());
+  }
+
+  ~Impl() { remove_unix_file(); }
 
   void on_accept(tcp::socket s) {
     error_code ignored;
@@ -350,6 +430,11 @@ void validate(const ServerConfig& config) {
   if (config.max_clients < 1) throw InputError("server.max_clients: must be >= 1");
   if (config.send_buffer_bytes < 0) throw InputError("server.send_buffer_bytes: must be >= 0");
   if (config.auth_timeout_ms < 1) throw InputError("server.auth_timeout_ms: must be >= 1");
+  if (config.unix_path.size() >= sizeof(sockaddr_un::sun_path))
+    throw InputError("server.unix_path: longer than " + std::to_string(sizeof(sockaddr_un::sun_path) - 1) +
+                     " bytes: " + config.unix_path);
+  if (config.unix_path.find('\0') != std::string::npos)
+    throw InputError("server.unix_path: must not contain a NUL byte");
   if (config.token.empty() && !is_loopback_host(config.host))
     throw InputError("server.token: required when server.host is not a loopback address (host is \"" +
                      config.host + "\")");
@@ -384,8 +469,10 @@ TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Im
   m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) throw InputError("server.port: cannot listen on " + where + ": " + ec.message());
   m.bound_port = m.acceptor.local_endpoint().port();
+  if (!config.unix_path.empty()) m.open_unix(config.unix_path);
 
   m.do_accept();
+  if (m.unix_acceptor.is_open()) m.do_accept_unix();
   m.thread = std::thread([&m] {
     // Handlers do not throw by design; should one (e.g. bad_alloc), keep
     // serving rather than take the daemon down.
@@ -405,6 +492,8 @@ TrackServer::~TrackServer() {
     error_code ignored;
     m.acceptor.close(ignored);
     m.accept_retry.cancel();
+    m.unix_acceptor.close(ignored);
+    m.unix_accept_retry.cancel();
     std::vector<std::shared_ptr<Client>> all;
     {
       std::lock_guard lock(m.mu);
@@ -417,6 +506,7 @@ TrackServer::~TrackServer() {
   });
   m.work.reset();
   if (m.thread.joinable()) m.thread.join();
+  m.remove_unix_file();
 }
 
 int TrackServer::port() const { return impl_->bound_port; }

@@ -1,5 +1,6 @@
 // The track stream server: serves newline-delimited JSON messages over TCP
-// to any number of clients (docs/stream.md).
+// to any number of clients (docs/stream.md), optionally also over a Unix
+// domain socket.
 //
 // The pipeline calls publish() once per message; the server numbers each
 // message per client ("seq", from 0 for every client, contiguous unless the
@@ -38,6 +39,11 @@ struct ServerConfig {
   // token gets one error line and is closed (clients_rejected).
   std::string token;
   int auth_timeout_ms = 3000;  // >= 1
+  // Also serve the same stream on this Unix domain socket (empty = off).
+  // Same queue, policies, seq, max_clients (shared with TCP) and token. The
+  // socket file is created with mode 0660, a stale one (nobody listening) is
+  // replaced, and it is removed on shutdown.
+  std::string unix_path;
 };
 
 // Checks every key without binding. Throws InputError naming the key
@@ -51,10 +57,12 @@ class TrackServer {
   // server.host / server.port when the address cannot be resolved or bound
   // (with the OS reason), server.slow_client_policy for an unknown policy,
   // server.client_queue / server.max_clients / server.send_buffer_bytes for
-  // out-of-range values.
+  // out-of-range values, server.unix_path when the Unix socket cannot be
+  // created (a live server already on it, a non-socket file in the way, a
+  // missing directory, a path too long).
   explicit TrackServer(const ServerConfig& config);
   // Closes every connection without draining (call flush() first to deliver
-  // what is queued) and joins the I/O thread.
+  // what is queued), joins the I/O thread and removes the Unix socket file.
   ~TrackServer();
   TrackServer(const TrackServer&) = delete;
   TrackServer& operator=(const TrackServer&) = delete;

@@ -1,0 +1,253 @@
+// TrackServer's Unix domain socket (server.unix_path) against real blocking
+// AF_UNIX clients. Socket files live in a per-test directory under /tmp.
+#include <gtest/gtest.h>
+
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "net/messages.h"
+#include "net/track_server.h"
+#include "tests/net/test_client.h"
+
+namespace cuetrack {
+namespace {
+
+namespace fs = std::filesystem;
+using cuetrack::testing::TestClient;
+using cuetrack::testing::wait_until;
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+// A blocking AF_UNIX stream client with a receive timeout.
+class UnixClient {
+ public:
+  explicit UnixClient(const std::string& path) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~UnixClient() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  UnixClient(const UnixClient&) = delete;
+  UnixClient& operator=(const UnixClient&) = delete;
+
+  bool connected() const { return connected_; }
+  bool send_text(const std::string& s) { return ::send(fd_, s.data(), s.size(), MSG_NOSIGNAL) == ssize_t(s.size()); }
+
+  // The next complete line without '\n'; nullopt on EOF, error or timeout.
+  std::optional<std::string> read_line(std::chrono::milliseconds timeout = 3000ms) {
+    auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      auto nl = buf_.find('\n');
+      if (nl != std::string::npos) {
+        std::string line = buf_.substr(0, nl);
+        buf_.erase(0, nl + 1);
+        return line;
+      }
+      if (eof_) return std::nullopt;
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return std::nullopt;
+      pollfd p{fd_, POLLIN, 0};
+      int r = ::poll(&p, 1, static_cast<int>(left.count()));
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) return std::nullopt;
+      char tmp[65536];
+      ssize_t n = ::recv(fd_, tmp, sizeof tmp, 0);
+      if (n <= 0) {
+        eof_ = true;
+        continue;
+      }
+      buf_.append(tmp, static_cast<std::size_t>(n));
+    }
+  }
+  bool at_eof() const { return eof_; }
+
+ private:
+  int fd_ = -1;
+  bool connected_ = false;
+  bool eof_ = false;
+  std::string buf_;
+};
+
+class UnixSocketTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/cuetrack-unix-XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    path_ = dir_ + "/stream.sock";
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  ServerConfig config() const {
+    ServerConfig c;
+    c.port = 0;
+    c.unix_path = path_;
+    return c;
+  }
+  std::string dir_, path_;
+};
+
+std::string test_message(int n, std::size_t pad = 0) {
+  return R"({"type":"test","n":)" + std::to_string(n) + R"(,"pad":")" + std::string(pad, 'x') + "\"}";
+}
+
+long seq_of(const std::optional<std::string>& line) {
+  if (!line) return -1;
+  json m = json::parse(*line, nullptr, false);
+  return m.is_object() && m.contains("seq") ? m["seq"].get<long>() : -1;
+}
+
+TEST_F(UnixSocketTest, ServesTheSameStreamAsTcp) {
+  {
+    TrackServer server(config());
+    struct stat st {};
+    ASSERT_EQ(::lstat(path_.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISSOCK(st.st_mode));
+    EXPECT_EQ(st.st_mode & 0777, 0660u);
+
+    UnixClient u(path_);
+    ASSERT_TRUE(u.connected());
+    TestClient t(server.port());
+    ASSERT_TRUE(t.connected());
+    ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+    for (int i = 0; i < 200; ++i) server.publish(test_message(i, 50));
+    for (int i = 0; i < 200; ++i) {
+      EXPECT_EQ(u.read_line(), insert_seq(test_message(i, 50), i)) << i;
+      EXPECT_EQ(t.read_line(), insert_seq(test_message(i, 50), i)) << i;
+    }
+    EXPECT_TRUE(server.flush(1s));
+    EXPECT_EQ(server.stats().clients_accepted, 2u);
+    // A Unix client leaving frees its slot like a TCP one.
+    ASSERT_TRUE(u.send_text("ignored input\n"));
+  }
+  // Removed on shutdown.
+  EXPECT_FALSE(fs::exists(fs::symlink_status(path_)));
+}
+
+TEST_F(UnixSocketTest, StaleSocketFileIsReplaced) {
+  // A socket file nobody listens on (a crashed daemon's leftover).
+  int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  std::strncpy(a.sun_path, path_.c_str(), sizeof a.sun_path - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ::close(fd);
+  ASSERT_TRUE(fs::exists(fs::symlink_status(path_)));
+
+  TrackServer server(config());
+  UnixClient u(path_);
+  ASSERT_TRUE(u.connected());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  server.publish(test_message(0));
+  EXPECT_EQ(seq_of(u.read_line()), 0);
+}
+
+TEST_F(UnixSocketTest, LiveSocketOrOtherFileIsNotTakenOver) {
+  auto expect_unix_error = [&](const std::string& what) {
+    try {
+      TrackServer s(config());
+      ADD_FAILURE() << "started over " << what;
+    } catch (const InputError& e) {
+      std::string msg = e.what();
+      EXPECT_EQ(msg.rfind("server.unix_path:", 0), 0u) << msg;
+      EXPECT_NE(msg.find(what), std::string::npos) << msg;
+    }
+  };
+  {
+    TrackServer first(config());
+    expect_unix_error("another process is serving on it");
+    // The first server's socket is untouched and still serves.
+    UnixClient u(path_);
+    ASSERT_TRUE(wait_until([&] { return first.client_count() == 1; }));
+    first.publish(test_message(0));
+    EXPECT_EQ(seq_of(u.read_line()), 0);
+  }
+  {
+    std::ofstream(path_) << "precious";
+  }
+  expect_unix_error("not a socket");
+  std::ifstream in(path_);
+  std::string content;
+  in >> content;
+  EXPECT_EQ(content, "precious");
+}
+
+TEST_F(UnixSocketTest, BadPathsNameTheKey) {
+  auto expect_key = [](ServerConfig c) {
+    try {
+      TrackServer s(c);
+      ADD_FAILURE() << "accepted " << c.unix_path;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("server.unix_path:", 0), 0u) << e.what();
+    }
+  };
+  ServerConfig c = config();
+  c.unix_path = dir_ + "/missing/dir/stream.sock";
+  expect_key(c);
+  c.unix_path = "/tmp/" + std::string(200, 'x');
+  expect_key(c);
+  EXPECT_THROW(validate(c), InputError);
+}
+
+TEST_F(UnixSocketTest, TokenAndMaxClientsApplyAcrossTransports) {
+  ServerConfig c = config();
+  c.token = "tok";
+  c.max_clients = 2;
+  TrackServer server(c);
+  UnixClient good(path_);
+  ASSERT_TRUE(good.send_text("tok\n"));
+  UnixClient bad(path_);
+  ASSERT_TRUE(bad.send_text("nope\n"));
+  auto err = bad.read_line();
+  ASSERT_TRUE(err);
+  EXPECT_EQ(json::parse(*err)["type"], "error");
+  EXPECT_FALSE(bad.read_line(2s));
+  EXPECT_TRUE(bad.at_eof());
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  TestClient tcp(server.port());
+  ASSERT_TRUE(tcp.send_text("tok\n"));
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+  // Third client over either transport: server full.
+  UnixClient extra(path_);
+  auto full = extra.read_line();
+  ASSERT_TRUE(full);
+  EXPECT_NE(full->find("too many clients"), std::string::npos) << *full;
+  server.publish(test_message(0));
+  EXPECT_EQ(seq_of(good.read_line()), 0);
+  EXPECT_EQ(seq_of(tcp.read_line()), 0);
+  EXPECT_EQ(server.stats().clients_rejected, 2u);
+}
+
+TEST_F(UnixSocketTest, SlowUnixClientIsDisconnected) {
+  ServerConfig c = config();
+  c.client_queue = 8;
+  c.send_buffer_bytes = 4096;
+  TrackServer server(c);
+  UnixClient stalled(path_);
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  for (int i = 0; i < 2000 && server.client_count() == 1; ++i) server.publish(test_message(i, 4000));
+  EXPECT_TRUE(wait_until([&] { return server.client_count() == 0; }));
+  EXPECT_EQ(server.stats().clients_disconnected_slow, 1u);
+}
+
+}  // namespace
+}  // namespace cuetrack
