@@ -3,7 +3,7 @@ cuetrack_add_test(association_test
   LIBS cuetrack_association)
 # The MDP lifecycle and its optical-flow tracker (docs/mdp.md).
 cuetrack_add_test(mdp_test
-  SOURCES mdp_flow_test.cc mdp_test.cc
+  SOURCES mdp_flow_test.cc mdp_test.cc mdp_alloc_test.cc
   LIBS cuetrack_association opencv_imgproc opencv_imgcodecs)
 # Tuning aid for the MDP (not a test): see docs/mdp.md.
 add_executable(mdp_eval mdp_eval.cc)
