@@ -21,7 +21,7 @@ class Similarity;
 // Keys are named "tracker.<field>" in errors and in config files; the
 // defaults are documented in docs/tracker.md.
 struct TrackerConfig {
-  std::string lifecycle = "baseline";     // Tracker implementation: "baseline"
+  std::string lifecycle = "baseline";     // Tracker implementation: "baseline" | "mdp" (docs/mdp.md)
   std::string similarity = "handcrafted";  // Similarity implementation: "handcrafted" | "learned"
 
   // Lifecycle.
