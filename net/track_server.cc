@@ -12,6 +12,7 @@
 #include <condition_variable>
 #include <deque>
 #include <mutex>
+#include <set>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -110,6 +111,14 @@ bool is_loopback_host(const std::string& host) {
   return addr.is_loopback();
 }
 
+// Unix socket files created by live TrackServers of this process, by
+// (device, inode). A new server on the same path (config reload: the new
+// server is built before the old one is destroyed) takes the path over: the
+// old server keeps its existing clients, new ones reach the new server, and
+// the old one does not remove the new file on shutdown.
+std::mutex g_unix_mu;
+std::set<std::pair<dev_t, ino_t>> g_unix_files;
+
 }  // namespace
 
 struct TrackServer::Impl {
@@ -181,19 +190,27 @@ struct TrackServer::Impl {
     struct stat st {};
     if (::lstat(path.c_str(), &st) == 0) {
       if (!S_ISSOCK(st.st_mode)) fail("exists and is not a socket (not removed)");
-      // A socket file: live if someone accepts on it, stale otherwise.
-      int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-      if (fd < 0) fail(std::strerror(errno));
-      sockaddr_un a{};
-      a.sun_family = AF_UNIX;
-      std::memcpy(a.sun_path, path.c_str(), path.size() + 1);
-      int r = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-      int err = errno;
-      ::close(fd);
-      if (r == 0) fail("another process is serving on it");
-      if (err != ECONNREFUSED && err != ENOENT) fail(std::strerror(err));
-      if (::unlink(path.c_str()) != 0 && errno != ENOENT) fail(std::string("cannot remove the stale socket: ") +
-                                                               std::strerror(errno));
+      bool ours;
+      {
+        std::lock_guard lock(g_unix_mu);
+        ours = g_unix_files.count({st.st_dev, st.st_ino}) != 0;
+      }
+      // Another process's socket: live if someone accepts on it, stale
+      // otherwise. One of ours is taken over (see g_unix_files).
+      if (!ours) {
+        int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        if (fd < 0) fail(std::strerror(errno));
+        sockaddr_un a{};
+        a.sun_family = AF_UNIX;
+        std::memcpy(a.sun_path, path.c_str(), path.size() + 1);
+        int r = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+        int err = errno;
+        ::close(fd);
+        if (r == 0) fail("another process is serving on it");
+        if (err != ECONNREFUSED && err != ENOENT) fail(std::strerror(err));
+      }
+      if (::unlink(path.c_str()) != 0 && errno != ENOENT)
+        fail(std::string("cannot remove the old socket: ") + std::strerror(errno));
     }
     error_code ec;
     unix_stream::endpoint ep(path);
@@ -204,6 +221,8 @@ struct TrackServer::Impl {
     if (::lstat(path.c_str(), &st) == 0) {
       unix_dev = st.st_dev;
       unix_ino = st.st_ino;
+      std::lock_guard lock(g_unix_mu);
+      g_unix_files.insert({unix_dev, unix_ino});
     }
     // Mode before listen: until listen() nobody can connect, so there is no
     // window with looser permissions.
@@ -215,6 +234,10 @@ struct TrackServer::Impl {
   void remove_unix_file() {
     if (!unix_created) return;
     unix_created = false;
+    {
+      std::lock_guard lock(g_unix_mu);
+      g_unix_files.erase({unix_dev, unix_ino});
+    }
     struct stat st {};
     if (::lstat(config.unix_path.c_str(), &st) == 0 && st.st_dev == unix_dev && st.st_ino == unix_ino)
       ::unlink(config.unix_path.c_str());

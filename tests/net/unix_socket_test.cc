@@ -173,13 +173,17 @@ TEST_F(UnixSocketTest, LiveSocketOrOtherFileIsNotTakenOver) {
     }
   };
   {
-    TrackServer first(config());
+    // Someone else listening on the path (not a TrackServer of ours).
+    int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, path_.c_str(), sizeof a.sun_path - 1);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(::listen(fd, 4), 0);
     expect_unix_error("another process is serving on it");
-    // The first server's socket is untouched and still serves.
-    UnixClient u(path_);
-    ASSERT_TRUE(wait_until([&] { return first.client_count() == 1; }));
-    first.publish(test_message(0));
-    EXPECT_EQ(seq_of(u.read_line()), 0);
+    EXPECT_TRUE(fs::exists(fs::symlink_status(path_)));  // untouched
+    ::close(fd);
+    fs::remove(path_);
   }
   {
     std::ofstream(path_) << "precious";
@@ -189,6 +193,28 @@ TEST_F(UnixSocketTest, LiveSocketOrOtherFileIsNotTakenOver) {
   std::string content;
   in >> content;
   EXPECT_EQ(content, "precious");
+}
+
+// Config reload builds the new server before destroying the old one: the
+// new one takes the path over, the old one keeps its clients and does not
+// remove the new file.
+TEST_F(UnixSocketTest, NewServerInThisProcessTakesThePathOver) {
+  auto old_server = std::make_unique<TrackServer>(config());
+  UnixClient old_client(path_);
+  ASSERT_TRUE(wait_until([&] { return old_server->client_count() == 1; }));
+  TrackServer new_server(config());
+  UnixClient new_client(path_);
+  ASSERT_TRUE(wait_until([&] { return new_server.client_count() == 1; }));
+  EXPECT_EQ(old_server->client_count(), 1u);
+  old_server->publish(test_message(0));
+  EXPECT_EQ(seq_of(old_client.read_line()), 0);
+  old_server.reset();
+  EXPECT_TRUE(fs::exists(fs::symlink_status(path_)));
+  new_server.publish(test_message(1));
+  EXPECT_EQ(seq_of(new_client.read_line()), 0);
+  UnixClient later(path_);
+  EXPECT_TRUE(later.connected());
+  ASSERT_TRUE(wait_until([&] { return new_server.client_count() == 2; }));
 }
 
 TEST_F(UnixSocketTest, BadPathsNameTheKey) {
