@@ -1,6 +1,8 @@
 #include "config/config.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -196,6 +198,30 @@ void read_tracker(Section s, TrackerConfig& c) {
   s.get("gate_center_growth", c.gate_center_growth);
   s.get("gate_max_height_ratio", c.gate_max_height_ratio);
   s.get("gate_min_appearance", c.gate_min_appearance);
+  s.get("learned_model", c.learned_model);
+  s.get("learned_model_dir", c.learned_model_dir);
+  s.get("learned_cues", c.learned_cues);
+  s.get("learned_variant", c.learned_variant);
+  s.get("learned_model_no_appearance", c.learned_model_no_appearance);
+  s.get("learned_fps", c.learned_fps);
+  s.get("learned_window", c.learned_window);
+  s.get("learned_min_prob", c.learned_min_prob);
+  s.get("learned_prefilter", c.learned_prefilter);
+  s.get("learned_gate_min_iou", c.learned_gate_min_iou);
+  s.get("learned_gate_max_center_dist", c.learned_gate_max_center_dist);
+  s.get("mdp_active_frames", c.mdp_active_frames);
+  s.get("mdp_accept_min_score", c.mdp_accept_min_score);
+  s.get("mdp_track_min_iou", c.mdp_track_min_iou);
+  s.get("mdp_max_unsupported", c.mdp_max_unsupported);
+  s.get("mdp_max_unsupported_no_pixels", c.mdp_max_unsupported_no_pixels);
+  s.get("mdp_max_lost", c.mdp_max_lost);
+  s.get("mdp_birth_max_iou", c.mdp_birth_max_iou);
+  s.get("mdp_flow_grid", c.mdp_flow_grid);
+  s.get("mdp_flow_window", c.mdp_flow_window);
+  s.get("mdp_flow_levels", c.mdp_flow_levels);
+  s.get("mdp_flow_max_fb_error", c.mdp_flow_max_fb_error);
+  s.get("mdp_flow_min_reliable", c.mdp_flow_min_reliable);
+  s.get("mdp_flow_max_scale_change", c.mdp_flow_max_scale_change);
   s.done();
 }
 
@@ -213,6 +239,9 @@ void read_server(Section s, ServerConfig& c) {
   s.get("slow_client_policy", c.slow_client_policy);
   s.get("max_clients", c.max_clients);
   s.get("send_buffer_bytes", c.send_buffer_bytes);
+  s.get("token", c.token);
+  s.get("auth_timeout_ms", c.auth_timeout_ms);
+  s.get("unix_path", c.unix_path);
   s.done();
 }
 
@@ -284,6 +313,29 @@ void read_feeds(const YAML::Node& list, const std::string& file, Config& cfg) {
 
 }  // namespace
 
+namespace {
+std::string resolve_model_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || path == "none" || fs::path(path).is_absolute()) return path;
+  std::error_code ec;
+  if (fs::exists(path, ec)) return path;
+  std::vector<fs::path> roots;
+  if (const char* env = std::getenv("CUETRACK_MODELS_DIR")) roots.push_back(fs::path(env).parent_path());
+  roots.push_back(CUETRACK_INSTALL_DATA_DIR);
+  roots.push_back(CUETRACK_SOURCE_DIR);
+  for (const auto& r : roots)
+    if (fs::exists(r / path, ec)) return (r / path).string();
+  return path;  // the stage reports it missing, naming the path as configured
+}
+}  // namespace
+
+void resolve_model_paths(FeedConfig& cfg) {
+  cfg.features.model = resolve_model_path(cfg.features.model);
+  cfg.tracker.learned_model = resolve_model_path(cfg.tracker.learned_model);
+  cfg.tracker.learned_model_dir = resolve_model_path(cfg.tracker.learned_model_dir);
+  cfg.tracker.learned_model_no_appearance = resolve_model_path(cfg.tracker.learned_model_no_appearance);
+}
+
 void validate_feed(const FeedConfig& cfg) {
   validate(cfg.detector);
   make_appearance_extractor(cfg.features);  // validates its keys
@@ -337,6 +389,13 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   read_feeds(static_cast<const YAML::Node&>(root)["feeds"], name, cfg);
   top.ignore("feeds");
   top.done();
+  {
+    FeedConfig top_feed = cfg.top_feed();
+    resolve_model_paths(top_feed);
+    cfg.features = top_feed.features;
+    cfg.tracker = top_feed.tracker;
+    for (auto& f : cfg.feeds) resolve_model_paths(f);
+  }
   try {
     validate_config(cfg);
   } catch (const InputError& e) {

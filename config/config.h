@@ -69,6 +69,11 @@ Config parse_config(const std::string& yaml, const std::string& name);
 Config load_config(const std::string& path);
 // Every key path the loader reads ("tracker.max_age", ...), in file order.
 std::vector<std::string> config_keys();
+// Relative model paths ("models/x.onnx") are looked up in the working
+// directory, then $CUETRACK_MODELS_DIR's parent, the installed
+// share/cuetrack/ and the source tree; the first that has the file wins.
+// parse_config applies it to every feed.
+void resolve_model_paths(FeedConfig& cfg);
 // Runs the stages' own validation (detector, features, tracker, pipeline keys).
 void validate_feed(const FeedConfig& cfg);
 // validate_feed on every feed, plus the daemon-wide sections.

@@ -33,7 +33,9 @@ std::string resolve_detections(FeedConfig& cfg) {
   return "detections from the " + cfg.detector.kind + " detector";
 }
 
-std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks) {
+std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<FrameSink*> sinks) {
+  FeedConfig cfg = in;
+  resolve_model_paths(cfg);  // callers may have changed paths after loading
   validate_feed(cfg);
   PipelineStages st;
   st.name = cfg.source.name;

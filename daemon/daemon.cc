@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "daemon/app.h"
 #include "daemon/stream_sink.h"
+#include "net/messages.h"
 #include "net/http_server.h"
 #include "net/mqtt_publisher.h"
 #include "net/track_server.h"
@@ -43,6 +44,7 @@ struct Daemon::Feed {
   int fps_frames = 0;
   std::chrono::steady_clock::time_point fps_time = std::chrono::steady_clock::now();
   double fps = 0;
+  std::string published_state;  // last source_state sent to stream clients (main thread only)
 };
 
 Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config_path)) {
@@ -154,7 +156,11 @@ bool Daemon::apply_reload() {
   const bool rebind = next.server.host != cfg_.server.host || next.server.port != cfg_.server.port ||
                       next.server.client_queue != cfg_.server.client_queue ||
                       next.server.slow_client_policy != cfg_.server.slow_client_policy ||
-                      next.server.max_clients != cfg_.server.max_clients;
+                      next.server.max_clients != cfg_.server.max_clients ||
+                      next.server.send_buffer_bytes != cfg_.server.send_buffer_bytes ||
+                      next.server.token != cfg_.server.token ||
+                      next.server.auth_timeout_ms != cfg_.server.auth_timeout_ms ||
+                      next.server.unix_path != cfg_.server.unix_path;
   if (rebind) {
     try {
       auto server = std::make_unique<TrackServer>(next.server);
@@ -222,6 +228,29 @@ DaemonStatus Daemon::status() const {
   return st;
 }
 
+// Stream clients learn of a source's connection changes (reconnecting,
+// streaming again, ended, failed) as `source_state` messages.
+void Daemon::publish_source_states() {
+  std::lock_guard lk(feeds_mu_);
+  for (auto& f : feeds_) {
+    SourceHealth h;
+    std::string error;
+    {
+      std::lock_guard flk(f->mu);
+      if (f->pipeline) h = f->pipeline->source_health();
+      error = f->error;
+    }
+    const FeedState fs = f->state.load();
+    if (fs == FeedState::Starting) continue;
+    std::string state = h.state;
+    if (fs == FeedState::Failed) state = "failed", h.last_error = error;
+    else if (fs == FeedState::Ended || fs == FeedState::Stopped) state = "ended";
+    if (state == f->published_state) continue;
+    f->published_state = state;
+    server_->publish(encode_source_state(f->cfg.source.name, state, h.reconnects, h.last_error));
+  }
+}
+
 void Daemon::log_status(double dt) {
   std::lock_guard lk(feeds_mu_);
   std::string status;
@@ -259,6 +288,7 @@ int Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>& reload) {
   while (!stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     sd_notify(0, "WATCHDOG=1");
+    publish_source_states();
     if (reload.exchange(false)) {
       sd_notify(0, "RELOADING=1");
       apply_reload();
@@ -280,6 +310,7 @@ int Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>& reload) {
       }
     }
     if (all_done) {
+      publish_source_states();
       code = any_failed ? 1 : 0;
       spdlog::info("every feed has ended; exiting");
       break;

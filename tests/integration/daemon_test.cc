@@ -253,6 +253,7 @@ TEST(Daemon, SeveralFeedsAndOneFailureDoesNotStallTheOthers) {
   LineClient c(port);
   ASSERT_TRUE(c.connected());
   std::map<std::string, int> frames, ends;
+  std::map<std::string, std::vector<std::string>> states;
   long seq = 0;
   while (auto line = c.next(60)) {
     ASSERT_FALSE(cuetrack::validate_message(*line).has_value()) << *line;
@@ -260,8 +261,12 @@ TEST(Daemon, SeveralFeedsAndOneFailureDoesNotStallTheOthers) {
     ASSERT_EQ(j["seq"].get<long>(), seq++);
     if (j["type"] == "frame") ++frames[j["source"]];
     if (j["type"] == "end") ++ends[j["source"]];
-    if (ends.size() == 2) break;
-  }
+    if (j["type"] == "source_state") states[j["source"]].push_back(j["state"]);
+  }  // until the daemon closes the stream on exit
+  // The failed feed's state reaches stream clients, with the reason.
+  ASSERT_FALSE(states["broken"].empty());
+  EXPECT_EQ(states["broken"].back(), "failed");
+  EXPECT_EQ(states["campus"].back(), "ended");
   EXPECT_EQ(frames["campus"], 71);
   EXPECT_EQ(frames["stadtmitte"], 179);
   EXPECT_EQ(ends["campus"], 1);

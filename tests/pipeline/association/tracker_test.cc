@@ -434,7 +434,7 @@ TEST(TrackerConfig, BadValuesNameTheirKey) {
   c = {}; c.gate_max_height_ratio = 0.5; expect_key(c, "tracker.gate_max_height_ratio");
   c = {}; c.gate_min_appearance = 1.1; expect_key(c, "tracker.gate_min_appearance");
   c = {}; c.similarity = "lstm"; expect_key(c, "tracker.similarity");
-  c = {}; c.lifecycle = "mdp"; expect_key(c, "tracker.lifecycle");
+  c = {}; c.lifecycle = "sort"; expect_key(c, "tracker.lifecycle");
 }
 
 TEST(Tracker, BadDetectionsAreIgnoredNotFatal) {
