@@ -12,4 +12,9 @@ double iou(const Box& a, const Box& b) {
   return uni > 0 ? inter / uni : 0.0;
 }
 
+bool outside_frame(const Box& b, int width, int height) {
+  if (width <= 0 || height <= 0) return false;
+  return b.right() <= 0 || b.bottom() <= 0 || b.x >= width || b.y >= height;
+}
+
 }  // namespace cuetrack

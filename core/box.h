@@ -21,4 +21,8 @@ struct Box {
 // Intersection over union; 0 when either box is empty.
 double iou(const Box& a, const Box& b);
 
+// True when the box lies wholly outside a width x height image; false when
+// the size is unknown (<= 0), so an unknown frame never ends a target.
+bool outside_frame(const Box& b, int width, int height);
+
 }  // namespace cuetrack

@@ -24,7 +24,9 @@ if [ "${CUETRACK_WITH_TRAINING:-0}" = 1 ]; then
 fi
 # The live viewer's browser test.
 if [ "${CUETRACK_WITH_BROWSER:-0}" = 1 ]; then
-  PACKAGES+=(chromium nodejs npm)
+  PACKAGES+=(chromium)
+  # A Node.js that came with the machine (not from Debian) is kept as it is.
+  command -v npm >/dev/null || PACKAGES+=(nodejs npm)
 fi
 
 missing=()

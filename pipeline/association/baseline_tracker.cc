@@ -13,32 +13,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-// Running mean of L2-normalised features, renormalised (in place, no allocation once sized).
-void blend_feature(std::vector<float>& mean, const std::vector<float>& f, double momentum) {
-  if (f.empty()) return;
-  if (mean.empty()) {
-    mean = f;
-    return;
-  }
-  if (mean.size() != f.size())
-    throw InputError("tracker: appearance features differ in size (" + std::to_string(mean.size()) + " vs " +
-                     std::to_string(f.size()) + "); the features stage must keep one layout per source");
-  double norm = 0;
-  for (std::size_t k = 0; k < f.size(); ++k) {
-    mean[k] = float(momentum * mean[k] + (1.0 - momentum) * f[k]);
-    norm += double(mean[k]) * mean[k];
-  }
-  if (norm > 0) {
-    const float inv = float(1.0 / std::sqrt(norm));
-    for (float& v : mean) v *= inv;
-  }
-}
-
-bool outside(const Box& b, int width, int height) {
-  if (width <= 0 || height <= 0) return false;  // frame size unknown: never kill for it
-  return b.right() <= 0 || b.bottom() <= 0 || b.x >= width || b.y >= height;
-}
-
 }  // namespace
 
 BaselineTracker::BaselineTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity)
@@ -237,7 +211,7 @@ void BaselineTracker::update(FramePacket& p) {
     }
     t.hit_streak = 0;
     const bool die = t.status == TargetStatus::Tentative || t.time_since_update > cfg_.max_age ||
-                     (cfg_.kill_outside_frame && outside(t.predicted, p.width, p.height));
+                     (cfg_.kill_outside_frame && outside_frame(t.predicted, p.width, p.height));
     if (die) dead_[i] = 1;
   }
 

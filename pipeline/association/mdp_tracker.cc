@@ -13,32 +13,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-// Running mean of L2-normalised features (as the baseline), renormalised in place.
-void blend_feature(std::vector<float>& mean, const std::vector<float>& f, double momentum) {
-  if (f.empty()) return;
-  if (mean.empty()) {
-    mean = f;
-    return;
-  }
-  if (mean.size() != f.size())
-    throw InputError("tracker: appearance features differ in size (" + std::to_string(mean.size()) + " vs " +
-                     std::to_string(f.size()) + "); the features stage must keep one layout per source");
-  double norm = 0;
-  for (std::size_t k = 0; k < f.size(); ++k) {
-    mean[k] = float(momentum * mean[k] + (1.0 - momentum) * f[k]);
-    norm += double(mean[k]) * mean[k];
-  }
-  if (norm > 0) {
-    const float inv = float(1.0 / std::sqrt(norm));
-    for (float& v : mean) v *= inv;
-  }
-}
-
-bool outside(const Box& b, int width, int height) {
-  if (width <= 0 || height <= 0) return false;  // frame size unknown: never end for it
-  return b.right() <= 0 || b.bottom() <= 0 || b.x >= width || b.y >= height;
-}
-
 FlowParams flow_params(const TrackerConfig& c) {
   FlowParams p;
   p.grid = c.mdp_flow_grid;
@@ -295,7 +269,7 @@ void MdpTracker::update(FramePacket& p) {
         break;
       case MdpState::Inactive: break;
     }
-    if (s.state != MdpState::Inactive && cfg_.kill_outside_frame && outside(s.box, p.width, p.height))
+    if (s.state != MdpState::Inactive && cfg_.kill_outside_frame && outside_frame(s.box, p.width, p.height))
       s.state = MdpState::Inactive;
     if (!usable_box(s.box)) s.state = MdpState::Inactive;
     if (s.state == MdpState::Inactive) {

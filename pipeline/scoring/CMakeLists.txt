@@ -5,6 +5,7 @@
 add_library(cuetrack_scoring STATIC
   kalman.cc
   similarity.cc
+  target.cc
   ctw.cc
   lstm.cc
   learned_model.cc

@@ -90,4 +90,10 @@ struct Target {
   const TargetObservation* last_observation() const { return history.empty() ? nullptr : &history.back(); }
 };
 
+// A target's appearance memory: the running mean of L2-normalised features,
+// mean = m * mean + (1 - m) * f, renormalised in place (no allocation once
+// sized). An empty `f` (no pixels) leaves it unchanged; a size change is an
+// InputError (the features stage must keep one layout per source).
+void blend_feature(std::vector<float>& mean, const std::vector<float>& f, double momentum);
+
 }  // namespace cuetrack
