@@ -353,3 +353,59 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << d.err();
 }
+
+TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
+  const std::string seq = kMot + "/TUD-Campus";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  if (!fs::exists("/usr/sbin/mosquitto") || !fs::exists("/usr/bin/mosquitto_sub"))
+    GTEST_SKIP() << "mosquitto / mosquitto-clients not installed";
+  // A free loopback port for the broker.
+  int port = 0;
+  {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof a;
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    port = ntohs(a.sin_port);
+    ::close(fd);
+  }
+  const fs::path dir = scratch("mqtt");
+  std::ofstream(dir / "m.conf") << "listener " << port << " 127.0.0.1\nallow_anonymous true\n";
+  Process broker({"/usr/sbin/mosquitto", "-c", (dir / "m.conf").string()}, (dir / "bo").string(), (dir / "be").string());
+  bool up = false;
+  for (int i = 0; i < 100 && !up; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    LineClient probe(port);
+    up = probe.connected();
+  }
+  ASSERT_TRUE(up) << "broker did not start";
+  Process sub({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "cuetrack/#", "-v"},
+              (dir / "sub.txt").string(), (dir / "se").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {name: tud, uri: " << seq << "}\nserver: {port: 0}\nhttp: {port: 0}\n"
+                     << "mqtt: {enabled: true, port: " << port << "}\n";
+  std::string out, err;
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrackd", "--config", cfg}, &out, &err, 60), 0) << err;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  sub.signal(SIGTERM);
+  sub.wait(5);
+  std::map<std::string, int> topics;
+  std::istringstream lines(sub.out());
+  std::string line;
+  bool offline = false;
+  while (std::getline(lines, line)) {
+    const std::string topic = line.substr(0, line.find(' '));
+    ++topics[topic];
+    if (topic == "cuetrack/availability" && line.find("offline") != std::string::npos) offline = true;
+  }
+  EXPECT_EQ(topics["cuetrack/tud/tracks"], 71) << sub.out().substr(0, 500);
+  EXPECT_GT(topics["cuetrack/tud/events"], 0);
+  EXPECT_GT(topics["cuetrack/tud/state"], 0);
+  EXPECT_TRUE(offline) << "availability 'offline' after a clean shutdown";
+  broker.signal(SIGTERM);
+  broker.wait(5);
+}
