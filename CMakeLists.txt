@@ -19,6 +19,8 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 option(CUETRACK_BUILD_TESTS "Build the test suite" ON)
 option(CUETRACK_BUILD_BENCH "Build the benchmarks" ON)
+# OFF: only what the tests run (no tuning aids, no browser-test server).
+option(CUETRACK_BUILD_TOOLS "Build tools the C++ tests do not need" ON)
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video dnn objdetect)
 find_package(TBB REQUIRED)
@@ -31,6 +33,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+include(${CMAKE_SOURCE_DIR}/cmake/Sanitizers.cmake)  # CUETRACK_SANITIZE
 
 # Where the shared (read-only, research-licence) data lives; tests skip without it.
 set(CUETRACK_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "Path to the shared data folder")

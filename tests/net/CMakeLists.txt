@@ -16,5 +16,8 @@ cuetrack_add_test(test_http
   SOURCES http_endpoints_test.cc http_server_test.cc
   LIBS cuetrack_http nlohmann_json::nlohmann_json Boost::headers opencv_imgcodecs opencv_imgproc)
 
-# The viewer's browser test (node + chromium) lives in tests/viewer/.
-add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../viewer ${CMAKE_BINARY_DIR}/tests/viewer)
+# The viewer's browser test (node + chromium) lives in tests/viewer/; its
+# server is a tool of that test only (not built with CUETRACK_BUILD_TOOLS=OFF).
+if(CUETRACK_BUILD_TOOLS)
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../viewer ${CMAKE_BINARY_DIR}/tests/viewer)
+endif()
