@@ -34,6 +34,7 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 include(${CMAKE_SOURCE_DIR}/cmake/Sanitizers.cmake)  # CUETRACK_SANITIZE
+include(${CMAKE_SOURCE_DIR}/cmake/Fuzz.cmake)        # CUETRACK_FUZZ
 
 # Where the shared (read-only, research-licence) data lives; tests skip without it.
 set(CUETRACK_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "Path to the shared data folder")
@@ -55,4 +56,7 @@ if(CUETRACK_BUILD_TESTS)
 endif()
 if(CUETRACK_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(CUETRACK_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -13,6 +13,7 @@ PACKAGES=(
   libopencv-dev opencv-doc libtbb-dev libeigen3-dev libv4l-dev libsystemd-dev
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
+  clang libclang-rt-14-dev
   netcat-openbsd systemd
   libmosquitto-dev mosquitto mosquitto-clients
   python3-gi gir1.2-gst-rtsp-server-1.0 gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav
