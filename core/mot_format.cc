@@ -95,9 +95,13 @@ std::vector<MotRow> read_mot_file(const std::string& path) {
 }
 
 std::string format_mot_result(int frame, int id, const Box& b, double conf) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "%d,%d,%.2f,%.2f,%.2f,%.2f,%.4g,-1,-1,-1", frame, id, b.x, b.y, b.w, b.h, conf);
-  return buf;
+  // Sized by a first pass: "%.2f" of a huge coordinate (a det.txt may carry
+  // 1e300) is hundreds of digits, which a fixed buffer would cut short.
+  const char* fmt = "%d,%d,%.2f,%.2f,%.2f,%.2f,%.4g,-1,-1,-1";
+  const int n = std::snprintf(nullptr, 0, fmt, frame, id, b.x, b.y, b.w, b.h, conf);
+  std::string out(std::size_t(n > 0 ? n : 0), '\0');
+  std::snprintf(out.data(), out.size() + 1, fmt, frame, id, b.x, b.y, b.w, b.h, conf);
+  return out;
 }
 
 }  // namespace cuetrack

@@ -3,6 +3,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 
 namespace cuetrack {
 
@@ -16,7 +17,14 @@ struct SeqInfo {
   std::string im_ext = ".jpg";
 };
 
-// Parses `folder/seqinfo.ini`. Throws InputError naming file, line and key.
+// Parses the text of a seqinfo.ini; `name` prefixes error messages
+// ("name:line: key 'imWidth' ..."). Numbers must be finite; seqLength,
+// imWidth and imHeight integers in 0..2^31-1, frameRate >= 0 (0 and absent
+// mean unknown). Unknown keys and [sections] are ignored. Throws InputError.
+SeqInfo parse_seqinfo(std::string_view text, const std::string& name);
+
+// Reads and parses `folder/seqinfo.ini`; a missing `name` key defaults to the
+// folder's name. Throws InputError naming file, line and key.
 SeqInfo read_seqinfo(const std::string& path);
 
 // True when `folder` looks like a MOTChallenge sequence (has seqinfo.ini).

@@ -51,3 +51,19 @@ TEST(MotFormat, MissingFileIsAnInputError) {
 TEST(MotFormat, FormatsResultLine) {
   EXPECT_EQ(format_mot_result(3, 7, Box{1.5, 2, 30, 60.25}, 0.9), "3,7,1.50,2.00,30.00,60.25,0.9,-1,-1,-1");
 }
+
+// Found by tests/fuzz/mot_format_fuzz (corpus/mot_format_fuzz/huge.txt): a
+// det.txt may carry 1e300; the writer's fixed 160-byte buffer cut the
+// 300-digit "%.2f" short, so the result line did not parse back.
+TEST(MotFormat, HugeValuesRoundTripThroughTheWriter) {
+  const auto rows = parse_mot_text("1,1,1e300,1,1e300,1\n", "det.txt");
+  ASSERT_EQ(rows.size(), 1u);
+  const std::string line = format_mot_result(rows[0].frame, rows[0].id, rows[0].box, rows[0].conf);
+  EXPECT_GT(line.size(), 600u);
+  const auto back = parse_mot_text(line, "res.txt");
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].columns, 10);
+  EXPECT_DOUBLE_EQ(back[0].box.x, 1e300);
+  EXPECT_DOUBLE_EQ(back[0].box.w, 1e300);
+  EXPECT_DOUBLE_EQ(back[0].box.h, 1);
+}
