@@ -1,40 +1,49 @@
-// tracker_eval: replays MOTChallenge public detections through the baseline
-// tracker and prints MOTA / IDF1 (a tuning aid; figures go to docs/tracker.md).
+// tracker_eval: a tuning aid for both lifecycles (baseline and MDP) and both
+// similarities. Replays MOTChallenge public detections through make_tracker,
+// optionally with pixels, and prints MOTA / IDF1 with the small scorer of
+// tests/pipeline/association/mot_replay.h. The product's figures come from
+// `cuetrack track` + `cuetrack eval` (bench/accuracy_report.py, docs/accuracy.md).
 //
-//   tracker_eval [--min-score S] [--images] [key=value ...] SEQ_DIR...
-// Keys are TrackerConfig fields (numbers and booleans 0/1). --images loads
-// SEQ_DIR/img1/NNNNNN.jpg and fills detection features with the features
-// stage's colour histogram, so that the appearance term is used.
+//   tracker_eval [--lifecycle baseline|mdp] [--images] [--min-score S] [key=value ...] SEQ_DIR...
+//
+// key=value: any config key, as in a YAML file; a key without a section is a
+// tracker key (`mdp_max_lost=20`, `similarity=learned`), others are written
+// in full (`features.kind=cnn`). --images loads SEQ_DIR/img1/NNNNNN.jpg and
+// fills the detection features with the configured extractor (colour
+// histogram by default, `features.kind=cnn` for the project CNN); the MDP's
+// optical flow then runs. tracker.learned_fps is taken from each sequence's
+// seqinfo.ini unless given. Relative model paths resolve as in the product.
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <stdexcept>
 #include <string>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "config/config.h"
 #include "core/error.h"
+#include "core/seqinfo.h"
 #include "pipeline/features/appearance.h"
 #include "tests/pipeline/association/mot_replay.h"
 
 namespace {
 
-bool set_key(cuetrack::TrackerConfig& c, const std::string& k, const std::string& v) {
-  const double d = std::strtod(v.c_str(), nullptr);
-#define NUM(field) \
-  if (k == #field) { c.field = decltype(c.field)(d); return true; }
-  NUM(min_hits) NUM(max_age) NUM(second_stage) NUM(second_stage_min_iou) NUM(kill_outside_frame)
-  NUM(report_filtered_box) NUM(lost_score_decay) NUM(history_length) NUM(feature_momentum)
-  NUM(kalman_std_position) NUM(kalman_std_velocity) NUM(iou_weight) NUM(center_weight) NUM(appearance_weight)
-  NUM(gate_min_iou) NUM(gate_max_center_dist) NUM(gate_center_growth) NUM(gate_max_height_ratio)
-  NUM(gate_min_appearance)
-#undef NUM
-  return false;
+// key=value pairs as a YAML document ({section: {key: value}}).
+std::string to_yaml(const std::map<std::string, std::map<std::string, std::string>>& kv) {
+  std::string y;
+  for (const auto& [section, keys] : kv) {
+    y += section + ":\n";
+    for (const auto& [k, v] : keys) y += "  " + k + ": " + v + "\n";
+  }
+  return y;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  cuetrack::TrackerConfig cfg;
+  std::map<std::string, std::map<std::string, std::string>> kv;
   double min_score = -1e300;
   bool images = false;
   int first = 1;
@@ -42,36 +51,48 @@ int main(int argc, char** argv) {
     const std::string a = argv[first];
     if (a == "--min-score" && first + 1 < argc) {
       min_score = std::strtod(argv[++first], nullptr);
+    } else if (a == "--lifecycle" && first + 1 < argc) {
+      kv["tracker"]["lifecycle"] = argv[++first];
     } else if (a == "--images") {
       images = true;
     } else if (auto eq = a.find('='); eq != std::string::npos) {
-      if (!set_key(cfg, a.substr(0, eq), a.substr(eq + 1))) {
-        std::fprintf(stderr, "unknown key %s\n", a.substr(0, eq).c_str());
-        return 2;
-      }
+      const std::string key = a.substr(0, eq);
+      const auto dot = key.find('.');
+      if (dot == std::string::npos) kv["tracker"][key] = a.substr(eq + 1);
+      else kv[key.substr(0, dot)][key.substr(dot + 1)] = a.substr(eq + 1);
     } else {
       break;
     }
   }
   if (first >= argc) {
-    std::fprintf(stderr, "usage: tracker_eval [--min-score S] [--images] [key=value ...] SEQ_DIR...\n");
+    std::fprintf(stderr,
+                 "usage: tracker_eval [--lifecycle baseline|mdp] [--images] [--min-score S] [key=value ...] SEQ_DIR...\n");
     return 2;
   }
+  const bool fps_given = kv["tracker"].count("learned_fps") > 0;
   try {
-    std::printf("%-22s %6s %6s %6s %6s %6s %5s %5s %6s %9s\n", "sequence", "MOTA", "IDF1", "FP", "FN", "IDsw", "gtID",
-                "trID", "frames", "us/frame");
+    const cuetrack::FeedConfig feed = cuetrack::parse_config(to_yaml(kv), "tracker_eval").top_feed();
+    std::unique_ptr<cuetrack::AppearanceExtractor> extractor;
+    if (images) extractor = cuetrack::make_appearance_extractor(feed.features);
+    std::printf("%-22s %6s %6s %6s %6s %6s %5s %5s %6s %9s %9s\n", "sequence", "MOTA", "IDF1", "FP", "FN", "IDsw",
+                "gtID", "trID", "frames", "us/frame", "feat ms/f");
     long sum_gt = 0, sum_err = 0;
     for (int i = first; i < argc; ++i) {
       const std::string dir = argv[i];
+      cuetrack::TrackerConfig cfg = feed.tracker;
+      const cuetrack::SeqInfo info = cuetrack::read_seqinfo(dir + "/seqinfo.ini");
+      if (!fps_given && info.frame_rate > 0) cfg.learned_fps = info.frame_rate;
+      double feat_ms = 0;
       std::function<void(cuetrack::FramePacket&)> prepare;
-      cuetrack::ColorHistogramExtractor extractor{cuetrack::FeaturesConfig{}};
       if (images) {
         prepare = [&](cuetrack::FramePacket& p) {
           char name[32];
           std::snprintf(name, sizeof name, "/img1/%06d.jpg", p.frame);
           p.image = cv::imread(dir + name);
           if (p.image.empty()) throw cuetrack::InputError(dir + name + ": cannot read the image");
-          extractor.extract(p.image, p.detections);
+          const auto t0 = std::chrono::steady_clock::now();
+          extractor->extract(p.image, p.detections);
+          feat_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         };
       }
       const auto r = cuetrack::motcheck::replay(dir, cfg, min_score, prepare);
@@ -79,9 +100,9 @@ int main(int argc, char** argv) {
       sum_gt += s.gt;
       sum_err += s.fp + s.fn + s.idsw;
       const std::string name = dir.substr(dir.find_last_of('/') + 1);
-      std::printf("%-22s %6.1f %6.1f %6ld %6ld %6ld %5d %5d %6d %9.1f\n", name.c_str(), 100 * s.mota, 100 * s.idf1,
-                  s.fp, s.fn, s.idsw, s.gt_ids, s.tr_ids, r.frames,
-                  1000.0 * (r.scoring_ms + r.association_ms) / r.frames);
+      std::printf("%-22s %6.1f %6.1f %6ld %6ld %6ld %5d %5d %6d %9.1f %9.2f\n", name.c_str(), 100 * s.mota,
+                  100 * s.idf1, s.fp, s.fn, s.idsw, s.gt_ids, s.tr_ids, r.frames,
+                  1000.0 * (r.scoring_ms + r.association_ms) / r.frames, feat_ms / r.frames);
     }
     if (argc - first > 1) std::printf("%-22s %6.1f\n", "overall MOTA", 100.0 * (1.0 - double(sum_err) / sum_gt));
   } catch (const std::exception& e) {

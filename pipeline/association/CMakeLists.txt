@@ -3,6 +3,7 @@
 # source lives with the scoring stage but is built here with the MDP).
 add_library(cuetrack_association STATIC
   tracker.cc
+  lifecycle_common.cc
   baseline_tracker.cc
   mdp_tracker.cc
   ${CMAKE_SOURCE_DIR}/pipeline/scoring/optical_flow.cc

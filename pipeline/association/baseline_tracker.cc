@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "core/error.h"
+#include "pipeline/association/lifecycle_common.h"
 
 namespace cuetrack {
 namespace {
@@ -92,40 +92,15 @@ Target& BaselineTracker::spawn(const Detection& d, int frame) {
   } else {
     t = std::make_unique<Target>(std::size_t(cfg_.history_length));
   }
-  // Reset every field but keep the buffers' capacity.
-  t->id = next_id_++;
+  init_target(*t, next_id_++, d, frame, kf_, cfg_.feature_momentum);
   t->status = cfg_.min_hits <= 1 ? TargetStatus::Confirmed : TargetStatus::Tentative;
-  t->kalman = kf_.initiate(d.box);
-  t->predicted = d.box;
-  t->history.clear();
-  t->feature.clear();
-  t->birth_frame = frame;
-  t->hits = 0;
-  t->hit_streak = 0;
-  t->age = 0;
-  t->first_tracked_frame = t->last_tracked_frame = t->tracked_frames = 0;
-  TargetObservation& o = t->history.push();
-  o.frame = frame;
-  o.box = d.box;
-  o.score = d.score;
-  o.feature = d.feature;
-  blend_feature(t->feature, d.feature, cfg_.feature_momentum);
-  t->last_seen_frame = frame;
-  t->hits = t->hit_streak = 1;
-  t->time_since_update = 0;
-  t->score = d.score;
   live_.push_back(std::move(t));
   return *live_.back();
 }
 
 void BaselineTracker::absorb(Target& t, const Detection& d, int frame) {
   kf_.update(t.kalman, d.box);
-  TargetObservation& o = t.history.push();
-  o.frame = frame;
-  o.box = d.box;
-  o.score = d.score;
-  o.feature = d.feature;  // assignment into a warm slot reuses its capacity
-  blend_feature(t.feature, d.feature, cfg_.feature_momentum);
+  push_observation(t, d, frame, cfg_.feature_momentum);
   ++t.hits;
   ++t.hit_streak;
   t.time_since_update = 0;
@@ -134,24 +109,12 @@ void BaselineTracker::absorb(Target& t, const Detection& d, int frame) {
   if (t.status == TargetStatus::Tentative && t.hit_streak >= cfg_.min_hits) t.status = TargetStatus::Confirmed;
 }
 
-void BaselineTracker::end_target(Target& t, FramePacket& p) {
-  // Only targets that were ever reported as Tracked have a track to end; a
-  // tentative target that never got there ends silently.
-  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
-  sim_->on_target_removed(t.id);
-}
-
 void BaselineTracker::update(FramePacket& p) {
   const auto t_start = Clock::now();
   double scoring_ms = 0;
-  if (frames_seen_ > 0 && p.frame <= last_frame_)
-    throw InputError(p.source + ": frame " + std::to_string(p.frame) + " after frame " + std::to_string(last_frame_) +
-                     ": the tracker needs increasing frame numbers");
   // Frames without a packet (a gap in the numbering) still advance the motion model.
-  const int steps = frames_seen_ > 0 ? p.frame - last_frame_ : 1;
-  const int prev_frame = last_frame_;
-  ++frames_seen_;
-  last_frame_ = p.frame;
+  const int prev_frame = clock_.last_frame;
+  const int steps = clock_.advance(p);
   p.tracks.clear();
   p.ended.clear();
   const std::vector<Detection>& dets = p.detections;
@@ -225,7 +188,7 @@ void BaselineTracker::update(FramePacket& p) {
       const Detection& d = dets[std::size_t(det_of_target_[i])];
       // As SORT: in the first min_hits frames of a stream targets are
       // reported at once, or the start of every sequence would be lost.
-      const bool tracked = t.status == TargetStatus::Confirmed || frames_seen_ <= cfg_.min_hits;
+      const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.min_hits;
       out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
       out.box = cfg_.report_filtered_box ? t.kalman.box() : d.box;
       out.score = d.score;
@@ -246,7 +209,7 @@ void BaselineTracker::update(FramePacket& p) {
   std::size_t w = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (dead_[i]) {
-      end_target(*live_[i], p);
+      end_target(*live_[i], *sim_, p);
       spare_.push_back(std::move(live_[i]));
     } else {
       if (w != i) live_[w] = std::move(live_[i]);
@@ -264,7 +227,7 @@ void BaselineTracker::update(FramePacket& p) {
     out.id = t.id;
     out.box = dets[j].box;
     out.score = dets[j].score;
-    const bool tracked = t.status == TargetStatus::Confirmed || frames_seen_ <= cfg_.min_hits;
+    const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.min_hits;
     out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
     if (tracked) {
       t.first_tracked_frame = t.last_tracked_frame = p.frame;
@@ -280,7 +243,7 @@ void BaselineTracker::update(FramePacket& p) {
 
 void BaselineTracker::finish(FramePacket& last) {
   for (auto& t : live_) {
-    end_target(*t, last);
+    end_target(*t, *sim_, last);
     spare_.push_back(std::move(t));
   }
   live_.clear();

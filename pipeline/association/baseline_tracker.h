@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/hungarian.h"
+#include "pipeline/association/lifecycle_common.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/scoring/kalman.h"
 #include "pipeline/scoring/similarity.h"
@@ -35,7 +36,6 @@ class BaselineTracker final : public Tracker {
   // forbidden, and records the new pairs.
   void match_group();
   Target& spawn(const Detection& d, int frame);
-  void end_target(Target& t, FramePacket& p);
   void absorb(Target& t, const Detection& d, int frame);
 
   TrackerConfig cfg_;
@@ -46,8 +46,7 @@ class BaselineTracker final : public Tracker {
   std::vector<std::unique_ptr<Target>> live_;   // creation order: deterministic output order
   std::vector<std::unique_ptr<Target>> spare_;  // dead targets, reused (bounded by the peak live count)
   int next_id_ = 1;
-  int last_frame_ = 0;
-  long frames_seen_ = 0;
+  FrameClock clock_;
 
   // Per-frame buffers, reused so a warm tracker does not allocate.
   std::vector<const Target*> group_;

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <string>
 
-#include "core/error.h"
 
 namespace cuetrack {
 namespace {
@@ -84,25 +83,8 @@ Target& MdpTracker::spawn(const Detection& d, int frame) {
   } else {
     t = std::make_unique<Target>(std::size_t(cfg_.history_length));
   }
-  t->id = next_id_++;
+  init_target(*t, next_id_++, d, frame, kf_, cfg_.feature_momentum);
   t->status = TargetStatus::Tentative;
-  t->kalman = kf_.initiate(d.box);
-  t->predicted = d.box;
-  t->history.clear();
-  t->feature.clear();
-  t->birth_frame = frame;
-  t->age = 0;
-  t->first_tracked_frame = t->last_tracked_frame = t->tracked_frames = 0;
-  TargetObservation& o = t->history.push();
-  o.frame = frame;
-  o.box = d.box;
-  o.score = d.score;
-  o.feature = d.feature;
-  blend_feature(t->feature, d.feature, cfg_.feature_momentum);
-  t->last_seen_frame = frame;
-  t->hits = t->hit_streak = 1;
-  t->time_since_update = 0;
-  t->score = d.score;
   Slot s;
   s.t = std::move(t);
   s.state = MdpState::Active;
@@ -115,12 +97,7 @@ Target& MdpTracker::spawn(const Detection& d, int frame) {
 
 void MdpTracker::absorb(Target& t, const Detection& d, int frame) {
   kf_.update(t.kalman, d.box);
-  TargetObservation& o = t.history.push();
-  o.frame = frame;
-  o.box = d.box;
-  o.score = d.score;
-  o.feature = d.feature;
-  blend_feature(t.feature, d.feature, cfg_.feature_momentum);
+  push_observation(t, d, frame, cfg_.feature_momentum);
   ++t.hits;
   t.hit_streak = t.last_seen_frame == frame - 1 ? t.hit_streak + 1 : 1;
   t.time_since_update = 0;
@@ -128,20 +105,10 @@ void MdpTracker::absorb(Target& t, const Detection& d, int frame) {
   t.score = d.score;
 }
 
-void MdpTracker::end_target(Target& t, FramePacket& p) {
-  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
-  sim_->on_target_removed(t.id);
-}
-
 void MdpTracker::update(FramePacket& p) {
   const auto t_start = Clock::now();
   double scoring_ms = 0;
-  if (frames_seen_ > 0 && p.frame <= last_frame_)
-    throw InputError(p.source + ": frame " + std::to_string(p.frame) + " after frame " + std::to_string(last_frame_) +
-                     ": the tracker needs increasing frame numbers");
-  const int steps = frames_seen_ > 0 ? p.frame - last_frame_ : 1;
-  ++frames_seen_;
-  last_frame_ = p.frame;
+  const int steps = clock_.advance(p);
   p.tracks.clear();
   p.ended.clear();
   const std::vector<Detection>& dets = p.detections;
@@ -303,7 +270,7 @@ void MdpTracker::update(FramePacket& p) {
   std::size_t w = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (ended_[i]) {
-      end_target(*live_[i].t, p);
+      end_target(*live_[i].t, *sim_, p);
       spare_.push_back(std::move(live_[i].t));
     } else {
       if (w != i) live_[w] = std::move(live_[i]);
@@ -325,7 +292,7 @@ void MdpTracker::update(FramePacket& p) {
     sim_->on_target_created(t, dets[j]);
     if (s.active_hits >= cfg_.mdp_active_frames && !(dets[j].score >= cfg_.mdp_accept_min_score)) {
       // Rejected at once (mdp_active_frames 1 and a low score): never reported.
-      end_target(t, p);
+      end_target(t, *sim_, p);
       spare_.push_back(std::move(s.t));
       live_.pop_back();
       continue;
@@ -358,7 +325,7 @@ void MdpTracker::update(FramePacket& p) {
 
 void MdpTracker::finish(FramePacket& last) {
   for (Slot& s : live_) {
-    end_target(*s.t, last);
+    end_target(*s.t, *sim_, last);
     spare_.push_back(std::move(s.t));
   }
   live_.clear();

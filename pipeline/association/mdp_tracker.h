@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "core/hungarian.h"
+#include "pipeline/association/lifecycle_common.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/scoring/kalman.h"
 #include "pipeline/scoring/optical_flow.h"
@@ -76,7 +77,6 @@ class MdpTracker final : public Tracker {
   void iou_cost(const std::vector<Detection>& dets);
   Target& spawn(const Detection& d, int frame);
   void absorb(Target& t, const Detection& d, int frame);
-  void end_target(Target& t, FramePacket& p);
 
   TrackerConfig cfg_;
   KalmanBoxFilter kf_;
@@ -89,8 +89,7 @@ class MdpTracker final : public Tracker {
   std::vector<Slot> live_;                      // creation order: deterministic output order
   std::vector<std::unique_ptr<Target>> spare_;  // ended targets, reused
   int next_id_ = 1;
-  int last_frame_ = 0;
-  long frames_seen_ = 0;
+  FrameClock clock_;
   long flow_tracked_ = 0;
 
   // Per-frame buffers, reused.

@@ -1,0 +1,49 @@
+#include "pipeline/association/lifecycle_common.h"
+
+#include <string>
+
+#include "core/error.h"
+
+namespace cuetrack {
+
+int FrameClock::advance(const FramePacket& p) {
+  if (frames_seen > 0 && p.frame <= last_frame)
+    throw InputError(p.source + ": frame " + std::to_string(p.frame) + " after frame " + std::to_string(last_frame) +
+                     ": the tracker needs increasing frame numbers");
+  const int steps = frames_seen > 0 ? p.frame - last_frame : 1;
+  ++frames_seen;
+  last_frame = p.frame;
+  return steps;
+}
+
+void push_observation(Target& t, const Detection& d, int frame, double feature_momentum) {
+  TargetObservation& o = t.history.push();
+  o.frame = frame;
+  o.box = d.box;
+  o.score = d.score;
+  o.feature = d.feature;  // assignment into a warm slot reuses its capacity
+  blend_feature(t.feature, d.feature, feature_momentum);
+}
+
+void init_target(Target& t, int id, const Detection& d, int frame, const KalmanBoxFilter& kf, double feature_momentum) {
+  t.id = id;
+  t.kalman = kf.initiate(d.box);
+  t.predicted = d.box;
+  t.history.clear();
+  t.feature.clear();
+  t.birth_frame = frame;
+  t.age = 0;
+  t.first_tracked_frame = t.last_tracked_frame = t.tracked_frames = 0;
+  push_observation(t, d, frame, feature_momentum);
+  t.last_seen_frame = frame;
+  t.hits = t.hit_streak = 1;
+  t.time_since_update = 0;
+  t.score = d.score;
+}
+
+void end_target(const Target& t, Similarity& sim, FramePacket& p) {
+  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
+  sim.on_target_removed(t.id);
+}
+
+}  // namespace cuetrack

@@ -1,0 +1,37 @@
+// What both lifecycles (BaselineTracker, MdpTracker) do the same way to a
+// target: the frame-order rule, a new or recycled target's reset, a matched
+// observation, and the end of a target. One copy, so that the two cannot
+// drift apart (their golden replays pin the behaviour bit for bit).
+#pragma once
+
+#include "pipeline/frame.h"
+#include "pipeline/scoring/kalman.h"
+#include "pipeline/scoring/similarity.h"
+#include "pipeline/scoring/target.h"
+
+namespace cuetrack {
+
+// The frame clock of one tracker instance. advance() throws InputError
+// ("cam0: frame 12 after frame 13: ...") when p.frame does not increase, and
+// returns the frames since the previous packet (1 for the first; a gap in
+// the numbering gives more).
+struct FrameClock {
+  long frames_seen = 0;
+  int last_frame = 0;
+  int advance(const FramePacket& p);
+};
+
+// Resets every field of a new or recycled target (buffers keep their
+// capacity) to a target born from `d` at `frame` with the given id: Kalman
+// initiated on the box, one observation, one hit. The status is the caller's.
+void init_target(Target& t, int id, const Detection& d, int frame, const KalmanBoxFilter& kf, double feature_momentum);
+
+// Appends d as the target's observation at `frame` and blends its feature
+// into the running mean (no Kalman update, no counters).
+void push_observation(Target& t, const Detection& d, int frame, double feature_momentum);
+
+// The target's end: a TrackEnd in p.ended when it was ever reported Tracked
+// (a target that never got there ends silently), and the similarity forgets it.
+void end_target(const Target& t, Similarity& sim, FramePacket& p);
+
+}  // namespace cuetrack
