@@ -46,8 +46,13 @@ class Res(nn.Module):
 
 
 class CueNet(nn.Module):
-    def __init__(self, num_classes=0, emb=EMB):
+    """pool = 1: "cuenet-s" as above. pool = 2: "cuenet-s2", the same layers on the 2x2 average of
+    the 128x64 input (64x32 effective, 4x fewer multiply-adds); the export folds the average into
+    the first conv (6x6 stride 4 pad 2, exact), so the ONNX graph keeps the same ops and input."""
+    def __init__(self, num_classes=0, emb=EMB, pool=1):
         super().__init__()
+        assert pool in (1, 2)
+        self.input_pool = pool
         self.register_buffer("in_scale", torch.tensor([1.0 / (255.0 * s) for s in STD]).view(1, 3, 1, 1))
         self.register_buffer("in_bias", torch.tensor([-m / s for m, s in zip(MEAN, STD)]).view(1, 3, 1, 1))
         self.body = nn.Sequential(conv_bn(3, 16, 2), conv_bn(16, 32, 2), Res(32), conv_bn(32, 64, 2),
@@ -59,6 +64,8 @@ class CueNet(nn.Module):
 
     def features(self, x):
         x = x * self.in_scale + self.in_bias
+        if self.input_pool > 1:
+            x = F.avg_pool2d(x, self.input_pool)
         x = self.pool(self.body(x)).flatten(1)
         return self.fc(x)
 
@@ -150,21 +157,29 @@ def pk_batches(labels, p, k, rng):
 
 
 def train(crops, labels, epochs, log, seed=0, loss="softmax+triplet", time_budget=None, p=16, k=4,
-          lr=1e-3, val_fn=None):
+          lr=1e-3, val_fn=None, pool=1, init=None):
+    """init: a state dict to start from (a second cosine cycle on a finished model, e.g. when the
+    first run was cut by its time budget on a busy machine)."""
     torch.manual_seed(seed)
     rng = np.random.RandomState(seed)
     gen = torch.Generator().manual_seed(seed)
     ncls = int(labels.max()) + 1
-    model = CueNet(ncls)
+    model = CueNet(ncls, pool=pool)
+    if init is not None:
+        model.load_state_dict(init)
     pair_head = nn.Linear(2 * EMB, 2) if loss == "siamese01" else None
     params = list(model.parameters()) + (list(pair_head.parameters()) if pair_head else [])
     opt = torch.optim.Adam(params, lr=lr, weight_decay=5e-4)
     steps_per_epoch = len(np.unique(labels)) // p
     total = epochs * steps_per_epoch
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: min(1.0, (s + 1) / 200) * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * min(1.0, s / max(1, total))))))
-    hist = []
     t0 = time.time()
+
+    def progress(s):  # fraction of the schedule: by steps, or by the time budget when that runs out first
+        f = s / max(1, total)
+        return min(1.0, max(f, (time.time() - t0) / time_budget) if time_budget else f)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: min(1.0, (s + 1) / 200) * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * progress(s)))))
+    hist = []
     step = 0
     for ep in range(epochs):
         model.train()
@@ -223,10 +238,18 @@ class ExportWrap(nn.Module):
         with torch.no_grad():
             self.inbn.running_mean.copy_(torch.tensor(MEAN) * 255.0)
             self.inbn.running_var.copy_((torch.tensor(STD) * 255.0) ** 2 - self.inbn.eps)
+        self.body = m.body
+        if m.input_pool > 1:  # avg_pool(q) then conv k/s/p == conv (q*k)/(q*s)/(q*p) with weights w/q^2
+            q, c1 = m.input_pool, m.body[0][0]
+            f = nn.Conv2d(c1.in_channels, c1.out_channels, q * c1.kernel_size[0], q * c1.stride[0],
+                          q * c1.padding[0], bias=False)
+            with torch.no_grad():
+                f.weight.copy_(c1.weight.repeat_interleave(q, 2).repeat_interleave(q, 3) / (q * q))
+            self.body = nn.Sequential(nn.Sequential(f, *m.body[0][1:]), *m.body[1:])
 
     def forward(self, x):
         m = self.m
-        x = m.pool(m.body(self.inbn(x))).flatten(1)
+        x = m.pool(self.body(self.inbn(x))).flatten(1)
         return m.fc(x)
 
 

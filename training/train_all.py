@@ -37,6 +37,10 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cnn-epochs", type=int, default=24)
     ap.add_argument("--cnn-budget", type=float, default=900, help="seconds")
+    ap.add_argument("--cnn-pool", type=int, default=1, choices=[1, 2],
+                    help="1: cuenet-s (22 M MACs); 2: cuenet-s2, the same layers on the 2x2-averaged input (5.5 M)")
+    ap.add_argument("--cnn-init", default="", help="cnn.pt to continue from (a new cosine cycle, --cnn-lr peak)")
+    ap.add_argument("--cnn-lr", type=float, default=1e-3)
     ap.add_argument("--cnn-loss", default="softmax+triplet", choices=["softmax+triplet", "softmax", "siamese01"])
     ap.add_argument("--cue-epochs", type=int, default=10)
     ap.add_argument("--target-epochs", type=int, default=8)
@@ -107,17 +111,29 @@ def main(argv=None):
         return {"mot_val_verif_auc": 100 * train_cues.auc(s, same)}
 
     cnn_pt = os.path.join(a.reuse_cnn, "cnn.pt") if a.reuse_cnn else ""
+    arch_json = os.path.join(a.reuse_cnn, "cnn_arch.json") if a.reuse_cnn else ""
     if cnn_pt and os.path.exists(cnn_pt):
-        net = cnn.CueNet(int(cnn_labels.max()) + 1)
+        pool = json.load(open(arch_json))["pool"] if os.path.exists(arch_json) else 1
+        if pool != a.cnn_pool:
+            raise SystemExit("%s was trained with --cnn-pool %d, not %d" % (cnn_pt, pool, a.cnn_pool))
+        net = cnn.CueNet(int(cnn_labels.max()) + 1, pool=a.cnn_pool)
         net.load_state_dict(torch.load(cnn_pt))
         net.eval()
         cnn_hist = json.load(open(os.path.join(a.reuse_cnn, "cnn_hist.json")))
         log("cnn reused from %s" % cnn_pt)
     else:
         net, cnn_hist = cnn.train(cnn_crops, cnn_labels, a.cnn_epochs, log, seed=a.seed, loss=a.cnn_loss,
-                                  time_budget=a.cnn_budget, val_fn=cnn_val)
+                                  time_budget=a.cnn_budget, val_fn=cnn_val, pool=a.cnn_pool, lr=a.cnn_lr,
+                                  init=torch.load(a.cnn_init) if a.cnn_init else None)
+        if a.cnn_init:  # the history covers both cycles
+            prev = os.path.splitext(a.cnn_init)[0] + "_hist.json"  # cnn.pt -> cnn_hist.json
+            if os.path.exists(prev):
+                first = json.load(open(prev))
+                cnn_hist = first + [dict(h, epoch=h["epoch"] + len(first), time=h["time"] + first[-1]["time"],
+                                         cycle=2) for h in cnn_hist]
         if not a.smoke:
             torch.save(net.state_dict(), os.path.join(common.CACHE, "cnn.pt"))
+            json.dump({"pool": a.cnn_pool}, open(os.path.join(common.CACHE, "cnn_arch.json"), "w"))
             json.dump(cnn_hist, open(os.path.join(common.CACHE, "cnn_hist.json"), "w"))
     metrics["cnn_hist"] = cnn_hist
     metrics["cnn_macs"] = cnn.count_macs(net)
@@ -298,7 +314,8 @@ def main(argv=None):
                            "values": "raw pixel values 0..255 (normalisation is inside the graph)",
                            "resize": "crop the box (clipped, zero outside the image), resize to 64x128 (w x h) bilinear",
                            "output": "feature (N,128); embedding = feature / sqrt(sum(feature^2) + 1e-12)",
-                           "dim": cnn.EMB, "macs": metrics["cnn_macs"]},
+                           "dim": cnn.EMB, "macs": metrics["cnn_macs"],
+                           "arch": "cuenet-s" if a.cnn_pool == 1 else "cuenet-s2 (2x2 average of the input folded into conv 1)"},
         "appearance": {"input": "L2-normalised CNN embedding times a_scale (history steps and candidate)",
                        "a_scale": cues.A_SCALE, "fc_input": "[h_t; g; x_t * x_cand] (k x (2H+128))"},
         "fc_input_other_cues": "[h_t; g] (k x 2H)",

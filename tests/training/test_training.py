@@ -46,6 +46,38 @@ class FeatureTest(unittest.TestCase):
         np.testing.assert_allclose(v, [-np.log(4.0), 0.0, np.log(1.5)])
 
 
+class CnnExportTest(unittest.TestCase):
+    def test_input_pool_folds_into_the_first_conv(self):
+        """cuenet-s2: avg_pool(2) + conv3x3/2 in torch == one conv6x6/4 in the ONNX graph."""
+        import torch
+        from training import cnn
+        torch.manual_seed(3)
+        m = cnn.CueNet(0, pool=2)
+        with torch.no_grad():
+            for n, p in m.named_parameters():
+                p.normal_(0, 0.3)
+            for n, b in m.named_buffers():
+                if "running_var" in n:
+                    b.uniform_(0.5, 1.5)
+                elif "running_mean" in n:
+                    b.normal_(0, 0.1)
+        m.eval()
+        self.assertEqual(cnn.count_macs(m), 5545984)   # a quarter of cuenet-s' 22134784
+        x = torch.rand(1, 3, 128, 64) * 255
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "c.onnx")
+            ops = cnn.export_onnx(m, path, 1)
+            y = cnn.onnx_reference_run(path, x.numpy().astype(np.float64))
+        self.assertNotIn("AveragePool", ops)
+        with torch.no_grad():
+            f = m.features(x).numpy()
+        np.testing.assert_allclose(y, f, atol=1e-4 * np.abs(f).max())
+        # and the fold is not a no-op: without the input pooling the feature differs
+        m.input_pool = 1
+        with torch.no_grad():
+            self.assertGreater(np.abs(m.features(x).numpy() - f).max(), 1e-2 * np.abs(f).max())
+
+
 @unittest.skipUnless(os.path.exists(os.path.join(MODELS, "golden")), "no models/golden")
 class GoldenTest(unittest.TestCase):
     def test_numpy_reference_matches_golden(self):
