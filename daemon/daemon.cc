@@ -4,6 +4,7 @@
 
 #include <sstream>
 #include <thread>
+#include <utility>
 
 #include <spdlog/spdlog.h>
 
@@ -166,7 +167,11 @@ bool Daemon::apply_reload() {
       auto server = std::make_unique<TrackServer>(next.server);
       stream_ = std::make_unique<StreamSink>(*server);
       server_->flush(std::chrono::milliseconds(1000));
-      server_ = std::move(server);
+      std::unique_ptr<TrackServer> old;
+      {
+        std::lock_guard lk(feeds_mu_);  // status() reads server_ on the HTTP thread
+        old = std::exchange(server_, std::move(server));
+      }
       spdlog::info("serving tracks on {}:{}", next.server.host, server_->port());
     } catch (const InputError& e) {
       spdlog::error("reload: cannot rebind the stream server ({}); keeping {}:{}", e.what(), cfg_.server.host,
@@ -196,10 +201,10 @@ bool Daemon::apply_reload() {
 
 DaemonStatus Daemon::status() const {
   DaemonStatus st;
+  std::lock_guard lk(feeds_mu_);  // also holds server_ still while a reload rebinds
   st.stream_clients = server_->client_count();
   st.stream = server_->stats();
   st.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
-  std::lock_guard lk(feeds_mu_);
   for (const auto& f : feeds_) {
     FeedStatus fs;
     fs.name = f->cfg.source.name;

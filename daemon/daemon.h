@@ -57,7 +57,9 @@ class Daemon {
   std::unique_ptr<class StreamSink> stream_;
   std::unique_ptr<class MqttPublisher> mqtt_;  // when mqtt.enabled
   std::unique_ptr<class HttpServer> http_;     // /metrics, /healthz, /api/sources, viewer
-  mutable std::mutex feeds_mu_;  // guards feeds_ (the vector), not the feeds' own state
+  // Guards feeds_ (the vector, not the feeds' own state) and the server_
+  // pointer: status() runs on the HTTP thread while a reload may rebind.
+  mutable std::mutex feeds_mu_;
   std::vector<std::unique_ptr<Feed>> feeds_;
   std::chrono::steady_clock::time_point started_;
 };
