@@ -120,6 +120,18 @@ int port_from_log(Process& p, double timeout_s) {
   return -1;
 }
 
+// Polls `pred` every 20 ms until it holds or `timeout_s` passes. Deadlines
+// are generous: the suite also runs under sanitizers (5-15x slower).
+template <class Pred>
+bool eventually(Pred pred, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return pred();
+}
+
 // Runs cuetrackd on `config_yaml` with one client, then `cuetrack track`
 // with the same config, and compares.
 void daemon_matches_cli(const std::string& name, const std::string& config_yaml, int expect_frames) {
@@ -224,8 +236,11 @@ TEST(Daemon, SigtermDrainsAndKeepsResults) {
   const std::string cfg = (dir / "c.yaml").string(), res = (dir / "res.txt").string();
   std::ofstream(cfg) << "source: {uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\noutput: {mot_file: " << res << "}\n";
   Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
-  ASSERT_GT(port_from_log(d, 30), 0) << d.err();
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(c.next(30).has_value()) << d.err();  // frames flow: stop mid-feed
   d.signal(SIGTERM);
   auto rc = d.wait(20);
   ASSERT_TRUE(rc.has_value());
@@ -293,8 +308,7 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
 
   std::ofstream(cfg, std::ios::trunc) << "tracker: {max_age: zero}\n";
   d.signal(SIGHUP);
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));
-  EXPECT_NE(d.err().find("reload refused"), std::string::npos) << d.err();
+  EXPECT_TRUE(eventually([&] { return d.err().find("reload refused") != std::string::npos; }, 30)) << d.err();
   EXPECT_NE(d.err().find("tracker.max_age"), std::string::npos) << d.err();
   // Still streaming feed 'a'.
   bool a_seen = false;
@@ -337,10 +351,14 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
   }
   ASSERT_TRUE(std::regex_search(err, m, re)) << err;
   const std::string base = "http://127.0.0.1:" + m[1].str();
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
   std::string out;
-  ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/metrics"}, &out, &err, 10), 0) << err;
-  EXPECT_NE(out.find("source=\"mot4\""), std::string::npos) << out.substr(0, 2000);
+  EXPECT_TRUE(eventually(
+      [&] {
+        return testing_util::run({"/usr/bin/curl", "-sf", base + "/metrics"}, &out, &err, 10) == 0 &&
+               out.find("source=\"mot4\"") != std::string::npos;
+      },
+      30))
+      << out.substr(0, 2000);
   EXPECT_NE(out.find("cuetrack_stage_latency_seconds_bucket"), std::string::npos);
   ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/healthz"}, &out, &err, 10), 0) << err;
   ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/api/sources"}, &out, &err, 10), 0) << err;
@@ -357,7 +375,7 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
 TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
   const std::string seq = kMot + "/TUD-Campus";
   if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
-  if (!fs::exists("/usr/sbin/mosquitto") || !fs::exists("/usr/bin/mosquitto_sub"))
+  if (!fs::exists("/usr/sbin/mosquitto") || !fs::exists("/usr/bin/mosquitto_sub") || !fs::exists("/usr/bin/mosquitto_pub"))
     GTEST_SKIP() << "mosquitto / mosquitto-clients not installed";
   // A free loopback port for the broker.
   int port = 0;
@@ -384,13 +402,28 @@ TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
   ASSERT_TRUE(up) << "broker did not start";
   Process sub({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "cuetrack/#", "-v"},
               (dir / "sub.txt").string(), (dir / "se").string());
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The subscriber is listening once a probe it is subscribed to comes back.
+  ASSERT_TRUE(eventually(
+      [&] {
+        testing_util::run({"/usr/bin/mosquitto_pub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t",
+                           "cuetrack/probe", "-m", "probe"},
+                          nullptr, nullptr, 10);
+        return sub.out().find("cuetrack/probe") != std::string::npos;
+      },
+      30))
+      << "mosquitto_sub did not subscribe: " << sub.err();
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "source: {name: tud, uri: " << seq << "}\nserver: {port: 0}\nhttp: {port: 0}\n"
                      << "mqtt: {enabled: true, port: " << port << "}\n";
   std::string out, err;
-  ASSERT_EQ(testing_util::run({kBin + "/cuetrackd", "--config", cfg}, &out, &err, 60), 0) << err;
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrackd", "--config", cfg}, &out, &err, 120), 0) << err;
+  eventually(
+      [&] {
+        const std::string o = sub.out();
+        const auto at = o.rfind("cuetrack/availability");
+        return at != std::string::npos && o.find("offline", at) != std::string::npos;
+      },
+      10);
   sub.signal(SIGTERM);
   sub.wait(5);
   std::map<std::string, int> topics;
