@@ -10,6 +10,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
+#include "core/tsan.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/detection/detector.h"
 #include "pipeline/features/appearance.h"
@@ -26,6 +27,12 @@ double ms_since(Clock::time_point t0) {
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
 }
+
+// Releases `key` however the stage returns (core/tsan.h).
+struct ReleaseOnExit {
+  const void* key;
+  ~ReleaseOnExit() { tsan_release(key); }
+};
 
 // Reads a live source on its own thread; keeps the newest `capacity` frames.
 class LiveQueue {
@@ -135,7 +142,19 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   const auto t0 = Clock::now();
   int last_frame = 0;
 
+  // TSan cannot see oneTBB's handoffs (core/tsan.h): each serial stage
+  // acquires its own key (its state across frames, and what the caller set
+  // up) and every stage passes the packet on with a release on it.
+  const void* const k_input = st_.source.get();
+  const void* const k_detect = st_.detector.get();
+  const void* const k_features = this;  // the caller's setup only: parallel stage
+  const void* const k_track = st_.tracker.get();
+  const void* const k_output = &sum;
+  for (const void* k : {k_input, k_detect, k_features, k_track, k_output}) tsan_release(k);
+
   auto input = [&](tbb::flow_control& fc) -> FramePacket* {
+    tsan_acquire(k_input);
+    const ReleaseOnExit done{k_input};
     if (stop.load()) {
       fc.stop();
       return nullptr;
@@ -157,25 +176,34 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     // Live frames: from the moment the frame was grabbed, queue wait included.
     p->stage_ms[int(Stage::Capture)] =
         live ? double(steady_ns() - p->capture_steady_ns) / 1e6 : ms_since(t);
+    tsan_release(p.get());
     return p.release();
   };
   auto detect = [&](FramePacket* p) -> FramePacket* {
+    tsan_acquire(k_detect), tsan_acquire(p);
     const auto t = Clock::now();
     p->detections = st_.detector->detect(p->image, p->frame);
     p->stage_ms[int(Stage::Detection)] = ms_since(t);
+    tsan_release(k_detect), tsan_release(p);
     return p;
   };
   auto features = [&](FramePacket* p) -> FramePacket* {
+    tsan_acquire(k_features), tsan_acquire(p);
     const auto t = Clock::now();
     if (st_.features && p->has_pixels()) st_.features->extract(p->image, p->detections);
     p->stage_ms[int(Stage::Features)] = ms_since(t);
+    tsan_release(p);
     return p;
   };
   auto track = [&](FramePacket* p) -> FramePacket* {
+    tsan_acquire(k_track), tsan_acquire(p);
     st_.tracker->update(*p);  // records scoring and association times itself
+    tsan_release(k_track), tsan_release(p);
     return p;
   };
   auto output = [&](FramePacket* p) {
+    tsan_acquire(k_output), tsan_acquire(p);
+    const ReleaseOnExit done{k_output};
     std::unique_ptr<FramePacket> own(p);
     const auto t = Clock::now();
     own->stage_ms[int(Stage::Output)] = 0;
@@ -205,6 +233,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
             tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, track) &
             tbb::make_filter<FramePacket*, void>(tbb::filter_mode::serial_in_order, output));
   });
+  for (const void* k : {k_input, k_detect, k_track, k_output}) tsan_acquire(k);
 
   // End of stream: every target still alive ends now.
   FramePacket last;

@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "core/tsan.h"
 #include "pipeline/features/cnn_appearance.h"
 
 namespace cuetrack {
@@ -62,10 +63,12 @@ void ColorHistogramExtractor::compute(const cv::Mat& bgr, const Box& box, std::v
 
 void ColorHistogramExtractor::extract(const cv::Mat& bgr, std::vector<Detection>& dets) const {
   if (bgr.empty() || dets.empty()) return;
+  tsan_release(&dets);  // oneTBB's handoffs are invisible to TSan (core/tsan.h)
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dets.size(), std::size_t(cfg_.grain)),
-                    [&](const tbb::blocked_range<std::size_t>& range) {
+                    tsan_task(&dets, [&](const tbb::blocked_range<std::size_t>& range) {
                       for (std::size_t i = range.begin(); i != range.end(); ++i) compute(bgr, dets[i].box, dets[i].feature);
-                    });
+                    }));
+  tsan_acquire(&dets);
 }
 
 std::unique_ptr<AppearanceExtractor> make_appearance_extractor(const FeaturesConfig& cfg) {

@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "core/tsan.h"
 
 namespace cuetrack {
 
@@ -143,7 +144,8 @@ void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector
   const std::size_t per = std::size_t(3) * s.cfg.input_height * s.cfg.input_width;
   out.resize(n);
   const std::size_t nb = (n + B - 1) / B;
-  tbb::parallel_for(std::size_t(0), nb, [&](std::size_t k) {
+  tsan_release(&out);  // oneTBB's handoffs are invisible to TSan (core/tsan.h)
+  tbb::parallel_for(std::size_t(0), nb, tsan_task(&out, [&](std::size_t k) {
     const std::size_t first = k * B, count = std::min(B, n - first);
     std::vector<float> in, y;
     const float* src = nchw + first * per;
@@ -162,7 +164,8 @@ void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector
       f.resize(s.dim);
       for (std::size_t d = 0; d < s.dim; ++d) f[d] = row[d] * inv;
     }
-  });
+  }));
+  tsan_acquire(&out);
 }
 
 void CnnAppearanceExtractor::extract(const cv::Mat& bgr, std::vector<Detection>& dets) const {
@@ -170,7 +173,10 @@ void CnnAppearanceExtractor::extract(const cv::Mat& bgr, std::vector<Detection>&
   const Impl& s = *impl_;
   const std::size_t per = std::size_t(3) * s.cfg.input_height * s.cfg.input_width;
   std::vector<float> blob(dets.size() * per);
-  tbb::parallel_for(std::size_t(0), dets.size(), [&](std::size_t i) { preprocess(bgr, dets[i].box, blob.data() + i * per); });
+  tsan_release(&blob);
+  tbb::parallel_for(std::size_t(0), dets.size(),
+                    tsan_task(&blob, [&](std::size_t i) { preprocess(bgr, dets[i].box, blob.data() + i * per); }));
+  tsan_acquire(&blob);
   std::vector<std::vector<float>> f;
   embed(blob.data(), dets.size(), f);
   for (std::size_t i = 0; i < dets.size(); ++i) dets[i].feature = std::move(f[i]);

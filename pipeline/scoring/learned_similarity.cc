@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "core/tsan.h"
 
 namespace cuetrack {
 namespace {
@@ -521,13 +522,16 @@ void LearnedSimilarity::score(const std::vector<const Target*>& targets, const s
     s.todo_chunks.push_back({b, e});
     b = e;
   }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.todo_chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+  tsan_release(&s.todo_chunks);  // oneTBB's handoffs are invisible to TSan (core/tsan.h)
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.todo_chunks.size(), 1),
+                    tsan_task(&s.todo_chunks, [&](const tbb::blocked_range<std::size_t>& r) {
     Workspace& w = s.ws.local();
     for (std::size_t ch = r.begin(); ch != r.end(); ++ch) {
       const auto [b, e] = s.todo_chunks[ch];
       s.compute_caches(s.todo_slots.data() + b, e - b, s.todo[std::size_t(b)][0], w);
     }
-  });
+  }));
+  tsan_acquire(&s.todo_chunks);
   // 3. Pairs grouped by (model, steps), in chunks of at most kChunk columns, scored in parallel.
   constexpr int kChunk = 16;
   for (auto& pr : s.pairs) pr.steps = s.slots[std::size_t(pr.slot)].cache[pr.m].steps;
@@ -543,13 +547,16 @@ void LearnedSimilarity::score(const std::vector<const Target*>& targets, const s
     s.chunks.push_back({b, e});
     b = e;
   }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+  tsan_release(&s.chunks);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.chunks.size(), 1),
+                    tsan_task(&s.chunks, [&](const tbb::blocked_range<std::size_t>& r) {
     Workspace& w = s.ws.local();
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       const auto [b, e] = s.chunks[c];
       s.score_chunk(s.pairs.data() + b, e - b, dets, cost, w);
     }
-  });
+  }));
+  tsan_acquire(&s.chunks);
 }
 
 PairInputs LearnedSimilarity::pair_inputs(int target_id, std::size_t dj, const std::vector<Detection>& dets,
