@@ -122,7 +122,14 @@ class ImageSequenceSource final : public FrameSource {
     p.frame = next_++;
     if (!files_.empty()) {
       p.image = cv::imread(files_[std::size_t(index)].string(), cv::IMREAD_COLOR);
-      if (p.image.empty()) throw InputError(files_[std::size_t(index)].string() + ": cannot decode image");
+      if (p.image.empty()) {
+        const fs::path& f = files_[std::size_t(index)];
+        std::error_code ec;
+        // A folder moved away mid-run is not a corrupt image: say which.
+        if (!fs::exists(f, ec))
+          throw InputError(f.string() + ": missing (the image was there when the feed started; moved away or deleted?)");
+        throw InputError(f.string() + ": cannot decode image");
+      }
       p.width = p.image.cols;
       p.height = p.image.rows;
     } else {

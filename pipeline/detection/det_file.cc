@@ -2,12 +2,25 @@
 
 #include <algorithm>
 
+#include "core/error.h"
 #include "core/mot_format.h"
 
 namespace cuetrack {
 
 DetFileDetector::DetFileDetector(const std::string& path, double min_score) : path_(path) {
   std::vector<MotRow> rows = read_mot_file(path);  // throws InputError file:line
+  // A line cut off in its 6th column ("...,20,4" of "...,20,40,0.9,-1,-1,-1":
+  // a truncated copy, a full disk while it was written) still parses, as a
+  // box 4 pixels high with no score. In a file whose lines carry scores, a
+  // line without one is such a line: refused. (Cuts in the later columns
+  // lose nothing a detector reads, or leave "-"/"" that do not parse.)
+  const auto scored = std::find_if(rows.begin(), rows.end(), [](const MotRow& r) { return r.columns >= 7; });
+  if (scored != rows.end())
+    for (const MotRow& r : rows)
+      if (r.columns < 7)
+        throw InputError(path + ":" + std::to_string(r.line) + ": " + std::to_string(r.columns) +
+                         " columns, no score, where line " + std::to_string(scored->line) +
+                         " has one (a truncated line?)");
   // Stable: within a frame keep file order, so output is reproducible.
   std::stable_sort(rows.begin(), rows.end(), [](const MotRow& a, const MotRow& b) { return a.frame < b.frame; });
   int last = rows.empty() ? 0 : rows.back().frame;

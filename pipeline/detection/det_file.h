@@ -11,7 +11,8 @@ namespace cuetrack {
 class DetFileDetector final : public Detector {
  public:
   // Loads and indexes `path` once. Throws InputError naming file:line for a
-  // malformed line, or the file when it cannot be read. Rows scoring below
+  // malformed line or a line without a score in a file whose lines have
+  // scores (one cut off mid-line), or the file when it cannot be read. Rows scoring below
   // `min_score` are dropped at load time.
   explicit DetFileDetector(const std::string& path,
                            double min_score = -std::numeric_limits<double>::infinity());

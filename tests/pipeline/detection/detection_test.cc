@@ -84,6 +84,28 @@ TEST(DetFileDetector, MalformedLineNamesFileAndLine) {
   EXPECT_NE(msg.find(f.str() + ":3:"), std::string::npos) << msg;
 }
 
+TEST(DetFileDetector, TruncatedLastLineIsRefusedNamingFileAndLine) {
+  // The last line cut mid-field, in the height: it would parse as a box 4
+  // pixels high with a default score; the missing score gives it away.
+  TempFile cut("cut.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,-1,-1,-1\n3,-1,12,10,20,4");
+  std::string msg = error_of([&] { DetFileDetector d(cut.str()); });
+  EXPECT_NE(msg.find(cut.str() + ":3: 6 columns, no score, where line 1 has one"), std::string::npos) << msg;
+  // Cut in the middle of the last field ("-" is not a number) and after a comma.
+  TempFile dash("dash.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,-1,-1,-");
+  msg = error_of([&] { DetFileDetector d(dash.str()); });
+  EXPECT_NE(msg.find(dash.str() + ":2:"), std::string::npos) << msg;
+  TempFile comma("comma.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,");
+  msg = error_of([&] { DetFileDetector d(comma.str()); });
+  EXPECT_NE(msg.find(comma.str() + ":2:"), std::string::npos) << msg;
+  // The same file whole (no final newline) loads; so does one whose lines
+  // have no scores at all.
+  TempFile whole("whole.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,-1,-1,-1");
+  DetFileDetector d(whole.str());
+  EXPECT_EQ(d.total(), 2u);
+  TempFile unscored("unscored.txt", "1,-1,10,10,20,40\n2,-1,11,10,20,40\n");
+  EXPECT_EQ(DetFileDetector(unscored.str()).total(), 2u);
+}
+
 TEST(DetFileDetector, MissingFileNamesThePath) {
   std::string msg = error_of([] { DetFileDetector d("/nonexistent/cuetrack/det.txt"); });
   EXPECT_NE(msg.find("/nonexistent/cuetrack/det.txt"), std::string::npos) << msg;

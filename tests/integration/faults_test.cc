@@ -1,0 +1,283 @@
+// Faults of issue 6, item 4, against the real binaries; docs/faults.md lists
+// every fault, its expected behaviour and the test that proves it (these
+// and the ones in tests/pipeline/capture, tests/pipeline/output,
+// tests/net and daemon_test.cc).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/mot_format.h"
+#include "net/messages.h"
+#include "tests/integration/process.h"
+
+namespace fs = std::filesystem;
+using testing_util::LineClient;
+using testing_util::Process;
+
+namespace {
+
+const std::string kBin = CUETRACK_BIN_DIR;
+
+fs::path scratch(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("cuetrack_faults_" + std::to_string(getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+int port_from_log(Process& p, double timeout_s) {
+  const std::regex re("serving tracks on [^ ]+:([0-9]+)");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::smatch m;
+    const std::string err = p.err();
+    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return -1;
+}
+
+// A MOTChallenge sequence of `n` synthetic frames (two boxes walking right,
+// drawn on grey) with its det.txt; frames are JPEGs when `images`, else the
+// sequence runs on its detections alone.
+void make_sequence(const fs::path& dir, int n, int fps, bool images) {
+  fs::create_directories(dir / "det");
+  std::ofstream(dir / "seqinfo.ini") << "[Sequence]\nname=" << dir.filename().string() << "\nimDir=img1\nframeRate="
+                                     << fps << "\nseqLength=" << n << "\nimWidth=320\nimHeight=240\nimExt=.jpg\n";
+  std::ofstream det(dir / "det" / "det.txt");
+  if (images) fs::create_directories(dir / "img1");
+  for (int f = 1; f <= n; ++f) {
+    cv::Mat img(240, 320, CV_8UC3, cv::Scalar(90, 90, 90));
+    for (int k = 0; k < 2; ++k) {
+      const int x = 10 + (f * 2 + k * 120) % 260, y = 60 + k * 40;
+      det << f << ",-1," << x << "," << y << ",30,80,0.9,-1,-1,-1\n";
+      cv::rectangle(img, cv::Rect(x, y, 30, 80), k ? cv::Scalar(0, 0, 200) : cv::Scalar(200, 0, 0), cv::FILLED);
+    }
+    if (images) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%06d.jpg", f);
+      cv::imwrite((dir / "img1" / name).string(), img);
+    }
+  }
+}
+
+std::vector<cuetrack::MotRow> rows_of(const std::string& path) { return cuetrack::read_mot_file(path); }
+
+}  // namespace
+
+// An image feed whose folder is moved away while it runs fails with the
+// missing file named (not "cannot decode"), is reported to stream clients,
+// and the other feeds go on; moved back, a SIGHUP brings it back.
+TEST(Faults, ImageFeedMovedAwayFailsNamingTheFileAndSighupBringsItBack) {
+  const fs::path dir = scratch("moved");
+  make_sequence(dir / "cam", 60, 20, true);      // 3 s at 20 fps
+  make_sequence(dir / "keep", 3000, 30, false);  // runs for the whole test
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "server: {port: 0}\nhttp: {port: 0}\nfeeds:\n"
+                     << "  - source: {name: cam, uri: " << (dir / "cam").string() << ", realtime: true}\n"
+                     << "  - source: {name: keep, uri: " << (dir / "keep").string() << ", realtime: true}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
+            (dir / "e").string());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+  std::map<std::string, int> frames;
+  std::map<std::string, std::string> state;
+  auto read_until = [&](auto done, double timeout_s) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (!done() && std::chrono::steady_clock::now() < deadline) {
+      auto line = c.next(5);
+      if (!line) return false;
+      EXPECT_FALSE(cuetrack::validate_message(*line).has_value()) << *line;
+      auto j = nlohmann::json::parse(*line);
+      if (j["type"] == "frame") ++frames[j["source"]];
+      if (j["type"] == "source_state") state[j["source"]] = j["state"];
+    }
+    return done();
+  };
+  ASSERT_TRUE(read_until([&] { return frames["cam"] >= 10; }, 20)) << d.err();
+  fs::rename(dir / "cam" / "img1", dir / "cam" / "img1.away");
+  ASSERT_TRUE(read_until([&] { return state["cam"] == "failed"; }, 20)) << d.err();
+  const int cam_frames = frames["cam"];
+  EXPECT_LT(cam_frames, 60);
+  EXPECT_NE(d.err().find("feed 'cam' failed: " + (dir / "cam" / "img1").string()), std::string::npos) << d.err();
+  EXPECT_NE(d.err().find(".jpg: missing"), std::string::npos) << d.err();
+  // The other feed goes on.
+  const int keep_before = frames["keep"];
+  ASSERT_TRUE(read_until([&] { return frames["keep"] >= keep_before + 15; }, 20)) << d.err();
+  EXPECT_EQ(frames["cam"], cam_frames);
+
+  // Back in place; a reload re-opens every feed.
+  fs::rename(dir / "cam" / "img1.away", dir / "cam" / "img1");
+  d.signal(SIGHUP);
+  ASSERT_TRUE(read_until([&] { return frames["cam"] >= cam_frames + 10; }, 30)) << d.err();
+  EXPECT_EQ(state["cam"], "streaming");
+  d.signal(SIGTERM);
+  auto rc = d.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+}
+
+// A video file moved away (renamed, even deleted) while it is read: the
+// open file is read to its end, nothing is lost.
+TEST(Faults, VideoFileMovedAwayMidStreamIsReadToItsEnd) {
+  if (!fs::exists(CUETRACK_VTEST)) GTEST_SKIP() << "default feed not found: " << CUETRACK_VTEST;
+  const fs::path dir = scratch("video_moved");
+  const fs::path video = dir / "feed.avi";
+  fs::copy_file(CUETRACK_VTEST, video);
+  const std::string cfg = (dir / "c.yaml").string(), sum = (dir / "sum.json").string();
+  std::ofstream(cfg) << "source: {max_frames: 40, realtime: true}\ndetector: {kind: builtin}\n";
+  Process t({kBin + "/cuetrack", "track", video.string(), "--config", cfg, "--summary-json", sum, "--quiet"},
+            (dir / "o").string(), (dir / "e").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // 40 frames at 10 fps take 4 s
+  fs::rename(video, dir / "moved.avi");
+  fs::remove(dir / "moved.avi");
+  auto rc = t.wait(60);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << t.err();
+  auto j = nlohmann::json::parse(testing_util::read_file(sum));
+  EXPECT_EQ(j["frames"], 40);
+}
+
+// A video file cut off mid-stream (an interrupted copy): the frames before
+// the cut are processed, then the feed ends normally.
+TEST(Faults, TruncatedVideoEndsAtTheCut) {
+  if (!fs::exists(CUETRACK_VTEST)) GTEST_SKIP() << "default feed not found: " << CUETRACK_VTEST;
+  const fs::path dir = scratch("video_cut");
+  const fs::path video = dir / "cut.avi";
+  {
+    std::ifstream in(CUETRACK_VTEST, std::ios::binary);
+    std::string head(1200000, '\0');  // 15% of the file's 8.1 MB
+    in.read(head.data(), std::streamsize(head.size()));
+    std::ofstream(video, std::ios::binary) << head;
+  }
+  const std::string sum = (dir / "sum.json").string(), res = (dir / "res.txt").string();
+  std::string out, err;
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrack", "track", video.string(), "--out", res, "--summary-json", sum,
+                               "--quiet"},
+                              &out, &err),
+            0)
+      << err;
+  const int frames = nlohmann::json::parse(testing_util::read_file(sum))["frames"];
+  EXPECT_GT(frames, 50);
+  EXPECT_LT(frames, 795);
+  EXPECT_NO_THROW(rows_of(res));
+}
+
+// A det.txt whose last line is cut mid-field is refused at start, naming
+// the file and the line; nothing runs.
+TEST(Faults, TruncatedDetFileIsRefusedNamingFileAndLine) {
+  if (!fs::exists(CUETRACK_VTEST)) GTEST_SKIP() << "default feed not found: " << CUETRACK_VTEST;
+  const fs::path dir = scratch("truncated_det");
+  const std::string det = (dir / "det.txt").string();
+  std::string whole;
+  for (int f = 1; f <= 30; ++f) whole += std::to_string(f) + ",-1,100,100,40,110,0.9,-1,-1,-1\n";
+  std::ofstream(det) << whole.substr(0, whole.size() - 16);  // "30,-1,100,100,40,1": cut in the height
+  std::string out, err;
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", CUETRACK_VTEST, "--det", det, "--quiet"}, &out, &err), 1);
+  EXPECT_NE(err.find(det + ":30: 6 columns, no score, where line 1 has one"), std::string::npos) << err;
+  // The daemon refuses it the same way.
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {uri: " << CUETRACK_VTEST << "}\ndetector: {kind: file, det_file: " << det
+                     << "}\nserver: {port: 0}\nhttp: {port: 0}\n";
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrackd", "--config", cfg}, &out, &err, 60), 1);
+  EXPECT_NE(err.find(det + ":30:"), std::string::npos) << err;
+}
+
+// The disk holding the results file is full: the run fails with the file
+// and the reason named, it does not go on silently losing results.
+TEST(Faults, FullDiskForTheResultsFileFailsNamingTheFile) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "/dev/full not available";
+  const fs::path dir = scratch("full");
+  make_sequence(dir / "seq", 100, 30, false);
+  std::string out, err;
+  EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", (dir / "seq").string(), "--out", "/dev/full", "--quiet"},
+                              &out, &err),
+            3)
+      << "3: a runtime failure (1 is bad input)\n" << err;
+  EXPECT_NE(err.find("/dev/full"), std::string::npos) << err;
+  EXPECT_NE(err.find("/dev/full: write failed"), std::string::npos) << err;
+  // In the daemon the feed fails, stream clients are told, the exit code is 1.
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {name: seq, uri: " << (dir / "seq").string()
+                     << "}\noutput: {mot_file: /dev/full}\nserver: {port: 0}\nhttp: {port: 0}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
+            (dir / "e").string());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+  std::string last_state;
+  while (auto line = c.next(30)) {
+    auto j = nlohmann::json::parse(*line);
+    if (j["type"] == "source_state") last_state = j["state"];
+  }
+  EXPECT_EQ(last_state, "failed");
+  auto rc = d.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 1) << d.err();
+  EXPECT_NE(d.err().find("feed 'seq' failed: /dev/full"), std::string::npos) << d.err();
+}
+
+// SIGTERM mid-stream: the results file holds every frame up to the last
+// one processed, each complete, exactly as an uninterrupted run has them.
+TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
+  const fs::path dir = scratch("sigterm");
+  make_sequence(dir / "seq", 600, 30, false);  // 20 s at 30 fps
+  const std::string cfg = (dir / "c.yaml").string(), res = (dir / "daemon.txt").string();
+  std::ofstream(cfg) << "source: {name: seq, uri: " << (dir / "seq").string()
+                     << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\ntracker: {min_hits: 1}\n"
+                     << "output: {mot_file: " << res << "}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
+            (dir / "e").string());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+  int last_frame = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  bool signalled = false;
+  while (auto line = c.next(30)) {
+    auto j = nlohmann::json::parse(*line);
+    if (j["type"] == "frame") last_frame = j["frame"];
+    if (!signalled && std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(2000)) {
+      d.signal(SIGTERM);
+      signalled = true;
+    }
+  }
+  auto rc = d.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+  ASSERT_GT(last_frame, 10);
+  ASSERT_LT(last_frame, 600) << "SIGTERM came after the end";
+
+  // The uninterrupted run of the same frames (same tracker, not paced).
+  const std::string full = (dir / "full.txt").string(), cli_cfg = (dir / "cli.yaml").string();
+  std::ofstream(cli_cfg) << "tracker: {min_hits: 1}\n";
+  std::string out, err;
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrack", "track", (dir / "seq").string(), "--config", cli_cfg, "--out", full,
+                               "--quiet"},
+                              &out, &err),
+            0)
+      << err;
+  auto a = rows_of(res), b = rows_of(full);
+  std::erase_if(b, [&](const cuetrack::MotRow& r) { return r.frame > last_frame; });
+  ASSERT_EQ(a.size(), b.size()) << "daemon's file vs an uninterrupted run, frames 1.." << last_frame;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].frame, b[i].frame) << "row " << i;
+    ASSERT_EQ(a[i].id, b[i].id) << "row " << i;
+    EXPECT_NEAR(a[i].box.x, b[i].box.x, 1e-6);
+    EXPECT_NEAR(a[i].box.h, b[i].box.h, 1e-6);
+  }
+  // The file ends with a complete line.
+  const std::string text = testing_util::read_file(res);
+  EXPECT_EQ(text.back(), '\n');
+}
