@@ -40,6 +40,10 @@ std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<Frame
   PipelineStages st;
   st.name = cfg.source.name;
   st.source = open_source(cfg.source);
+  // The motion cue's velocities are per second, as trained: take the
+  // source's frame rate unless the config gives one (PETS09 runs at 7 fps,
+  // MOT17 at 14-30; 25 would misread their speeds).
+  if (cfg.tracker.learned_fps == 0 && st.source->fps() > 0) cfg.tracker.learned_fps = st.source->fps();
   st.detector = make_detector(cfg.detector);
   st.features = make_appearance_extractor(cfg.features);
   st.tracker = make_tracker(cfg.tracker);

@@ -53,7 +53,8 @@ void validate_learned(const TrackerConfig& c) {
   }
   if (c.learned_variant != "lstm" && c.learned_variant != "fcO" && c.learned_variant != "fcall")
     bad("learned_variant", "unknown '" + c.learned_variant + "' (known: lstm, fcO, fcall)");
-  positive("learned_fps", c.learned_fps);
+  if (!(std::isfinite(c.learned_fps) && c.learned_fps >= 0))
+    bad("learned_fps", "must be a finite number >= 0 (0: the source's frame rate), got " + str(c.learned_fps));
   at_least("learned_window", c.learned_window, 1);
   if (c.learned_window > 1000) bad("learned_window", "must be <= 1000, got " + str(c.learned_window));
   in_range("learned_min_prob", c.learned_min_prob, 0.0, 1.0);
@@ -162,7 +163,7 @@ std::unique_ptr<Similarity> make_similarity(const TrackerConfig& c) {
     p.model = learned_model_path(c);
     p.model_no_appearance = learned_model_no_appearance_path(c);
     p.cues = c.learned_model.empty() ? c.learned_cues : std::string();
-    p.fps = c.learned_fps;
+    p.fps = c.learned_fps > 0 ? c.learned_fps : kDefaultLearnedFps;
     p.window = c.learned_window;
     p.min_prob = c.learned_min_prob;
     p.prefilter = c.learned_prefilter;

@@ -62,12 +62,19 @@ struct TrackerConfig {
   // Pairs without appearance features (no pixels): this model, without A ("" = <dir>/target_<cues without A>.ctw
   // when that file exists; "none" = no fallback, such pairs throw).
   std::string learned_model_no_appearance;
-  double learned_fps = 25;          // frame rate for the motion cue (box heights per second), > 0
+  // Frame rate for the motion cue (velocities in box heights per second), > 0;
+  // 0 (the default): the source's own rate (build_pipeline sets it from the
+  // source: seqinfo frameRate, the video's fps), 25 when the source has none.
+  double learned_fps = 0;
   int learned_window = 6;           // history steps fed to the networks, [1, 1000] (trained with 6)
-  double learned_min_prob = 0.3;    // pairs with p(match) below are forbidden, [0, 1]
+  // The pre-filter gate and the probability floor were chosen on the training
+  // sequences under the MDP (docs/accuracy.md, "Tuning protocol"): the
+  // models' p(match) is close to 1 for most pairs inside a wide gate, so
+  // the gate, not the threshold, decides how far a Lost target may jump.
+  double learned_min_prob = 0.6;    // pairs with p(match) below are forbidden, [0, 1]
   bool learned_prefilter = true;    // never score pairs outside the hand-crafted position / height gates
   double learned_gate_min_iou = 0.3;          // pre-filter: IoU that passes the position gate, [0, 1]
-  double learned_gate_max_center_dist = 1.0;  // ... or centre distance in predicted heights, >= 0
+  double learned_gate_max_center_dist = 0.2;  // ... or centre distance in predicted heights, >= 0
 
   // MDP lifecycle (lifecycle: mdp; docs/mdp.md). Active -> Tracked | Inactive,
   // Tracked <-> Lost, Lost -> Inactive. Also read: similarity keys (Lost
@@ -90,6 +97,9 @@ struct TrackerConfig {
   double mdp_flow_min_reliable = 0.25;    // flow fails below this fraction of reliable points, (0, 1]
   double mdp_flow_max_scale_change = 1.3; // flow fails when the box scales by more than this (or 1/this) in a frame, >= 1
 };
+
+// learned_fps when neither the config nor the source gives a frame rate.
+inline constexpr double kDefaultLearnedFps = 25;
 
 // Throws InputError naming the first bad key ("tracker.max_age: must be >= 1, got 0").
 void validate(const TrackerConfig& cfg);

@@ -533,8 +533,10 @@ TEST(LearnedTracker, ConfigSelectsTheModelFiles) {
   c.learned_variant = "gru";
   EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_variant"), std::string::npos);
   c.learned_variant = "lstm";
-  c.learned_fps = 0;
+  c.learned_fps = -1;
   EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_fps"), std::string::npos);
+  c.learned_fps = 0;  // the source's rate
+  EXPECT_NO_THROW(validate(c));
   c.learned_fps = 25;
   c.learned_min_prob = 2;
   EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_min_prob"), std::string::npos);
