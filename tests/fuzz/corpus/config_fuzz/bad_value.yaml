@@ -1,0 +1,2 @@
+tracker:
+  max_age: 0

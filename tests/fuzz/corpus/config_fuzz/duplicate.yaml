@@ -1,0 +1,3 @@
+feeds:
+  - source: {name: a, uri: x}
+  - source: {name: a, uri: y}

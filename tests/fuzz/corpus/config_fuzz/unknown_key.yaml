@@ -1,0 +1,2 @@
+tracker:
+  max_agee: 3

@@ -1,0 +1,3 @@
+server:
+  port: 2.5
+  host: [a]
