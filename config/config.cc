@@ -30,7 +30,7 @@ class Section {
   [[noreturn]] void fail(const std::string& key, const std::string& why) const {
     std::string where = path_;
     if (!key.empty()) where += (where.empty() ? "" : ".") + key;
-    throw InputError(file_ + ": " + where + ": " + why);
+    throw InputError(file_ + ": " + (where.empty() ? "" : where + ": ") + why);
   }
 
   template <class T>
@@ -92,6 +92,11 @@ class Section {
   void done() const {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
+      // A list or mapping as a key ("[a]: 1", "? {x: 1}") is valid YAML but
+      // names nothing; as<std::string>() would throw a yaml-cpp exception.
+      if (!kv.first.IsScalar())
+        fail("", "line " + std::to_string(kv.first.Mark().line + 1) +
+                     ": a key must be a plain name, not a list or mapping");
       const std::string k = kv.first.as<std::string>();
       if (!seen_.count(k)) fail(k, "unknown key");
     }

@@ -114,3 +114,21 @@ TEST(Config, FeedErrorsNameTheEntry) {
   EXPECT_NE(error_of("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {max_age: 0}\n").find("feeds[0].tracker.max_age"),
             std::string::npos);
 }
+
+// Found with tests/fuzz/config_fuzz (corpus/config_fuzz/key_*.yaml): a list or
+// mapping used as a key is valid YAML, and the unknown-key check's
+// as<std::string>() let a yaml-cpp "bad conversion" escape instead of an
+// InputError naming where it is.
+TEST(Config, NonScalarKeysAreInputErrors) {
+  EXPECT_EQ(error_of("[a]: 1\n"), "test.yaml: line 1: a key must be a plain name, not a list or mapping");
+  EXPECT_EQ(error_of("tracker:\n  {x: 1}: 2\n"),
+            "test.yaml: tracker: line 2: a key must be a plain name, not a list or mapping");
+  EXPECT_EQ(error_of("? [a, b]\n: c\n"), "test.yaml: line 1: a key must be a plain name, not a list or mapping");
+  EXPECT_EQ(error_of("feeds:\n  - {source: {name: a, uri: x}, [b]: 1}\n"),
+            "test.yaml: feeds[0]: line 2: a key must be a plain name, not a list or mapping");
+}
+
+TEST(Config, NonMappingFileNamesNoEmptyKey) {
+  EXPECT_EQ(error_of("just text\n"), "test.yaml: must be a mapping of keys to values");
+  EXPECT_EQ(error_of("- 1\n- 2\n"), "test.yaml: must be a mapping of keys to values");
+}
