@@ -8,6 +8,7 @@
 // Boost 1.74 asio/awaitable.hpp uses std::exchange without <utility> (C++20).
 #include <utility>
 #include <boost/asio.hpp>
+#include <sys/un.h>
 #include <nlohmann/json.hpp>
 
 #include "net/messages.h"
@@ -79,27 +80,24 @@ error_code connect_with_timeout(asio::io_context& io, tcp::socket& sock, const H
   return result;
 }
 
+// An integer member as the summary prints it; "?" when absent or not an
+// integer (validate_message has already warned). Never get<long>() on a
+// number of unknown kind: a float such as 1e300 converted to long is UB.
+std::string int_text(const json& m, const char* key) {
+  auto it = m.find(key);
+  return it != m.end() && it->is_number_integer() ? it->dump() : "?";
+}
+
 std::string fmt_ms(double ms) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f", ms);
   return buf;
 }
 
-}  // namespace
-
-int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err, long max_messages) {
-  auto hp = parse_host_port(host_port);
-  if (!hp) {
-    err << "malformed address '" << host_port << "': expected HOST:PORT (e.g. 127.0.0.1:7878)\n";
-    return 1;
-  }
-  asio::io_context io;
-  tcp::socket sock(io);
-  if (error_code ec = connect_with_timeout(io, sock, *hp)) {
-    err << "cannot connect to " << host_port << ": " << ec.message() << "\n";
-    return 1;
-  }
-
+// Reads and prints the stream until it ends (see run_watch).
+template <class Socket>
+int watch_stream(Socket& sock, const std::string& address, std::ostream& out, std::ostream& err,
+                 long max_messages) {
   asio::streambuf buf(kMaxLine);
   std::istream in(&buf);
   std::string line;
@@ -122,7 +120,7 @@ int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err
       return 1;
     }
     if (ec) {
-      err << "connection to " << host_port << " lost: " << ec.message() << "\n";
+      err << "connection to " << address << " lost: " << ec.message() << "\n";
       return 1;
     }
     std::getline(in, line);
@@ -151,26 +149,28 @@ int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err
       expected_seq = s + 1;
     }
 
-    // Summaries read only what validated; value() defaults keep a partially
-    // invalid message (already warned about) from throwing.
-    std::string type = m.value("type", std::string());
+    // Summaries read only members of the right kind (int_text, is_string
+    // checks), so a partially invalid message (already warned about) neither
+    // throws nor converts out of range.
+    auto type_it = m.find("type");
+    const std::string type = type_it != m.end() && type_it->is_string() ? type_it->get<std::string>() : "";
     try {
       if (type == "frame") {
         const json& tracks = m.contains("tracks") && m["tracks"].is_array() ? m["tracks"] : json::array();
         double total = 0;
         if (m.contains("latency_ms") && m["latency_ms"].is_object())
           total = m["latency_ms"].value("total", 0.0);
-        out << "frame " << m.value("frame", 0L) << "  tracks " << tracks.size() << "  latency "
+        out << "frame " << int_text(m, "frame") << "  tracks " << tracks.size() << "  latency "
             << fmt_ms(total) << " ms  ids";
         for (const json& t : tracks)
-          if (t.is_object() && t.contains("id") && t["id"].is_number_integer()) out << ' ' << t["id"].get<long>();
+          if (t.is_object() && t.contains("id") && t["id"].is_number_integer()) out << ' ' << t["id"].dump();
         out << "\n";
       } else if (type == "track_end") {
-        out << "track " << m.value("id", 0L) << " ended (frames " << m.value("first_frame", 0L) << "-"
-            << m.value("last_frame", 0L) << ", " << m.value("length", 0L)
-            << (m.value("length", 0L) == 1 ? " frame)\n" : " frames)\n");
+        const std::string length = int_text(m, "length");
+        out << "track " << int_text(m, "id") << " ended (frames " << int_text(m, "first_frame") << "-"
+            << int_text(m, "last_frame") << ", " << length << (length == "1" ? " frame)\n" : " frames)\n");
       } else if (type == "end") {
-        out << "end of stream (" << m.value("source", std::string()) << ", " << m.value("frames", 0L)
+        out << "end of stream (" << m.value("source", std::string()) << ", " << int_text(m, "frames")
             << " frames)\n";
         out.flush();
         return 0;
@@ -184,6 +184,48 @@ int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err
     out.flush();
   }
   return 0;
+}
+
+}  // namespace
+
+int run_watch(const std::string& address, std::ostream& out, std::ostream& err, long max_messages,
+              const std::string& token) {
+  if (token.find_first_of("\r\n") != std::string::npos) {
+    err << "the token must be a single line\n";
+    return 1;
+  }
+  asio::io_context io;
+  const std::string line = token.empty() ? std::string() : token + "\n";
+  if (address.rfind("unix:", 0) == 0) {
+    const std::string path = address.substr(5);
+    if (path.empty() || path.size() >= sizeof(sockaddr_un::sun_path)) {
+      err << "malformed address '" << address << "': expected unix:PATH (e.g. unix:/run/cuetrack/stream.sock)\n";
+      return 1;
+    }
+    asio::local::stream_protocol::socket sock(io);
+    error_code ec;
+    sock.connect(asio::local::stream_protocol::endpoint(path), ec);
+    if (!ec && !line.empty()) asio::write(sock, asio::buffer(line), ec);
+    if (ec) {
+      err << "cannot connect to " << address << ": " << ec.message() << "\n";
+      return 1;
+    }
+    return watch_stream(sock, address, out, err, max_messages);
+  }
+  auto hp = parse_host_port(address);
+  if (!hp) {
+    err << "malformed address '" << address
+        << "': expected HOST:PORT (e.g. 127.0.0.1:7878) or unix:PATH\n";
+    return 1;
+  }
+  tcp::socket sock(io);
+  error_code ec = connect_with_timeout(io, sock, *hp);
+  if (!ec && !line.empty()) asio::write(sock, asio::buffer(line), ec);
+  if (ec) {
+    err << "cannot connect to " << address << ": " << ec.message() << "\n";
+    return 1;
+  }
+  return watch_stream(sock, address, out, err, max_messages);
 }
 
 }  // namespace cuetrack

@@ -21,11 +21,12 @@ struct WatchResult {
   std::string out, err;
 };
 
-std::future<WatchResult> start_watch(const std::string& addr, long max_messages = -1) {
-  return std::async(std::launch::async, [addr, max_messages] {
+std::future<WatchResult> start_watch(const std::string& addr, long max_messages = -1,
+                                     const std::string& token = "") {
+  return std::async(std::launch::async, [addr, max_messages, token] {
     std::ostringstream out, err;
     WatchResult r;
-    r.rc = run_watch(addr, out, err, max_messages);
+    r.rc = run_watch(addr, out, err, max_messages, token);
     r.out = out.str();
     r.err = err.str();
     return r;
@@ -153,6 +154,49 @@ TEST(Watch, ServerFullIsAnError) {
   EXPECT_NE(r.err.find("server error: too many clients"), std::string::npos) << r.err;
 }
 
+// The daemon's other two ways in: a token (server.token), and the Unix socket
+// (server.unix_path), here together.
+TEST(Watch, SendsTheTokenOverTheUnixSocket) {
+  ServerConfig cfg;
+  cfg.port = 0;
+  cfg.token = "s3cret";
+  cfg.unix_path = ::testing::TempDir() + "watch_test_" + std::to_string(::getpid()) + ".sock";
+  TrackServer server(cfg);
+  auto f = start_watch("unix:" + cfg.unix_path, -1, "s3cret");
+  // Authenticated clients are the ones counted as connected and fed.
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  server.publish(encode_track_end("v", 3, TrackEnd{1, 1, 2, 2}));
+  server.publish(encode_end_of_stream("v", 3));
+  WatchResult r = finish(f);
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.out, "track 1 ended (frames 1-2, 2 frames)\nend of stream (v, 3 frames)\n");
+}
+
+TEST(Watch, AWrongTokenIsAnError) {
+  ServerConfig cfg;
+  cfg.port = 0;
+  cfg.token = "s3cret";
+  TrackServer server(cfg);
+  auto f = start_watch("127.0.0.1:" + std::to_string(server.port()), -1, "guess");
+  WatchResult r = finish(f);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("server error: authentication failed"), std::string::npos) << r.err;
+  std::ostringstream out, err;
+  EXPECT_EQ(run_watch("127.0.0.1:" + std::to_string(server.port()), out, err, -1, "two\nlines"), 1);
+  EXPECT_EQ(err.str(), "the token must be a single line\n");
+}
+
+TEST(Watch, UnixSocketErrors) {
+  std::ostringstream out, err;
+  EXPECT_EQ(run_watch("unix:", out, err), 1);
+  EXPECT_NE(err.str().find("malformed address 'unix:'"), std::string::npos) << err.str();
+  std::ostringstream out2, err2;
+  const std::string missing = "unix:" + ::testing::TempDir() + "no_such_watch.sock";
+  EXPECT_EQ(run_watch(missing, out2, err2), 1);
+  EXPECT_EQ(err2.str().rfind("cannot connect to " + missing + ": ", 0), 0u) << err2.str();
+}
+
 TEST(Watch, ConnectionRefused) {
   // A port that was just free: bind an ephemeral one, then release it.
   int port;
@@ -176,6 +220,26 @@ TEST(Watch, MalformedAddress) {
     EXPECT_EQ(run_watch(addr, out, err), 1) << addr;
     EXPECT_NE(err.str().find("malformed address"), std::string::npos) << addr << ": " << err.str();
   }
+}
+
+// Found with tests/fuzz/watch_fuzz (corpus/watch_fuzz/type_number.txt,
+// huge_frame.txt): a non-string "type" let json::type_error escape run_watch
+// (std::terminate in `cuetrack watch`), and a float where an integer belongs
+// ("frame":1e300) was converted to long: undefined behaviour (UBSan). Both
+// are now warnings, and the summary shows "?" for the bad member.
+TEST(Watch, MembersOfTheWrongKindAreWarningsNotCrashes) {
+  FakeServer fake(std::string(R"({"seq":0,"type":1})") + "\n" +
+                  R"({"seq":1,"type":"frame","source":"v","frame":1e300,"latency_ms":{"total":1},"tracks":[{"id":2.5},{"id":7}]})" +
+                  "\n" + R"({"seq":2,"type":"track_end","id":1e300,"first_frame":"a","last_frame":3,"length":1})" +
+                  "\n" + R"({"seq":3,"type":"end","source":"v","frames":-1e300})" + "\n");
+  auto f = start_watch("127.0.0.1:" + std::to_string(fake.port()));
+  WatchResult r = finish(f);
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: message 1: type: expected a string"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("warning: message 2: frame: expected an integer"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("frame ?  tracks 2  latency 1.0 ms  ids 7\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("track ? ended (frames ?-3, 1 frame)\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("end of stream (v, ? frames)\n"), std::string::npos) << r.out;
 }
 
 }  // namespace
