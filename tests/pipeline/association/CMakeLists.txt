@@ -1,5 +1,5 @@
 cuetrack_add_test(association_test
-  SOURCES tracker_test.cc alloc_test.cc
+  SOURCES tracker_test.cc alloc_test.cc lifecycle_common_test.cc
   LIBS cuetrack_association)
 # The MDP lifecycle and its optical-flow tracker (docs/mdp.md).
 cuetrack_add_test(mdp_test
