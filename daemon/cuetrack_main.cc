@@ -1,11 +1,12 @@
 // cuetrack: the command-line tool.
 //   cuetrack track INPUT [--det FILE] [--out FILE] [--config FILE]
 //   cuetrack eval --gt GT --res RES [--json] [--rules R]
-//   cuetrack watch HOST:PORT
+//   cuetrack watch HOST:PORT|unix:PATH [--token-file FILE] [--count N]
 #include <unistd.h>
 
 #include <atomic>
 #include <csignal>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <thread>
@@ -93,6 +94,22 @@ int run_track(const std::string& input, const std::string& det, const std::strin
   return 0;
 }
 
+// The stream token for `watch`: the first line of FILE, else $CUETRACK_TOKEN,
+// else none. (Not a command-line value: argv is visible to every user.)
+std::string read_token(const std::string& file) {
+  if (file.empty()) {
+    const char* env = std::getenv("CUETRACK_TOKEN");
+    return env ? env : "";
+  }
+  std::ifstream in(file);
+  std::string token;
+  if (!in || !std::getline(in, token))
+    throw cuetrack::InputError(file + ": cannot read the token (expected it on the first line)");
+  while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
+  if (token.empty()) throw cuetrack::InputError(file + ":1: the token is empty");
+  return token;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -121,8 +138,12 @@ int main(int argc, char** argv) {
   std::string host_port;
   long max_messages = -1;
   auto* watch = app.add_subcommand("watch", "Print the track stream of a running cuetrackd");
-  watch->add_option("HOST:PORT", host_port, "where cuetrackd serves tracks, e.g. 127.0.0.1:7878")->required();
+  std::string token_file;
+  watch->add_option("ADDRESS", host_port,
+                    "where cuetrackd serves tracks: HOST:PORT (e.g. 127.0.0.1:7878) or unix:PATH")->required();
   watch->add_option("--count", max_messages, "stop after this many messages");
+  watch->add_option("--token-file", token_file,
+                    "file whose first line is the server's token (server.token); default: $CUETRACK_TOKEN");
 
   cuetrack::ReidEvalOptions ro;
   std::string reid_kind = "cnn";
@@ -150,7 +171,7 @@ int main(int argc, char** argv) {
   try {
     if (*track) return run_track(input, det, out, config, threads, summary, quiet);
     if (*eval) return cuetrack::run_eval(eo, std::cout, std::cerr);
-    if (*watch) return cuetrack::run_watch(host_port, std::cout, std::cerr, max_messages);
+    if (*watch) return cuetrack::run_watch(host_port, std::cout, std::cerr, max_messages, read_token(token_file));
     if (*reid) return cuetrack::run_reid_eval(ro, std::cout, std::cerr);
   } catch (const cuetrack::InputError& e) {
     std::cerr << "cuetrack: error: " << e.what() << "\n";
