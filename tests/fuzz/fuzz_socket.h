@@ -25,6 +25,21 @@ namespace cuetrack::fuzz {
 // (127.0.0.2, .3, ... of 127/8): the client half-closes first, so each
 // connection leaves a TIME_WAIT entry on its side, and a single source
 // address would run out of ephemeral ports after some thousand inputs.
+// connect(), finishing a connect that a signal interrupted (libFuzzer's
+// -timeout uses SIGALRM): the connection then completes in the background.
+inline bool connect_fd(int fd, const sockaddr* a, socklen_t len) {
+  if (::connect(fd, a, len) == 0) return true;
+  if (errno != EINTR && errno != EINPROGRESS) return false;
+  pollfd p{fd, POLLOUT, 0};
+  while (::poll(&p, 1, 5000) < 0)
+    if (errno != EINTR) return false;
+  int err = 0;
+  socklen_t n = sizeof err;
+  if (::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &n) != 0) return false;
+  errno = err;
+  return err == 0;
+}
+
 inline int connect_tcp(int port) {
   static std::uint32_t next = 0;
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -44,7 +59,7 @@ inline int connect_tcp(int port) {
   a.sin_family = AF_INET;
   a.sin_port = htons(static_cast<std::uint16_t>(port));
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+  if (!connect_fd(fd, reinterpret_cast<sockaddr*>(&a), sizeof a)) {
     const int e = errno;
     ::close(fd);
     errno = e;
@@ -58,7 +73,7 @@ inline int connect_unix(const std::string& path) {
   sockaddr_un a{};
   a.sun_family = AF_UNIX;
   std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+  if (!connect_fd(fd, reinterpret_cast<sockaddr*>(&a), sizeof a)) {
     const int e = errno;
     ::close(fd);
     errno = e;
@@ -76,6 +91,7 @@ inline std::optional<std::string> exchange(int fd, std::string_view input, std::
   std::size_t sent = 0;
   while (sent < input.size()) {
     const ssize_t n = ::send(fd, input.data() + sent, input.size() - sent, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // closed by the server mid-request
     sent += std::size_t(n);
   }
@@ -90,6 +106,7 @@ inline std::optional<std::string> exchange(int fd, std::string_view input, std::
     if (::poll(&p, 1, int(left.count())) <= 0) continue;
     char buf[8192];
     const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n < 0 && errno == EINTR) continue;
     if (n > 0)
       reply.append(buf, std::size_t(n));
     else

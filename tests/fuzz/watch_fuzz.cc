@@ -11,7 +11,9 @@
 #include <netinet/in.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstddef>
+#include <cstdlib>
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -30,17 +32,23 @@ int g_port = 0;
 // One connection: send the whole stream, FIN, then wait for the watcher to
 // close first (it keeps the TIME_WAIT entry; loopback reuses those).
 void serve(std::string stream) {
-  const int fd = ::accept(g_listen, nullptr, nullptr);
-  if (fd < 0) return;
+  // EINTR: libFuzzer's -timeout is a SIGALRM, which any thread may take.
+  int fd;
+  do fd = ::accept(g_listen, nullptr, nullptr);
+  while (fd < 0 && errno == EINTR);
+  if (fd < 0) std::abort();
   std::size_t sent = 0;
   while (sent < stream.size()) {
     const ssize_t n = ::send(fd, stream.data() + sent, stream.size() - sent, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // the watcher stopped reading (an "end" or "error" message)
     sent += std::size_t(n);
   }
   ::shutdown(fd, SHUT_WR);
   char buf[256];
-  while (::recv(fd, buf, sizeof buf, 0) > 0) {
+  for (;;) {
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n == 0 || (n < 0 && errno != EINTR)) break;
   }
   ::close(fd);
 }
