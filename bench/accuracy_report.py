@@ -1,0 +1,345 @@
+#!/usr/bin/python3
+"""Accuracy report: every tracker configuration of issue 4 on the held-out sequences.
+
+    bench/accuracy_report.py [BUILD_DIR] [--out docs/accuracy.md] [--models models] [--rows r1,r2,...]
+
+Runs the product path for every row and every held-out sequence:
+    BUILD_DIR/bin/cuetrack track SEQ --config ROW-KIND.yaml --out RES/ROW/SEQ.txt --threads 2 --quiet
+then scores each row's folder with
+    BUILD_DIR/bin/cuetrack eval --gt DATA/mot --res RES/ROW --json
+(per sequence, and combined as the evaluator combines: counts summed, scores
+from the sums) and writes the Markdown report (default docs/accuracy.md).
+
+Held-out sequences are the validation side of training's split
+(docs/training.md, training/common.py): TUD-Campus and PETS09-S3MF1 with their
+images, MOT17-02-DPM and MOT17-10-DPM without images (public detections with
+detector.min_score 0, as docs/tracker.md). Data: CUETRACK_DATA, else
+../shared/data beside the repository, else /work/shared/data.
+
+Re-runnable: the configs are written from the ROWS table below; the models
+are whatever models/ holds when the command runs (their sizes and dates go
+into the report). Exit code 1 when a run fails.
+"""
+import argparse
+import datetime
+import hashlib
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+SEQS_IMG = ["TUD-Campus", "PETS09-S3MF1"]
+SEQS_BOX = ["MOT17-02-DPM", "MOT17-10-DPM"]
+
+# name, label, paper table, tracker keys (features kind cnn whenever the similarity is learned).
+ROWS = [
+    ("baseline", "Baseline (foundation): hand-crafted similarity, baseline lifecycle, colour histograms", "-",
+     {"lifecycle": "baseline", "similarity": "handcrafted"}),
+    ("mdp_handcrafted", "MDP lifecycle + hand-crafted similarity, colour histograms", "-",
+     {"lifecycle": "mdp", "similarity": "handcrafted"}),
+    ("full", "**Full model**: MDP + CNN features + learned A+M+I (target LSTM)", "T2 / T3 'A+M+I'",
+     {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "lstm"}),
+    ("A", "MDP + learned A", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "A"}),
+    ("M", "MDP + learned M", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "M"}),
+    ("I", "MDP + learned I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "I"}),
+    ("AM", "MDP + learned A+M", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AM"}),
+    ("AI", "MDP + learned A+I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AI"}),
+    ("MI", "MDP + learned M+I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "MI"}),
+    ("fcO", "MDP + learned A+M+I, FC instead of the target LSTM O", "T2 Exp 1",
+     {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "fcO"}),
+    ("fcall", "MDP + learned A+M+I, FC for all RNNs", "T2 Exp 2",
+     {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "fcall"}),
+]
+
+COLS = ["MOTA", "IDF1", "HOTA", "MT", "ML", "FP", "FN", "IDSW", "Frag"]
+
+
+def data_dir():
+    for d in [os.environ.get("CUETRACK_DATA", ""), os.path.join(REPO, "..", "shared", "data"), "/work/shared/data"]:
+        if d and os.path.isdir(os.path.join(d, "mot")):
+            return os.path.abspath(d)
+    sys.exit("accuracy_report: no research data (CUETRACK_DATA, ../shared/data or /work/shared/data)")
+
+
+def model_file(models, keys, pixels):
+    """The model file a learned row uses on a sequence (as tracker.cc picks it), or None when none fits."""
+    cues = keys.get("learned_cues", "AMI")
+    suffix = "" if keys.get("learned_variant", "lstm") == "lstm" else "_" + keys["learned_variant"]
+    if pixels or "A" not in cues:
+        name = "target_%s%s.ctw" % (cues, suffix)
+    else:
+        rest = cues.replace("A", "")
+        name = "target_%s%s.ctw" % (rest, suffix) if rest else None
+    if name is None or not os.path.exists(os.path.join(models, name)):
+        return None
+    return name
+
+
+def yaml_config(keys, pixels, models):
+    lines = ["# written by bench/accuracy_report.py"]
+    if not pixels:
+        lines += ["detector:", "  min_score: 0"]
+    if keys.get("similarity") == "learned":
+        lines += ["features:", "  kind: cnn", "  model: %s/appearance_cnn_b1.onnx" % models]
+    else:
+        lines += ["features:", "  kind: histogram"]
+    lines.append("tracker:")
+    for k, v in keys.items():
+        lines.append("  %s: %s" % (k, v))
+    if keys.get("similarity") == "learned":
+        lines.append("  learned_model_dir: %s" % models)
+    return "\n".join(lines) + "\n"
+
+
+def run(cmd, log):
+    t0 = time.time()
+    r = subprocess.run(["nice", "-n", "10"] + cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log.append((cmd, time.time() - t0, r.returncode))
+    if r.returncode != 0:
+        raise RuntimeError("%s failed (%d): %s" % (" ".join(cmd), r.returncode, r.stderr.strip()[-2000:]))
+    return r.stdout
+
+
+def gt_folder(work, gt_root, seqs):
+    """A folder of links to the ground truth of just these sequences."""
+    d = os.path.join(work, "gt-" + "+".join(seqs))
+    os.makedirs(d, exist_ok=True)
+    for s in seqs:
+        if not os.path.lexists(os.path.join(d, s)):
+            os.symlink(os.path.join(gt_root, s), os.path.join(d, s))
+    return d
+
+
+def evaluate(cuetrack, gt_root, res_dir, log):
+    j = json.loads(run([cuetrack, "eval", "--gt", gt_root, "--res", res_dir, "--json"], log))
+    return {s["name"]: s["metrics"] for s in j["sequences"]}, j["combined"]
+
+
+def fmt(m, bold=False):
+    cells = ["%.1f" % (100 * m["MOTA"]), "%.1f" % (100 * m["IDF1"]), "%.1f" % (100 * m["HOTA"])]
+    cells += [str(m[k]) for k in ["MT", "ML", "FP", "FN", "IDSW", "Frag"]]
+    if bold:
+        cells = ["**%s**" % c for c in cells]
+    return " | ".join(cells)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("build", nargs="?", default="build")
+    ap.add_argument("--out", default=os.path.join(REPO, "docs", "accuracy.md"))
+    ap.add_argument("--models", default=os.path.join(REPO, "models"))
+    ap.add_argument("--rows", default="", help="comma-separated subset of rows (default: all)")
+    ap.add_argument("--speed-repeats", type=int, default=3, help="runs of the speed line (0: none)")
+    ap.add_argument("--keep", default="", help="keep configs and results in this folder")
+    a = ap.parse_args()
+    cuetrack = os.path.abspath(os.path.join(a.build, "bin", "cuetrack"))
+    if not os.access(cuetrack, os.X_OK):
+        sys.exit("accuracy_report: %s not found (ninja -C %s cuetrack)" % (cuetrack, a.build))
+    models = os.path.abspath(a.models)
+    data = data_dir()
+    gt_root = os.path.join(data, "mot")
+    rows = [r for r in ROWS if not a.rows or r[0] in a.rows.split(",")]
+    work = a.keep or tempfile.mkdtemp(prefix="cuetrack-acc-")
+    os.makedirs(work, exist_ok=True)
+    t_start = time.time()
+    log = []
+    results = {}  # row -> (per-seq metrics, combined all, combined images, missing seqs)
+    for name, label, table, keys in rows:
+        seq_ok = []
+        missing = []
+        for seq in SEQS_IMG + SEQS_BOX:
+            pixels = seq in SEQS_IMG
+            if keys.get("similarity") == "learned" and model_file(models, keys, pixels) is None:
+                missing.append(seq)
+                continue
+            cfg = os.path.join(work, "%s-%s.yaml" % (name, "img" if pixels else "box"))
+            with open(cfg, "w") as f:
+                f.write(yaml_config(keys, pixels, models))
+            for sub in ["all", "img"] if pixels else ["all"]:
+                os.makedirs(os.path.join(work, name, sub), exist_ok=True)
+            out = os.path.join(work, name, "all", seq + ".txt")
+            run([cuetrack, "track", os.path.join(gt_root, seq), "--config", cfg, "--out", out, "--threads", "2",
+                 "--quiet"], log)
+            if pixels:
+                link = os.path.join(work, name, "img", seq + ".txt")
+                if os.path.lexists(link):
+                    os.remove(link)
+                os.symlink(out, link)
+            seq_ok.append(seq)
+        # The evaluator scores every sequence of a gt root: one root per set of sequences run.
+        per, comb_all = evaluate(cuetrack, gt_folder(work, gt_root, seq_ok), os.path.join(work, name, "all"),
+                                 log) if seq_ok else ({}, None)
+        comb_img = None
+        img_ok = [s for s in seq_ok if s in SEQS_IMG]
+        if img_ok:
+            _, comb_img = evaluate(cuetrack, gt_folder(work, gt_root, img_ok), os.path.join(work, name, "img"), log)
+        results[name] = (per, comb_all, comb_img, missing)
+        print("%-16s %s" % (name, "done" if not missing else "done (no model for %s)" % ", ".join(missing)),
+              flush=True)
+    sp = speed(cuetrack, work, data, models, a.speed_repeats, log) if a.speed_repeats > 0 else None
+    load = os.getloadavg()[0]
+    elapsed = time.time() - t_start
+    write_report(a, rows, results, models, elapsed, log, cuetrack, sp, load)
+    print("wrote %s in %.0f s" % (a.out, elapsed))
+
+
+VTEST = "/usr/share/doc/opencv-doc/examples/data/vtest.avi"
+STAGES = ["capture", "detection", "features", "scoring", "association", "output", "total"]
+
+
+def speed(cuetrack, work, data, models, repeats, log):
+    """The full model on PETS09-S2L1 (vtest.avi + its public det.txt), 2 threads: best of `repeats` runs."""
+    det = os.path.join(data, "mot", "PETS09-S2L1", "det", "det.txt")
+    if not os.path.exists(VTEST) or not os.path.exists(det):
+        return None
+    keys = dict(ROWS[[r[0] for r in ROWS].index("full")][3])
+    cfg = os.path.join(work, "speed-full.yaml")
+    with open(cfg, "w") as f:
+        f.write(yaml_config(keys, True, models))
+    best = None
+    for r in range(repeats):
+        js = os.path.join(work, "speed-%d.json" % r)
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        run([cuetrack, "track", VTEST, "--det", det, "--config", cfg, "--out", os.path.join(work, "speed.txt"),
+             "--threads", "2", "--quiet", "--summary-json", js], log)
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        j = json.load(open(js))
+        # CPU seconds of the run (both threads): on a shared, loaded machine wall time measures the others too.
+        j["cpu_s"] = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
+        if best is None or j["hz"] > best["hz"]:
+            best = j
+    return best
+
+
+def models_line(models):
+    out = []
+    for f in sorted(os.listdir(models)):
+        if f.endswith(".ctw") or f.endswith(".onnx"):
+            p = os.path.join(models, f)
+            h = hashlib.sha256(open(p, "rb").read()).hexdigest()[:10]
+            out.append("`%s` (%s)" % (f, h))
+    return ", ".join(out)
+
+
+def write_report(a, rows, results, models, elapsed, log, cuetrack, sp, load):
+    L = []
+    now = datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC")
+    build = os.path.relpath(os.path.dirname(os.path.dirname(cuetrack)), REPO)
+    L.append("# Accuracy report (issue 4)")
+    L.append("")
+    L.append("Generated by one command, %s, in %.0f s of wall time on the shared 2-core machine"
+             " (%d `cuetrack track` runs and %d `cuetrack eval` runs, niced):"
+             % (now, elapsed, sum(1 for c, _, _ in log if c[1] == "track"), sum(1 for c, _, _ in log if c[1] == "eval")))
+    L.append("")
+    L.append("    bench/accuracy_report.py %s" % build)
+    L.append("")
+    L.append("Every row runs the product path: `cuetrack track SEQ --config ROW.yaml --out RES/ROW/SEQ.txt"
+             " --threads 2`, then `cuetrack eval --gt DATA/mot --res RES/ROW --json`. The configs are written by"
+             " the script (its `ROWS` table; `--keep DIR` keeps them and the result files).")
+    L.append("")
+    L.append("**Sequences, all held out of training** (docs/training.md, split by sequence): TUD-Campus and"
+             " PETS09-S3MF1 run with their images (optical flow in the MDP; colour-histogram or CNN features);"
+             " MOT17-02-DPM and MOT17-10-DPM have no images: they run on their public detections with"
+             " `detector.min_score: 0` (as docs/tracker.md), the MDP's Kalman prediction stands in for the"
+             " flow, and **the learned rows use the model of their cues without A** (docs/learned-model.md,"
+             " \"Without appearance\": A+M+I -> `target_MI.ctw`, A+M -> `target_M.ctw`, A+I -> `target_I.ctw`)."
+             " A row whose cue set has no pixel-free model file (A alone; the fcO / fcall variants, which have"
+             " no M+I counterpart in `models/`) is not run there: its \"all four\" cell is then missing.")
+    L.append("")
+    L.append("**Overall** = the evaluator's combination (`cuetrack eval` on the row's folder: counts summed,"
+             " scores from the sums, HOTA per TrackEval's `combine_sequences`), never a mean of the per-sequence"
+             " scores. The MOT17 sequences hold %s of the ground-truth boxes, so \"all four\" is dominated by"
+             " the pixel-less case; \"with images\" is TUD-Campus + PETS09-S3MF1 alone." % "about 97 %")
+    L.append("")
+    L.append("Models: %s." % models_line(models))
+    L.append("")
+    L.append("## Overall")
+    L.append("")
+    L.append("| row | paper | with images: MOTA | IDF1 | HOTA | all four: MOTA | IDF1 | HOTA | MT | ML | FP | FN | IDSW | Frag |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, label, table, keys in rows:
+        per, ca, ci, missing = results[name]
+        img = "%.1f | %.1f | %.1f" % (100 * ci["MOTA"], 100 * ci["IDF1"], 100 * ci["HOTA"]) if ci else "- | - | -"
+        if ca and not missing:
+            al = fmt(ca, bold=(name == "full"))
+        else:
+            al = " | ".join(["-"] * 9)
+        L.append("| %s (`%s`) | %s | %s | %s |" % (label, name, table, img, al))
+    L.append("")
+    if "baseline" in results and "full" in results:
+        b, f = results["baseline"][1], results["full"][1]
+        bi, fi = results["baseline"][2], results["full"][2]
+        if b and f:
+            verdict = "beats" if f["MOTA"] > b["MOTA"] and f["IDF1"] > b["IDF1"] else "does NOT beat"
+            L.append("Full model vs baseline, all four sequences: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f: the full model"
+                     " %s the baseline on both. With images only: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f."
+                     % (100 * f["MOTA"], 100 * b["MOTA"], 100 * f["IDF1"], 100 * b["IDF1"], verdict,
+                        100 * fi["MOTA"], 100 * bi["MOTA"], 100 * fi["IDF1"], 100 * bi["IDF1"]))
+            L.append("")
+    if sp:
+        L.append("## Speed: the full model on PETS09-S2L1, 2 threads")
+        L.append("")
+        L.append("`vtest.avi` (768x576, %d frames) with its public `det.txt`, the `full` row's config (CNN on every"
+                 " detection, MDP with optical flow, learned A+M+I), `--threads 2`, best of %d runs, the machine's"
+                 " load average %.1f when it ended (it is shared by other builds): **%.1f Hz** of wall time"
+                 " (goal: >= 100 Hz); the run took %.1f s of CPU (both threads, start-up and model loading"
+                 " included), i.e. %.1f frames per CPU second, which two otherwise idle cores can at best double."
+                 % (sp["frames"], a.speed_repeats, load, sp["hz"], sp["cpu_s"], sp["frames"] / max(sp["cpu_s"], 1e-9)))
+        L.append("")
+        L.append("    cuetrack track %s --det DATA/mot/PETS09-S2L1/det/det.txt --config speed-full.yaml"
+                 " --threads 2 --summary-json S.json" % VTEST)
+        L.append("")
+        L.append("| stage | p50 ms | p95 ms | p99 ms | mean ms |")
+        L.append("|---|---|---|---|---|")
+        for st in STAGES:
+            l = sp["latency_ms"][st]
+            L.append("| %s | %.3f | %.3f | %.3f | %.3f |" % (st, l["p50"], l["p95"], l["p99"], l["mean"]))
+        L.append("")
+    L.append("## Per row")
+    L.append("")
+    for name, label, table, keys in rows:
+        per, ca, ci, missing = results[name]
+        L.append("### %s (`%s`)" % (label.replace("**", ""), name))
+        L.append("")
+        L.append("Tracker keys: `%s`%s." % (", ".join("%s: %s" % kv for kv in keys.items()),
+                                             "; features: cnn" if keys.get("similarity") == "learned"
+                                             else "; features: histogram"))
+        L.append("")
+        L.append("| sequence | MOTA | IDF1 | HOTA | MT | ML | FP | FN | IDSW | Frag |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|")
+        for seq in SEQS_IMG + SEQS_BOX:
+            if seq in per:
+                note = ""
+                if keys.get("similarity") == "learned":
+                    note = " (`%s`)" % model_file(models, keys, seq in SEQS_IMG)
+                L.append("| %s%s | %s |" % (seq, note, fmt(per[seq])))
+            else:
+                L.append("| %s | no model without A for these cues | | | | | | | | |" % seq)
+        if ci:
+            L.append("| overall, with images | %s |" % fmt(ci))
+        if ca and not missing:
+            L.append("| **overall, all four** | %s |" % fmt(ca, bold=True))
+        L.append("")
+    with open(a.out + ".tmp", "w") as f:
+        f.write("\n".join(L) + "\n")
+    # The hand-written part (analysis, tuning protocol, speed) lives after this marker and is kept.
+    tail = ""
+    if os.path.exists(a.out):
+        old = open(a.out).read()
+        k = old.find(MARKER)
+        if k >= 0:
+            tail = old[k:]
+    with open(a.out + ".tmp", "a") as f:
+        f.write("\n" + (tail if tail else MARKER + "\n"))
+    os.replace(a.out + ".tmp", a.out)
+
+
+MARKER = "<!-- end of generated part: everything below is kept by bench/accuracy_report.py -->"
+
+if __name__ == "__main__":
+    main()
