@@ -3,12 +3,14 @@
 // input and config for comparison.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <regex>
 #include <set>
+#include <thread>
 #include <tuple>
 
 #include <nlohmann/json.hpp>
@@ -330,6 +332,52 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
   EXPECT_TRUE(b_seen) << d.err();
   d.signal(SIGTERM);
   auto rc = d.wait(20);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+}
+
+// A reload that rebinds the stream server while /metrics is being read: the
+// HTTP thread's status() and the reload must not race on the server (found
+// by ThreadSanitizer; the daemon under TSan exits non-zero on a race).
+TEST(Daemon, ReloadRebindingTheStreamWhileHttpIsPolledIsSafe) {
+  const std::string seq = kMot + "/MOT17-04-DPM";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  if (!fs::exists("/usr/bin/curl")) GTEST_SKIP() << "curl not installed";
+  const fs::path dir = scratch("rebind");
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {name: a, uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
+  ASSERT_GT(port_from_log(d, 30), 0) << d.err();
+  const std::regex re("http: metrics, health and viewer on http://[^:]+:([0-9]+)/");
+  std::smatch m;
+  std::string err;
+  ASSERT_TRUE(eventually([&] { return std::regex_search(err = d.err(), m, re); }, 30)) << err;
+  const std::string url = "http://127.0.0.1:" + m[1].str() + "/metrics";
+  std::atomic<bool> done{false};
+  std::atomic<int> answered{0};
+  std::thread poller([&] {
+    std::string out, e;
+    while (!done.load())
+      if (testing_util::run({"/usr/bin/curl", "-sf", "--max-time", "10", url}, &out, &e, 20) == 0) ++answered;
+  });
+  ASSERT_TRUE(eventually([&] { return answered.load() > 0; }, 30));
+  // A new client_queue rebinds the stream server; HTTP is unchanged and keeps serving.
+  std::ofstream(cfg, std::ios::trunc) << "source: {name: a, uri: " << seq
+                                      << ", realtime: true}\nserver: {port: 0, client_queue: 17}\nhttp: {port: 0}\n";
+  d.signal(SIGHUP);
+  const auto serving = [&] {
+    const std::string e = d.err();
+    std::size_t n = 0;
+    for (auto at = e.find("serving tracks on"); at != std::string::npos; at = e.find("serving tracks on", at + 1)) ++n;
+    return n;
+  };
+  EXPECT_TRUE(eventually([&] { return serving() >= 2; }, 30)) << d.err();
+  const int before = answered.load();
+  EXPECT_TRUE(eventually([&] { return answered.load() > before + 2; }, 30)) << "HTTP stopped answering after the reload";
+  done = true;
+  poller.join();
+  d.signal(SIGTERM);
+  auto rc = d.wait(30);
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << d.err();
 }
