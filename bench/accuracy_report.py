@@ -133,7 +133,8 @@ def main():
     ap.add_argument("build", nargs="?", default="build")
     ap.add_argument("--out", default=os.path.join(REPO, "docs", "accuracy.md"))
     ap.add_argument("--models", default=os.path.join(REPO, "models"))
-    ap.add_argument("--rows", default="", help="comma-separated subset of rows (default: all)")
+    ap.add_argument("--rows", default="", help="comma-separated subset of rows (default: all; with a subset,"
+                    " give --out another file, or the report loses the other rows)")
     ap.add_argument("--speed-repeats", type=int, default=3, help="runs of the speed line (0: none)")
     ap.add_argument("--keep", default="", help="keep configs and results in this folder")
     a = ap.parse_args()
@@ -319,7 +320,7 @@ def write_report(a, rows, results, models, elapsed, log, cuetrack, sp, load):
                     note = " (`%s`)" % model_file(models, keys, seq in SEQS_IMG)
                 L.append("| %s%s | %s |" % (seq, note, fmt(per[seq])))
             else:
-                L.append("| %s | no model without A for these cues | | | | | | | | |" % seq)
+                L.append("| %s | not run: no pixel-free model file for this row | | | | | | | | |" % seq)
         if ci:
             L.append("| overall, with images | %s |" % fmt(ci))
         if ca and not missing:
