@@ -1,5 +1,6 @@
 #include "pipeline/features/cnn_appearance.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -18,6 +19,10 @@ namespace cuetrack {
 struct CnnAppearanceExtractor::Impl {
   FeaturesConfig cfg;
   std::size_t dim = 0;
+  // The net also runs batches smaller than cfg.batch (cv::dnn re-infers the
+  // shapes; true of the project's CNN and of most re-ID exports): the last
+  // batch then runs unpadded instead of computing up to batch - 1 zero crops.
+  bool any_batch = false;
   struct Slot {
     std::mutex m;
     cv::dnn::Net net;
@@ -26,9 +31,11 @@ struct CnnAppearanceExtractor::Impl {
 
   [[noreturn]] void fail(const std::string& what) const { throw InputError(cfg.model + ": " + what); }
 
-  // Runs one batch (batch x 3 x H x W) on some free net; returns the output as batch x dim.
-  void run(const float* nchw, std::vector<float>& out, std::size_t hint) const {
-    const int sz[4] = {cfg.batch, 3, cfg.input_height, cfg.input_width};
+  // Runs one batch (n x 3 x H x W, n = cfg.batch unless any_batch) on some
+  // free net; returns the output as n x dim.
+  void run(const float* nchw, std::vector<float>& out, std::size_t hint, int n = 0) const {
+    if (n <= 0) n = cfg.batch;
+    const int sz[4] = {n, 3, cfg.input_height, cfg.input_width};
     const cv::Mat blob(4, sz, CV_32F, const_cast<float*>(nchw));
     Slot* s = nullptr;
     std::unique_lock<std::mutex> lock;
@@ -46,12 +53,12 @@ struct CnnAppearanceExtractor::Impl {
       s->net.setInput(blob);
       y = s->net.forward();
     } catch (const cv::Exception& e) {
-      fail("forward failed for an input of " + std::to_string(cfg.batch) + " x 3 x " + std::to_string(cfg.input_height) +
+      fail("forward failed for an input of " + std::to_string(n) + " x 3 x " + std::to_string(cfg.input_height) +
            " x " + std::to_string(cfg.input_width) +
            " (check features.batch, features.input_width/height): " + e.what());
     }
-    if (y.depth() != CV_32F || y.total() % std::size_t(cfg.batch) != 0 || y.total() == 0)
-      fail("unexpected output of " + std::to_string(y.total()) + " values for a batch of " + std::to_string(cfg.batch));
+    if (y.depth() != CV_32F || y.total() % std::size_t(n) != 0 || y.total() == 0)
+      fail("unexpected output of " + std::to_string(y.total()) + " values for a batch of " + std::to_string(n));
     const float* p = y.isContinuous() ? y.ptr<float>() : nullptr;
     cv::Mat cont;
     if (!p) {
@@ -98,11 +105,25 @@ CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl
   std::vector<float> zeros(std::size_t(cfg.batch) * 3 * cfg.input_height * cfg.input_width, 0.f), out;
   s.run(zeros.data(), out, 0);
   s.dim = out.size() / std::size_t(cfg.batch);
+  // Does it take one crop as well? Same zero input: the row must match.
+  if (cfg.batch > 1) {
+    std::vector<float> one;
+    try {
+      s.run(zeros.data(), one, 0, 1);
+      s.any_batch = one.size() == s.dim && std::equal(one.begin(), one.end(), out.begin(), [](float a, float b) {
+                      return std::abs(a - b) <= 1e-4f * (1.f + std::abs(b));
+                    });
+    } catch (const InputError&) {
+      s.any_batch = false;  // a fixed-batch graph: pad
+    }
+  }
 }
 
 CnnAppearanceExtractor::~CnnAppearanceExtractor() = default;
 
 std::size_t CnnAppearanceExtractor::dimension() const { return impl_->dim; }
+
+bool CnnAppearanceExtractor::runs_any_batch() const { return impl_->any_batch; }
 
 void CnnAppearanceExtractor::preprocess(const cv::Mat& bgr, const Box& box, float* chw) const {
   const FeaturesConfig& c = impl_->cfg;
@@ -149,12 +170,16 @@ void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector
     const std::size_t first = k * B, count = std::min(B, n - first);
     std::vector<float> in, y;
     const float* src = nchw + first * per;
-    if (count < B) {  // pad the last batch
+    if (count < B && s.any_batch) {
+      s.run(src, y, k, int(count));
+    } else if (count < B) {  // pad the last batch
       in.assign(B * per, 0.f);
       std::memcpy(in.data(), src, count * per * sizeof(float));
       src = in.data();
+      s.run(src, y, k);
+    } else {
+      s.run(src, y, k);
     }
-    s.run(src, y, k);
     for (std::size_t i = 0; i < count; ++i) {
       const float* row = y.data() + i * s.dim;
       double ss = 0;

@@ -4,7 +4,8 @@
 //   crop the box (clipped; zero outside the image) -> resize to
 //   input_width x input_height (area when shrinking, bilinear when growing)
 //   -> channels RGB or BGR, (pixel * scale - mean) / std, NCHW float32
-//   -> forward in batches of `batch` (the last batch padded with zeros)
+//   -> forward in batches of `batch`; the last one runs with just its crops
+//      when the net takes smaller batches (checked once), else zero-padded
 //   -> feature = output row / ||output row||_2
 //
 // Batches run in parallel (oneTBB), each on its own cv::dnn::Net from a pool
@@ -33,6 +34,9 @@ class CnnAppearanceExtractor final : public AppearanceExtractor {
   void preprocess(const cv::Mat& bgr, const Box& box, float* chw) const;
   // Features of already preprocessed inputs (n x 3 x H x W): out[i] = L2-normalised feature.
   void embed(const float* nchw, std::size_t n, std::vector<std::vector<float>>& out) const;
+  // True when the net also runs batches smaller than `batch` (checked at
+  // construction): the last batch of a frame is then not padded.
+  bool runs_any_batch() const;
   // The raw (not normalised) output rows of one batch of `batch` inputs (tests: parity with PyTorch).
   void forward_raw(const float* nchw, std::vector<float>& out) const;
 

@@ -142,6 +142,37 @@ TEST(CnnAppearance, ParallelNetsEqualOneNet) {
   }
 }
 
+// The project's CNN takes any batch: with batch 16, a frame of 7 crops runs
+// as one batch of 7 (no 9 zero crops computed), and every feature equals the
+// one the crop gets alone.
+TEST(CnnAppearance, LastBatchRunsUnpaddedWhenTheNetAllows) {
+  const std::string model = kModels + "/appearance_cnn_b16.onnx";
+  if (!std::filesystem::exists(model)) GTEST_SKIP() << "model not found: " << model;
+  FeaturesConfig c;
+  c.kind = "cnn";
+  c.model = model;
+  c.batch = 16;
+  c.nets = 1;
+  CnnAppearanceExtractor batched(c);
+  EXPECT_TRUE(batched.runs_any_batch());
+  c.batch = 1;
+  CnnAppearanceExtractor alone(c);
+  cv::Mat img(240, 320, CV_8UC3);
+  cv::randu(img, 0, 255);
+  for (std::size_t n : {7u, 16u, 23u}) {
+    std::vector<Detection> d(n);
+    for (std::size_t i = 0; i < n; ++i) d[i].box = {double(i * 13 % 260), double(i * 7 % 100), 30.5, 80.3};
+    std::vector<Detection> one = d;
+    batched.extract(img, d);
+    alone.extract(img, one);
+    for (std::size_t i = 0; i < n; ++i) {
+      ASSERT_EQ(d[i].feature.size(), one[i].feature.size());
+      for (std::size_t k = 0; k < d[i].feature.size(); ++k)
+        ASSERT_NEAR(d[i].feature[k], one[i].feature[k], 1e-5) << n << " crops, crop " << i << " value " << k;
+    }
+  }
+}
+
 TEST(CnnAppearance, BadConfigAndModelFilesThrowInputError) {
   FeaturesConfig c = tiny_cfg();
   c.model = "/nonexistent/reid.onnx";
