@@ -3,11 +3,16 @@
 # PETS09-S2L1 (vtest.avi with its public det.txt) and MOT17-04-DPM (no
 # images), at 1 and 2 threads. Prints a Markdown table (docs/benchmarks.md
 # holds the last one, with the machine it ran on).
-#   bench/e2e.sh [BUILD_DIR] [REPEATS]
+#   bench/e2e.sh [BUILD_DIR] [REPEATS] [CONFIG]
+# CONFIG (optional) is passed as --config, e.g. the full model:
+#   features: {kind: cnn}
+#   tracker: {similarity: learned, lifecycle: mdp}
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}
 repeats=${2:-3}
+config_args=()
+if [ -n "${3:-}" ]; then config_args=(--config "$3"); fi
 shared=${CUETRACK_SHARED_DIR:-../shared}
 vtest=/usr/share/doc/opencv-doc/examples/data/vtest.avi
 tmp=$(mktemp -d)
@@ -24,7 +29,7 @@ for seq in PETS09-S2L1 MOT17-04-DPM; do
     best=""
     for r in $(seq "$repeats"); do
       # shellcheck disable=SC2086
-      "$build/bin/cuetrack" track ${inputs[$seq]} --threads "$threads" --quiet \
+      "$build/bin/cuetrack" track ${inputs[$seq]} --threads "$threads" "${config_args[@]}" --quiet \
         --out "$tmp/$seq.txt" --summary-json "$tmp/$seq-$threads-$r.json" > /dev/null
       hz=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['hz'])" "$tmp/$seq-$threads-$r.json")
       if [ -z "$best" ] || /usr/bin/python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) > float(sys.argv[2]) else 1)" "$hz" "$best"; then
