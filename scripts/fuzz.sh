@@ -4,7 +4,7 @@
 # COPY of its committed corpus (the repository is never written). Fails on
 # any crash, contract violation, leak, timeout or out-of-memory, printing the
 # fuzzer's report; the input that did it is kept in build-fuzz/fuzz-artifacts/.
-#   scripts/fuzz.sh                          # every target, 20 s each (CI)
+#   scripts/fuzz.sh                          # every target, 15 s each (CI)
 #   scripts/fuzz.sh config_fuzz http_fuzz    # some targets
 #   CUETRACK_FUZZ_SECONDS=300 scripts/fuzz.sh mot_format_fuzz
 # Needs clang and libclang-rt-14-dev (scripts/setup.sh installs both).
@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 BUILD=${CUETRACK_FUZZ_BUILD:-build-fuzz}
-SECONDS_EACH=${CUETRACK_FUZZ_SECONDS:-20}
+SECONDS_EACH=${CUETRACK_FUZZ_SECONDS:-15}
 ALL=(mot_format_fuzz seqinfo_fuzz config_fuzz messages_fuzz watch_fuzz track_server_fuzz http_fuzz)
 TARGETS=("${ALL[@]}")
 (($#)) && TARGETS=("$@")

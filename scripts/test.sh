@@ -4,3 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 CUETRACK_WITH_TRAINING=1 CUETRACK_WITH_BROWSER=1 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
+# The libFuzzer targets, a bounded run each (docs/fuzzing.md).
+scripts/fuzz.sh
