@@ -190,6 +190,39 @@ TEST(MdpTransitions, TrackedLostTrackedLostInactive) {
   EXPECT_EQ(tr->live_targets(), 0u);
 }
 
+// Tracked / Lost -> Inactive when the target leaves the image (kill_outside_frame),
+// long before mdp_max_lost; without the rule it stays Lost for mdp_max_lost frames.
+TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
+  for (bool kill : {true, false}) {
+    TrackerConfig c = mdp_cfg();
+    c.kill_outside_frame = kill;
+    c.mdp_max_lost = 40;
+    auto tr = make_mdp(c);
+    int f = 1;
+    // Walks right at 8 px a frame and is last seen at cx 610 of the 640-wide frame.
+    for (; f <= 21; ++f) step(*tr, f, {det(450 + 8 * (f - 1), 200)});
+    ASSERT_EQ(tr->state_of(1), MdpState::Tracked) << kill;
+    int ended_at = 0, ends = 0;
+    for (; f <= 21 + 60; ++f) {
+      const FramePacket p = step(*tr, f, {});
+      for (const TrackEnd& e : p.ended) {
+        EXPECT_EQ(e.id, 1);
+        EXPECT_EQ(e.last_frame, 22);  // its one unsupported frame was still reported Tracked
+        ended_at = f, ++ends;
+      }
+      if (ended_at) EXPECT_EQ(find_id(p, 1), nullptr);
+    }
+    EXPECT_EQ(ends, 1) << kill;
+    if (kill) {
+      EXPECT_GT(ended_at, 22);       // not at its first missed frame ...
+      EXPECT_LT(ended_at, 22 + 20);  // ... but as soon as the prediction is past the right edge
+    } else {
+      EXPECT_EQ(ended_at, 21 + 1 + c.mdp_max_lost + 1);  // 1 unsupported, mdp_max_lost Lost, then Inactive
+    }
+    EXPECT_EQ(tr->live_targets(), 0u);
+  }
+}
+
 // ---- synthetic frames: textured rectangles moving on a grey background ----
 
 cv::Mat texture(int w, int h, unsigned seed) {
