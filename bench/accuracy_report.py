@@ -86,6 +86,12 @@ def yaml_config(keys, pixels, models):
         lines += ["detector:", "  min_score: 0"]
     if keys.get("similarity") == "learned":
         lines += ["features:", "  kind: cnn", "  model: %s/appearance_cnn_b1.onnx" % models]
+        # The CNN's input size as the training run wrote it (models/config.json), if it says.
+        try:
+            _, h, w = json.load(open(os.path.join(models, "config.json")))["appearance_cnn"]["input"]
+            lines += ["  input_width: %d" % w, "  input_height: %d" % h]
+        except (OSError, KeyError, ValueError, TypeError):
+            pass
     else:
         lines += ["features:", "  kind: histogram"]
     lines.append("tracker:")
