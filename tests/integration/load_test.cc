@@ -6,11 +6,11 @@
 // while the other clients' rate and the pipeline's Hz stay within 5%; the
 // daemon's resident memory stays flat after warm-up.
 //
-// Pace: MOT17-04-DPM (detections only, 30 fps, ~40 tracks a frame) with
-// `realtime: true`, or vtest.avi with the built-in detector (10 fps) where
-// the shared data is absent. The source sleeps to an absolute schedule, so
-// the expected rate is known however busy the machine is; the work per frame
-// is a few milliseconds even under sanitizers, far under the frame period.
+// Pace: a synthetic MOTChallenge sequence (detections only, 30 fps, 40
+// people a frame, written by the test) with `realtime: true`. The source
+// sleeps to an absolute schedule, so the expected rate is known however busy
+// the machine is; the work per frame is well under a millisecond (a few
+// under sanitizers), far under the frame period.
 //
 // Phases (times from the first frame): warm-up 2 s, phase A 4 s (64
 // readers), phase B 7 s (64 readers + the stalled client), then SIGTERM.
@@ -45,7 +45,6 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 const std::string kBin = CUETRACK_BIN_DIR;
-const std::string kMot = std::string(CUETRACK_SHARED_DIR) + "/data/mot";
 constexpr int kReaders = 64;
 
 double secs_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -175,24 +174,30 @@ struct Window {
 };
 
 void run_load(const std::string& policy) {
-  std::string source, name = "load";
-  double nominal_hz;
-  if (fs::exists(kMot + "/MOT17-04-DPM")) {
-    source = "source: {name: load, uri: " + kMot + "/MOT17-04-DPM, realtime: true}\n";
-    nominal_hz = 30;
-  } else if (fs::exists(CUETRACK_VTEST)) {
-    source = "source: {name: load, uri: " + std::string(CUETRACK_VTEST) + ", realtime: true}\ndetector: {kind: builtin}\n";
-    nominal_hz = 10;
-  } else {
-    GTEST_SKIP() << "neither " << kMot << "/MOT17-04-DPM nor " << CUETRACK_VTEST << " found";
+  // A synthetic MOTChallenge sequence without images, 30 fps: 40 people
+  // walking, so each frame message carries ~40 tracks (~4 KB, like
+  // MOT17-04) and the run needs no shared data.
+  const fs::path dir = fs::temp_directory_path() / ("cuetrack_load_" + std::to_string(getpid()) + "_" + policy);
+  fs::remove_all(dir);
+  fs::create_directories(dir / "seq" / "det");
+  const double nominal_hz = 30;
+  {
+    std::ofstream(dir / "seq" / "seqinfo.ini") << "[Sequence]\nname=load\nimDir=img1\nframeRate=30\nseqLength=1800\n"
+                                                  "imWidth=1920\nimHeight=1080\nimExt=.jpg\n";
+    std::ofstream det(dir / "seq" / "det" / "det.txt");
+    for (int f = 1; f <= 1800; ++f)
+      for (int k = 0; k < 40; ++k) {
+        const double x = 20 + (k % 10) * 180 + 40 * std::sin(f * 0.01 + k), y = 80 + (k / 10) * 240 + (f % 200) * 0.3;
+        det << f << ",-1," << x << "," << y << ",40,100,0.9,-1,-1,-1\n";
+      }
   }
+  const std::string name = "load";
+  const std::string source = "source: {name: load, uri: " + (dir / "seq").string() + ", realtime: true}\n";
   const double kWarmup = 2, kPhaseA = 4, kPhaseB = 7;
   // The queue holds 3 s of stream: a reader the scheduler delays for a
   // moment is not cut off, the stalled one hits the policy within phase B.
   const int queue = int(3 * nominal_hz);
 
-  const fs::path dir = fs::temp_directory_path() / ("cuetrack_load_" + std::to_string(getpid()) + "_" + policy);
-  fs::create_directories(dir);
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << source << "server: {host: 127.0.0.1, port: 0, max_clients: " << kReaders + 8
                      << ", client_queue: " << queue << ", slow_client_policy: " << policy
