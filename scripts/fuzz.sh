@@ -43,7 +43,7 @@ for t in "${TARGETS[@]}"; do
     echo "fuzz: $t ok (${runs:-?} inputs in $(( $(date +%s) - start )) s)"
   else
     echo "fuzz: $t FAILED; its report:"
-    grep -v -E '^#[0-9]+' "$work/$t.log" | tail -60
+    grep -v -E '^#[0-9]+' "$work/$t.log" | tail -60 || true
     failed+=("$t")
   fi
 done

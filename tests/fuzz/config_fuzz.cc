@@ -27,13 +27,17 @@
 
 using namespace cuetrack;
 
+namespace {
+char g_dir[] = "/tmp/cuetrack_config_fuzz.XXXXXX";
+}
+
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  char dir[] = "/tmp/cuetrack_config_fuzz.XXXXXX";
-  if (!mkdtemp(dir) || chdir(dir) != 0) {
+  if (!mkdtemp(g_dir) || chdir(g_dir) != 0) {
     std::perror("config_fuzz: cannot make a temporary directory");
     std::abort();
   }
-  setenv("CUETRACK_MODELS_DIR", (std::string(dir) + "/none/models").c_str(), 1);
+  std::atexit([] { rmdir(g_dir); });  // stays empty: the loader only reads
+  setenv("CUETRACK_MODELS_DIR", (std::string(g_dir) + "/none/models").c_str(), 1);
   return 0;
 }
 

@@ -11,6 +11,7 @@
 // within 3 s (no hang) and never crash. The oracle below restates the
 // documented rule independently of the server's code.
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
@@ -61,6 +62,11 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   char dir[] = "/tmp/cuetrack_server_fuzz.XXXXXX";
   if (!mkdtemp(dir)) std::abort();
   g_path = std::string(dir) + "/stream.sock";
+  static std::string s_dir = dir;
+  std::atexit([] {  // the server is never destroyed (it would remove the file)
+    unlink(g_path.c_str());
+    rmdir(s_dir.c_str());
+  });
   ServerConfig c;
   c.port = 0;
   c.token = kToken;
