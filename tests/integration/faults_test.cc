@@ -77,7 +77,7 @@ std::vector<cuetrack::MotRow> rows_of(const std::string& path) { return cuetrack
 // and the other feeds go on; moved back, a SIGHUP brings it back.
 TEST(Faults, ImageFeedMovedAwayFailsNamingTheFileAndSighupBringsItBack) {
   const fs::path dir = scratch("moved");
-  make_sequence(dir / "cam", 60, 20, true);      // 3 s at 20 fps
+  make_sequence(dir / "cam", 200, 20, true);     // 10 s at 20 fps: moved away long before its end
   make_sequence(dir / "keep", 3000, 30, false);  // runs for the whole test
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "server: {port: 0}\nhttp: {port: 0}\nfeeds:\n"
@@ -107,7 +107,7 @@ TEST(Faults, ImageFeedMovedAwayFailsNamingTheFileAndSighupBringsItBack) {
   fs::rename(dir / "cam" / "img1", dir / "cam" / "img1.away");
   ASSERT_TRUE(read_until([&] { return state["cam"] == "failed"; }, 20)) << d.err();
   const int cam_frames = frames["cam"];
-  EXPECT_LT(cam_frames, 60);
+  EXPECT_LT(cam_frames, 200);
   EXPECT_NE(d.err().find("feed 'cam' failed: " + (dir / "cam" / "img1").string()), std::string::npos) << d.err();
   EXPECT_NE(d.err().find(".jpg: missing"), std::string::npos) << d.err();
   // The other feed goes on.
@@ -133,11 +133,17 @@ TEST(Faults, VideoFileMovedAwayMidStreamIsReadToItsEnd) {
   const fs::path dir = scratch("video_moved");
   const fs::path video = dir / "feed.avi";
   fs::copy_file(CUETRACK_VTEST, video);
-  const std::string cfg = (dir / "c.yaml").string(), sum = (dir / "sum.json").string();
+  const std::string cfg = (dir / "c.yaml").string(), sum = (dir / "sum.json").string(),
+                    res = (dir / "res.txt").string();
   std::ofstream(cfg) << "source: {max_frames: 40, realtime: true}\ndetector: {kind: builtin}\n";
-  Process t({kBin + "/cuetrack", "track", video.string(), "--config", cfg, "--summary-json", sum, "--quiet"},
+  Process t({kBin + "/cuetrack", "track", video.string(), "--config", cfg, "--summary-json", sum, "--out", res,
+             "--quiet"},
             (dir / "o").string(), (dir / "e").string());
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // 40 frames at 10 fps take 4 s
+  // Moved once the run is under way (results flow; 40 frames at 10 fps take 4 s).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (testing_util::read_file(res).empty() && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_FALSE(testing_util::read_file(res).empty()) << t.err();
   fs::rename(video, dir / "moved.avi");
   fs::remove(dir / "moved.avi");
   auto rc = t.wait(60);
