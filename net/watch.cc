@@ -8,6 +8,7 @@
 // Boost 1.74 asio/awaitable.hpp uses std::exchange without <utility> (C++20).
 #include <utility>
 #include <boost/asio.hpp>
+#include <sys/un.h>
 #include <nlohmann/json.hpp>
 
 #include "net/messages.h"
@@ -93,21 +94,10 @@ std::string fmt_ms(double ms) {
   return buf;
 }
 
-}  // namespace
-
-int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err, long max_messages) {
-  auto hp = parse_host_port(host_port);
-  if (!hp) {
-    err << "malformed address '" << host_port << "': expected HOST:PORT (e.g. 127.0.0.1:7878)\n";
-    return 1;
-  }
-  asio::io_context io;
-  tcp::socket sock(io);
-  if (error_code ec = connect_with_timeout(io, sock, *hp)) {
-    err << "cannot connect to " << host_port << ": " << ec.message() << "\n";
-    return 1;
-  }
-
+// Reads and prints the stream until it ends (see run_watch).
+template <class Socket>
+int watch_stream(Socket& sock, const std::string& address, std::ostream& out, std::ostream& err,
+                 long max_messages) {
   asio::streambuf buf(kMaxLine);
   std::istream in(&buf);
   std::string line;
@@ -130,7 +120,7 @@ int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err
       return 1;
     }
     if (ec) {
-      err << "connection to " << host_port << " lost: " << ec.message() << "\n";
+      err << "connection to " << address << " lost: " << ec.message() << "\n";
       return 1;
     }
     std::getline(in, line);
@@ -194,6 +184,48 @@ int run_watch(const std::string& host_port, std::ostream& out, std::ostream& err
     out.flush();
   }
   return 0;
+}
+
+}  // namespace
+
+int run_watch(const std::string& address, std::ostream& out, std::ostream& err, long max_messages,
+              const std::string& token) {
+  if (token.find_first_of("\r\n") != std::string::npos) {
+    err << "the token must be a single line\n";
+    return 1;
+  }
+  asio::io_context io;
+  const std::string line = token.empty() ? std::string() : token + "\n";
+  if (address.rfind("unix:", 0) == 0) {
+    const std::string path = address.substr(5);
+    if (path.empty() || path.size() >= sizeof(sockaddr_un::sun_path)) {
+      err << "malformed address '" << address << "': expected unix:PATH (e.g. unix:/run/cuetrack/stream.sock)\n";
+      return 1;
+    }
+    asio::local::stream_protocol::socket sock(io);
+    error_code ec;
+    sock.connect(asio::local::stream_protocol::endpoint(path), ec);
+    if (!ec && !line.empty()) asio::write(sock, asio::buffer(line), ec);
+    if (ec) {
+      err << "cannot connect to " << address << ": " << ec.message() << "\n";
+      return 1;
+    }
+    return watch_stream(sock, address, out, err, max_messages);
+  }
+  auto hp = parse_host_port(address);
+  if (!hp) {
+    err << "malformed address '" << address
+        << "': expected HOST:PORT (e.g. 127.0.0.1:7878) or unix:PATH\n";
+    return 1;
+  }
+  tcp::socket sock(io);
+  error_code ec = connect_with_timeout(io, sock, *hp);
+  if (!ec && !line.empty()) asio::write(sock, asio::buffer(line), ec);
+  if (ec) {
+    err << "cannot connect to " << address << ": " << ec.message() << "\n";
+    return 1;
+  }
+  return watch_stream(sock, address, out, err, max_messages);
 }
 
 }  // namespace cuetrack

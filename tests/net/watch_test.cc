@@ -21,11 +21,12 @@ struct WatchResult {
   std::string out, err;
 };
 
-std::future<WatchResult> start_watch(const std::string& addr, long max_messages = -1) {
-  return std::async(std::launch::async, [addr, max_messages] {
+std::future<WatchResult> start_watch(const std::string& addr, long max_messages = -1,
+                                     const std::string& token = "") {
+  return std::async(std::launch::async, [addr, max_messages, token] {
     std::ostringstream out, err;
     WatchResult r;
-    r.rc = run_watch(addr, out, err, max_messages);
+    r.rc = run_watch(addr, out, err, max_messages, token);
     r.out = out.str();
     r.err = err.str();
     return r;
@@ -151,6 +152,49 @@ TEST(Watch, ServerFullIsAnError) {
   WatchResult r = finish(f);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("server error: too many clients"), std::string::npos) << r.err;
+}
+
+// The daemon's other two ways in: a token (server.token), and the Unix socket
+// (server.unix_path), here together.
+TEST(Watch, SendsTheTokenOverTheUnixSocket) {
+  ServerConfig cfg;
+  cfg.port = 0;
+  cfg.token = "s3cret";
+  cfg.unix_path = ::testing::TempDir() + "watch_test_" + std::to_string(::getpid()) + ".sock";
+  TrackServer server(cfg);
+  auto f = start_watch("unix:" + cfg.unix_path, -1, "s3cret");
+  // Authenticated clients are the ones counted as connected and fed.
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
+  server.publish(encode_track_end("v", 3, TrackEnd{1, 1, 2, 2}));
+  server.publish(encode_end_of_stream("v", 3));
+  WatchResult r = finish(f);
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.out, "track 1 ended (frames 1-2, 2 frames)\nend of stream (v, 3 frames)\n");
+}
+
+TEST(Watch, AWrongTokenIsAnError) {
+  ServerConfig cfg;
+  cfg.port = 0;
+  cfg.token = "s3cret";
+  TrackServer server(cfg);
+  auto f = start_watch("127.0.0.1:" + std::to_string(server.port()), -1, "guess");
+  WatchResult r = finish(f);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("server error: authentication failed"), std::string::npos) << r.err;
+  std::ostringstream out, err;
+  EXPECT_EQ(run_watch("127.0.0.1:" + std::to_string(server.port()), out, err, -1, "two\nlines"), 1);
+  EXPECT_EQ(err.str(), "the token must be a single line\n");
+}
+
+TEST(Watch, UnixSocketErrors) {
+  std::ostringstream out, err;
+  EXPECT_EQ(run_watch("unix:", out, err), 1);
+  EXPECT_NE(err.str().find("malformed address 'unix:'"), std::string::npos) << err.str();
+  std::ostringstream out2, err2;
+  const std::string missing = "unix:" + ::testing::TempDir() + "no_such_watch.sock";
+  EXPECT_EQ(run_watch(missing, out2, err2), 1);
+  EXPECT_EQ(err2.str().rfind("cannot connect to " + missing + ": ", 0), 0u) << err2.str();
 }
 
 TEST(Watch, ConnectionRefused) {
