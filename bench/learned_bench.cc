@@ -212,7 +212,7 @@ void BM_Frame(benchmark::State& st) {
     benchmark::DoNotOptimize(cost.cost.data());
   }
 }
-BENCHMARK(BM_Frame)->ArgNames({"batch", "prefilter"})->Args({16, 0})->Args({16, 1})->Args({1, 0})
+BENCHMARK(BM_Frame)->ArgNames({"batch", "prefilter"})->Args({16, 0})->Args({16, 1})->Args({1, 0})->Args({1, 1})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -9,6 +9,8 @@ Network "cuenet-s" (about 22 M multiply-adds = 45 MFLOPs at 3x128x64):
     r7 res(conv3x3 128->128)            global average pool -> 128
     fc 128->128 = feature f (the ONNX output); embedding = f / ||f||_2 (done by the caller)
     every conv is followed by BatchNorm + ReLU; "res" = relu(x + bn(conv(x))).
+"cuenet-s2" (pool=2, --cnn-pool 2, models/cuenet-s2/): the same layers on the 2x2 average of
+the input (64x32 effective, 5.5 M multiply-adds); the ONNX export folds the average into c1.
 Loss: identity softmax (on BN(feature), label smoothing 0.1) + batch-hard triplet
 (margin 0.3) on the L2-normalised feature, P x K = 16 x 4 sampling.
 """

@@ -38,7 +38,7 @@ def main(argv=None):
     ap.add_argument("--cnn-epochs", type=int, default=24)
     ap.add_argument("--cnn-budget", type=float, default=900, help="seconds")
     ap.add_argument("--cnn-pool", type=int, default=1, choices=[1, 2],
-                    help="1: cuenet-s (22 M MACs); 2: cuenet-s2, the same layers on the 2x2-averaged input (5.5 M)")
+                    help="1: cuenet-s (22 M MACs, models/); 2: cuenet-s2, the same layers on the 2x2-averaged input (5.5 M, models/cuenet-s2/)")
     ap.add_argument("--cnn-init", default="", help="cnn.pt to continue from (a new cosine cycle, --cnn-lr peak)")
     ap.add_argument("--cnn-lr", type=float, default=1e-3)
     ap.add_argument("--cnn-loss", default="softmax+triplet", choices=["softmax+triplet", "softmax", "siamese01"])

@@ -81,10 +81,13 @@ class CnnExportTest(unittest.TestCase):
 @unittest.skipUnless(os.path.exists(os.path.join(MODELS, "golden")), "no models/golden")
 class GoldenTest(unittest.TestCase):
     def test_numpy_reference_matches_golden(self):
-        worst = reference.check_dir(MODELS)
-        self.assertTrue(worst)
-        for f, e in worst.items():
-            self.assertLess(e, 1e-4, f)
+        for d in (MODELS, os.path.join(MODELS, "cuenet-s2")):  # the default set and the faster one
+            if not os.path.isdir(os.path.join(d, "golden")):
+                continue
+            worst = reference.check_dir(d)
+            self.assertTrue(worst, d)
+            for f, e in worst.items():
+                self.assertLess(e, 1e-4, os.path.join(d, f))
 
     def test_onnx(self):
         import onnx

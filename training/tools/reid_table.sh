@@ -8,7 +8,8 @@
 #   training/tools/reid_table.sh BUILD_DIR /tmp/reid-folders [MODEL.onnx]  # prints a markdown table
 #
 # MODEL defaults to models/appearance_cnn_b1.onnx. OSNet is read from $CUETRACK_SHARED/models
-# (default /work/shared); its rows are skipped when the file is absent.
+# (default /work/shared); its rows are skipped when the file is absent. REID_FEATURES=cnn (or
+# "cnn hist", ...) limits the rows.
 set -eu
 build=$1
 folders=$2
@@ -36,6 +37,7 @@ run() {  # feature probe gallery
 
 feats="cnn hist"
 [ -f "$osnet" ] && feats="$feats osnet"
+feats=${REID_FEATURES:-$feats}  # e.g. REID_FEATURES=cnn for the project CNN's row only
 name() { case $1 in cnn) echo "project CNN ($(basename "$model"))" ;; hist) echo "colour histogram" ;; osnet) echo "OSNet x0.25 (MSMT17)" ;; esac; }
 
 echo "| features | classic r1 | classic r5 | classic r10 | NP r1 | NP mAP | TUD-Campus r1 / r5 / mAP | PETS09-S3MF1 r1 / r5 / mAP |"

@@ -7,3 +7,7 @@ cuetrack_add_test(learned_test
 cuetrack_add_test(learned_alloc_test
   SOURCES learned_alloc_test.cc
   LIBS cuetrack_scoring)
+# the second committed model set (models/cuenet-s2: faster CNN, docs/training.md) against its golden files
+add_test(NAME learned_golden_cuenet_s2 COMMAND learned_test --gtest_filter=Golden.*)
+set_tests_properties(learned_golden_cuenet_s2 PROPERTIES TIMEOUT 300
+  ENVIRONMENT "CUETRACK_MODELS_DIR=${CMAKE_SOURCE_DIR}/models/cuenet-s2")
