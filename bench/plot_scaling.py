@@ -2,7 +2,7 @@
 """Turns scaling_bench's Google Benchmark JSON into docs/scaling.png.
 
     build/bin/scaling_bench --benchmark_out=/tmp/scaling.json --benchmark_out_format=json
-    /usr/bin/python3 bench/plot_scaling.py /tmp/scaling.json docs/scaling.png
+    /usr/bin/python3 bench/plot_scaling.py /tmp/scaling.json [MORE.json ...] docs/scaling.png
 
 Left: CPU milliseconds per frame (features + tracker, one thread) against
 detections per frame, for people:N/clutter:0 (targets grow with the
@@ -39,15 +39,16 @@ def load(path):
 
 
 def main():
-    src = sys.argv[1] if len(sys.argv) > 1 else "/tmp/scaling.json"
-    out = sys.argv[2] if len(sys.argv) > 2 else "docs/scaling.png"
-    runs = load(src)
+    args = sys.argv[1:] or ["/tmp/scaling.json"]
+    out = args.pop() if args[-1].endswith(".png") else "docs/scaling.png"
+    runs = [r for src in args for r in load(src)]  # several runs (e.g. one per --benchmark_filter) merge
     if not runs:
-        sys.exit("no BM_*/people:N/clutter:K runs in " + src)
-    colours = {"Baseline": "tab:blue", "FullModel": "tab:red"}
-    labels = {"Baseline": "baseline (histogram + SORT-like)", "FullModel": "full model (CNN + MDP + learned AMI)"}
+        sys.exit("no BM_*/people:N/clutter:K runs in " + " ".join(args))
+    colours = {"Baseline": "tab:blue", "FullModel": "tab:red", "FullModelB16": "tab:orange"}
+    labels = {"Baseline": "baseline (histogram + SORT-like)", "FullModel": "full model (CNN + MDP + learned AMI)",
+              "FullModelB16": "full model, CNN batch 16"}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for model in ["Baseline", "FullModel"]:
+    for model in ["Baseline", "FullModel", "FullModelB16"]:
         rs = [r for r in runs if r["model"] == model]
         grow = sorted([r for r in rs if r["clutter"] == 0], key=lambda r: r["dets"])
         clut = sorted([r for r in rs if r["people"] == 50], key=lambda r: r["dets"])
@@ -67,7 +68,7 @@ def main():
         ax.set_ylabel("CPU ms per frame (features + tracker, 1 thread)")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7, loc="upper left")
+    axes[1].legend(fontsize=7, loc="lower right")
     fig.suptitle("cuetrack: cost per frame vs detections and targets (bench/scaling_bench.cc)")
     fig.tight_layout()
     fig.savefig(out, dpi=110)

@@ -171,7 +171,24 @@ void args(benchmark::internal::Benchmark* b) {
   for (int k : {50, 150}) b->Args({50, k});
   b->Unit(benchmark::kMillisecond);
 }
+// The full model with the batch-16 CNN (a frame's crops 16 at a time, the
+// last batch unpadded: docs/benchmarks.md, the fix).
+void BM_FullModelB16(benchmark::State& state) {
+  FeaturesConfig fc;
+  fc.kind = "cnn";
+  fc.model = kModels + "/appearance_cnn_b16.onnx";
+  fc.batch = 16;
+  fc.nets = 1;
+  TrackerConfig tc;
+  tc.lifecycle = "mdp";
+  tc.similarity = "learned";
+  tc.learned_model_dir = kModels;
+  tc.learned_fps = 25;
+  run(state, fc, tc);
+}
+
 BENCHMARK(BM_Baseline)->Apply(args);
 BENCHMARK(BM_FullModel)->Apply(args)->MinTime(2.0);
+BENCHMARK(BM_FullModelB16)->Apply(args)->MinTime(2.0);
 
 }  // namespace
