@@ -38,7 +38,7 @@ HttpConfig test_config() {
 
 // Polls `pred` every millisecond for up to `timeout`.
 template <class Pred>
-bool wait_until(Pred pred, std::chrono::milliseconds timeout = 3000ms) {
+bool wait_until(Pred pred, std::chrono::milliseconds timeout = 3000ms * testing_util::kSanitizerSlowdown) {
   auto deadline = std::chrono::steady_clock::now() + timeout;
   while (!pred()) {
     if (std::chrono::steady_clock::now() > deadline) return false;
@@ -436,8 +436,10 @@ TEST(HttpViewer, StalledViewerNeverBlocksConsumeNorOtherViewers) {
   reader.join();
   // consume() only copies the frame: far below a frame period, even on a
   // loaded machine (blocking on the stalled viewer would take seconds).
-  EXPECT_LT(worst, 200ms) << std::chrono::duration<double, std::milli>(worst).count() << " ms";
-  EXPECT_LT(in_consume / 120, 20ms) << std::chrono::duration<double, std::milli>(in_consume / 120).count() << " ms";
+  // Sanitizer builds run this code several times slower (tests/support/sanitizer.h).
+  const int slow = testing_util::kSanitizerSlowdown;
+  EXPECT_LT(worst, 200ms * slow) << std::chrono::duration<double, std::milli>(worst).count() << " ms";
+  EXPECT_LT(in_consume / 120, 20ms * slow) << std::chrono::duration<double, std::milli>(in_consume / 120).count() << " ms";
   const auto st = srv.stats();
   EXPECT_GT(st.viewer_frames_encoded, 20u);
   EXPECT_GT(st.viewer_frames_dropped, 0u);  // the stalled viewer's frames were replaced

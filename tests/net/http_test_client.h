@@ -15,6 +15,8 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "tests/support/sanitizer.h"
+
 namespace cuetrack::testing {
 
 namespace asio = boost::asio;
@@ -31,7 +33,7 @@ struct HttpReply {
 };
 
 inline HttpReply http_request(int port, const std::string& target, http::verb method = http::verb::get,
-                              std::chrono::milliseconds timeout = std::chrono::milliseconds(3000)) {
+                              std::chrono::milliseconds timeout = std::chrono::milliseconds(3000 * testing_util::kSanitizerSlowdown)) {
   asio::io_context io;
   beast::tcp_stream stream(io);
   HttpReply out;
@@ -98,7 +100,7 @@ class WsClient {
     beast::error_code ec;
     sock.open(tcp::v4(), ec);
     if (rcvbuf > 0) sock.set_option(asio::socket_base::receive_buffer_size(rcvbuf), ec);
-    beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(3));
+    beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(3 * testing_util::kSanitizerSlowdown));
     tcp::endpoint ep(asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port));
     beast::get_lowest_layer(ws_).async_connect(ep, [&](beast::error_code e) {
       if (e) {
@@ -122,7 +124,7 @@ class WsClient {
 
   // The next message; nullopt on close, error or timeout (the client is then
   // unusable).
-  std::optional<std::string> read(std::chrono::milliseconds timeout = std::chrono::milliseconds(3000)) {
+  std::optional<std::string> read(std::chrono::milliseconds timeout = std::chrono::milliseconds(3000 * testing_util::kSanitizerSlowdown)) {
     if (!open_) return std::nullopt;
     std::optional<std::string> out;
     bool done = false;
@@ -148,7 +150,7 @@ class WsClient {
     return out;
   }
 
-  std::optional<ViewerMessage> read_viewer(std::chrono::milliseconds timeout = std::chrono::milliseconds(3000)) {
+  std::optional<ViewerMessage> read_viewer(std::chrono::milliseconds timeout = std::chrono::milliseconds(3000 * testing_util::kSanitizerSlowdown)) {
     auto m = read(timeout);
     if (!m) return std::nullopt;
     return split_viewer_message(*m);
