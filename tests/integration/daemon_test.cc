@@ -408,7 +408,9 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
       30))
       << out.substr(0, 2000);
   EXPECT_NE(out.find("cuetrack_stage_latency_seconds_bucket"), std::string::npos);
-  ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/healthz"}, &out, &err, 10), 0) << err;
+  // Healthy (200) once the feed is streaming.
+  ASSERT_TRUE(eventually([&] { return testing_util::run({"/usr/bin/curl", "-sf", base + "/healthz"}, &out, &err, 10) == 0; }, 30))
+      << err;
   ASSERT_EQ(testing_util::run({"/usr/bin/curl", "-sf", base + "/api/sources"}, &out, &err, 10), 0) << err;
   auto j = nlohmann::json::parse(out);
   ASSERT_TRUE(j.is_array());
