@@ -6,3 +6,5 @@ CUETRACK_WITH_TRAINING=1 CUETRACK_WITH_BROWSER=1 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 # The libFuzzer targets, a bounded run each (docs/fuzzing.md).
 scripts/fuzz.sh
+# The C++ suite again under ASan+UBSan and under TSan (docs/sanitizers.md).
+scripts/sanitizers.sh
