@@ -337,8 +337,8 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
 }
 
 // A reload that rebinds the stream server while /metrics is being read: the
-// HTTP thread's status() and the reload must not race on the server (found
-// by ThreadSanitizer; the daemon under TSan exits non-zero on a race).
+// HTTP thread's status() and the reload must not race on the server. Under
+// ThreadSanitizer (docs/sanitizers.md) the daemon exits non-zero on a race.
 TEST(Daemon, ReloadRebindingTheStreamWhileHttpIsPolledIsSafe) {
   const std::string seq = kMot + "/MOT17-04-DPM";
   if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
