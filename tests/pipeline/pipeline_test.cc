@@ -11,6 +11,7 @@
 #include "pipeline/association/tracker.h"
 #include "pipeline/detection/detector.h"
 #include "pipeline/features/appearance.h"
+#include "tests/support/sanitizer.h"
 
 using namespace cuetrack;
 
@@ -121,7 +122,9 @@ TEST(Pipeline, LiveSourceDropsTheOldestAndCountsThem) {
 
 TEST(Pipeline, LiveSourceThatKeepsUpDropsNothing) {
   RecordingSink sink;
-  RunSummary s = run_fake(true, 30, std::chrono::microseconds(3000), std::chrono::microseconds(100), sink);
+  // A frame every 3 ms (30 ms under a sanitizer, which slows the stages ~10x).
+  const auto period = std::chrono::microseconds(3000) * testing_util::kSanitizerSlowdown;
+  RunSummary s = run_fake(true, 30, period, std::chrono::microseconds(100), sink);
   EXPECT_EQ(s.frames, 30);
   EXPECT_EQ(s.dropped, 0u);
 }
