@@ -134,6 +134,13 @@ PipelineSnapshot Pipeline::snapshot() const {
   return s;
 }
 
+namespace {
+// ThreadSanitizer keys (core/tsan.h), used by address only, never read: the
+// start and the end of every run's stage bodies (Pipeline::run).
+const char kRunStart = 0;
+const char kRunEnd = 0;
+}  // namespace
+
 RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   RunSummary sum;
   std::unique_ptr<LiveQueue> live;
@@ -151,8 +158,16 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   const void* const k_track = st_.tracker.get();
   const void* const k_output = &sum;
   for (const void* k : {k_input, k_detect, k_features, k_track, k_output}) tsan_release(k);
+  // Every stage body starts after this thread's setup (the closures and the
+  // locals they capture: kRunStart) and ends before this thread goes on,
+  // however the run ends, a throwing stage included (kRunEnd).
+  struct StageScope {
+    StageScope() { tsan_acquire(&kRunStart); }
+    ~StageScope() { tsan_release(&kRunEnd); }
+  };
 
   auto input = [&](tbb::flow_control& fc) -> FramePacket* {
+    const StageScope scope;
     tsan_acquire(k_input);
     const ReleaseOnExit done{k_input};
     if (stop.load()) {
@@ -180,6 +195,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     return p.release();
   };
   auto detect = [&](FramePacket* p) -> FramePacket* {
+    const StageScope scope;
     tsan_acquire(k_detect), tsan_acquire(p);
     const auto t = Clock::now();
     p->detections = st_.detector->detect(p->image, p->frame);
@@ -188,6 +204,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     return p;
   };
   auto features = [&](FramePacket* p) -> FramePacket* {
+    const StageScope scope;
     tsan_acquire(k_features), tsan_acquire(p);
     const auto t = Clock::now();
     if (st_.features && p->has_pixels()) st_.features->extract(p->image, p->detections);
@@ -196,12 +213,14 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     return p;
   };
   auto track = [&](FramePacket* p) -> FramePacket* {
+    const StageScope scope;
     tsan_acquire(k_track), tsan_acquire(p);
     st_.tracker->update(*p);  // records scoring and association times itself
     tsan_release(k_track), tsan_release(p);
     return p;
   };
   auto output = [&](FramePacket* p) {
+    const StageScope scope;
     tsan_acquire(k_output), tsan_acquire(p);
     const ReleaseOnExit done{k_output};
     std::unique_ptr<FramePacket> own(p);
@@ -224,15 +243,22 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   };
 
   tbb::task_arena arena(cfg_.threads);
-  arena.execute([&] {
-    tbb::parallel_pipeline(
-        std::size_t(cfg_.max_in_flight),
-        tbb::make_filter<void, FramePacket*>(tbb::filter_mode::serial_in_order, input) &
-            tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, detect) &
-            tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::parallel, features) &
-            tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, track) &
-            tbb::make_filter<FramePacket*, void>(tbb::filter_mode::serial_in_order, output));
-  });
+  try {
+    arena.execute([&] {
+      const tbb::filter<void, void> chain =
+          tbb::make_filter<void, FramePacket*>(tbb::filter_mode::serial_in_order, input) &
+          tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, detect) &
+          tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::parallel, features) &
+          tbb::make_filter<FramePacket*, FramePacket*>(tbb::filter_mode::serial_in_order, track) &
+          tbb::make_filter<FramePacket*, void>(tbb::filter_mode::serial_in_order, output);
+      tsan_release(&kRunStart);
+      tbb::parallel_pipeline(std::size_t(cfg_.max_in_flight), chain);
+    });
+  } catch (...) {
+    tsan_acquire(&kRunEnd);
+    throw;
+  }
+  tsan_acquire(&kRunEnd);
   for (const void* k : {k_input, k_detect, k_track, k_output}) tsan_acquire(k);
 
   // End of stream: every target still alive ends now.

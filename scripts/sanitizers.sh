@@ -38,7 +38,11 @@ suite() {  # suite NAME SANITIZERS [ctest args...]
 # Both run even when the first fails, so one CI run shows every finding.
 failed=()
 [ "$which" = tsan ] || suite asan address,undefined "$@" || failed+=(asan)
-[ "$which" = asan ] || suite tsan thread "$@" || failed+=(tsan)
+# Under TSan, OpenCV's own parallel_for_ (uninstrumented libopencv_* on
+# oneTBB, handing buffers between its threads unseen by TSan) runs serially,
+# so TSan checks our threads: pipeline stages, our parallel_for bodies, the
+# servers. ASan (above) and the normal suite keep OpenCV's threads.
+[ "$which" = asan ] || OPENCV_FOR_THREADS_NUM=1 suite tsan thread "$@" || failed+=(tsan)
 if ((${#failed[@]})); then
   echo "sanitizers: FAILED under ${failed[*]}" >&2
   exit 1

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/sanitizer.h"
 #include "core/error.h"
 #include "core/mot_format.h"
 #include "eval/metrics.h"
@@ -346,6 +347,6 @@ TEST(EvalPerf, Mot20ScaleCrowdIsFast) {
   EXPECT_GE(m.idsw, 200 * 4);                // every id renewal is a switch
   EXPECT_NEAR(m.idf1, 200.0 / 1000, 0.02);  // each gt keeps one result id for 200 of 1000 frames
 #ifdef NDEBUG  // timing is meaningful in optimised builds only
-  EXPECT_LT(s, 3.0);
+  EXPECT_LT(s, 3.0 * testing_util::kSanitizerSlowdown);
 #endif
 }
