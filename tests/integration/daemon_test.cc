@@ -22,6 +22,7 @@
 
 namespace fs = std::filesystem;
 using testing_util::LineClient;
+using testing_util::port_from_log;
 using testing_util::Process;
 
 namespace {
@@ -108,18 +109,6 @@ void expect_same_tracks(std::vector<Row> a, std::vector<Row> b) {
     EXPECT_NEAR(a[i].w, b[i].w, 0.011);
     EXPECT_NEAR(a[i].h, b[i].h, 0.011);
   }
-}
-
-int port_from_log(Process& p, double timeout_s) {
-  const std::regex re("serving tracks on [^ ]+:([0-9]+)");
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    std::smatch m;
-    const std::string err = p.err();
-    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return -1;
 }
 
 // Polls `pred` every 20 ms until it holds or `timeout_s` passes. Deadlines

@@ -19,6 +19,7 @@
 
 namespace fs = std::filesystem;
 using testing_util::LineClient;
+using testing_util::port_from_log;
 using testing_util::Process;
 
 namespace {
@@ -30,18 +31,6 @@ fs::path scratch(const std::string& name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
-}
-
-int port_from_log(Process& p, double timeout_s) {
-  const std::regex re("serving tracks on [^ ]+:([0-9]+)");
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    std::smatch m;
-    const std::string err = p.err();
-    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return -1;
 }
 
 // A MOTChallenge sequence of `n` synthetic frames (two boxes walking right,

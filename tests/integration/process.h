@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <fstream>
 #include <optional>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -136,5 +137,19 @@ class LineClient {
   int fd_ = -1;
   std::string buf_;
 };
+
+// The stream port a cuetrackd started with `server.port: 0` logged
+// ("serving tracks on HOST:PORT"), or -1 after timeout_s.
+inline int port_from_log(Process& p, double timeout_s) {
+  const std::regex re("serving tracks on [^ ]+:([0-9]+)");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::smatch m;
+    const std::string err = p.err();
+    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return -1;
+}
 
 }  // namespace testing_util
