@@ -7,6 +7,7 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -135,7 +136,9 @@ int main(int argc, char** argv) {
           for (const auto& t : p.tracks) st.tracks += t.state == TrackState::Tracked;
           st.latency.add(p);
         }
-        next += period;
+        // Behind after a stall (a loaded machine)? Go on from now rather than
+        // catch up in a burst, which the viewer would show as a rate above fps.
+        next = std::max(next + period, Clock::now());
         std::this_thread::sleep_until(next);
       }
     });
