@@ -85,13 +85,7 @@ void BaselineTracker::match_group() {
 }
 
 Target& BaselineTracker::spawn(const Detection& d, int frame) {
-  std::unique_ptr<Target> t;
-  if (!spare_.empty()) {
-    t = std::move(spare_.back());
-    spare_.pop_back();
-  } else {
-    t = std::make_unique<Target>(std::size_t(cfg_.history_length));
-  }
+  std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
   init_target(*t, next_id_++, d, frame, kf_, cfg_.feature_momentum);
   t->status = cfg_.min_hits <= 1 ? TargetStatus::Confirmed : TargetStatus::Tentative;
   live_.push_back(std::move(t));

@@ -46,4 +46,11 @@ void end_target(const Target& t, Similarity& sim, FramePacket& p) {
   sim.on_target_removed(t.id);
 }
 
+std::unique_ptr<Target> take_target(std::vector<std::unique_ptr<Target>>& spare, std::size_t history_length) {
+  if (spare.empty()) return std::make_unique<Target>(history_length);
+  std::unique_ptr<Target> t = std::move(spare.back());
+  spare.pop_back();
+  return t;
+}
+
 }  // namespace cuetrack

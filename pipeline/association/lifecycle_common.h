@@ -4,6 +4,9 @@
 // drift apart (their golden replays pin the behaviour bit for bit).
 #pragma once
 
+#include <memory>
+#include <vector>
+
 #include "pipeline/frame.h"
 #include "pipeline/scoring/kalman.h"
 #include "pipeline/scoring/similarity.h"
@@ -20,6 +23,11 @@ struct FrameClock {
   int last_frame = 0;
   int advance(const FramePacket& p);
 };
+
+// A target for a new track: the last of `spare` (ended targets kept for
+// reuse, so a warm tracker does not allocate), else a new one with room for
+// `history_length` observations.
+std::unique_ptr<Target> take_target(std::vector<std::unique_ptr<Target>>& spare, std::size_t history_length);
 
 // Resets every field of a new or recycled target (buffers keep their
 // capacity) to a target born from `d` at `frame` with the given id: Kalman

@@ -76,13 +76,7 @@ void MdpTracker::solve_group() {
 }
 
 Target& MdpTracker::spawn(const Detection& d, int frame) {
-  std::unique_ptr<Target> t;
-  if (!spare_.empty()) {
-    t = std::move(spare_.back());
-    spare_.pop_back();
-  } else {
-    t = std::make_unique<Target>(std::size_t(cfg_.history_length));
-  }
+  std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
   init_target(*t, next_id_++, d, frame, kf_, cfg_.feature_momentum);
   t->status = TargetStatus::Tentative;
   Slot s;
