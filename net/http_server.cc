@@ -26,6 +26,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "net/asio_listen.h"
 #include "net/http_assets.h"
 #include "net/http_endpoints.h"
 #include "net/messages.h"
@@ -624,16 +625,7 @@ struct HttpSession : std::enable_shared_from_this<HttpSession> {
 // Impl
 
 void HttpServerImpl::do_accept() {
-  acceptor.async_accept([this](error_code ec, tcp::socket s) {
-    if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;
-    if (ec) {
-      // E.g. EMFILE: retry later instead of spinning on the error.
-      accept_retry.expires_after(std::chrono::milliseconds(50));
-      accept_retry.async_wait([this](error_code e) {
-        if (!e) do_accept();
-      });
-      return;
-    }
+  net_detail::accept_loop(acceptor, accept_retry, [this](tcp::socket s) {
     error_code ignored;
     s.set_option(tcp::no_delay(true), ignored);
     if (counters->connections.load() >= config.max_clients) {
@@ -650,7 +642,6 @@ void HttpServerImpl::do_accept() {
     } else {
       std::make_shared<HttpSession>(*this, std::move(s), std::make_unique<Slot>(counters))->do_read();
     }
-    do_accept();
   });
 }
 
@@ -747,38 +738,10 @@ HttpServer::HttpServer(const HttpConfig& config, StatusProvider status)
   Impl& m = *impl_;
   if (!config.enabled) return;
 
-  const std::string where = config.host + ":" + std::to_string(config.port);
-  error_code ec;
-  tcp::resolver resolver(m.io);
-  auto results = resolver.resolve(config.host, std::to_string(config.port),
-                                  tcp::resolver::passive | tcp::resolver::numeric_service, ec);
-  if (ec || results.empty())
-    throw InputError("http.host: cannot resolve \"" + config.host + "\": " + (ec ? ec.message() : std::string("no address")));
-  tcp::endpoint ep = results.begin()->endpoint();
-  m.acceptor.open(ep.protocol(), ec);
-  if (!ec) m.acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
-  if (ec) throw InputError("http.host: cannot open a socket for " + where + ": " + ec.message());
-  m.acceptor.bind(ep, ec);
-  if (ec) {
-    const char* key = ec == boost::system::errc::address_not_available ? "http.host" : "http.port";
-    throw InputError(std::string(key) + ": cannot listen on " + where + ": " + ec.message());
-  }
-  m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
-  if (ec) throw InputError("http.port: cannot listen on " + where + ": " + ec.message());
-  m.bound_port = m.acceptor.local_endpoint().port();
+  m.bound_port = net_detail::listen_tcp(m.io, m.acceptor, config.host, config.port, "http");
 
   m.do_accept();
-  m.io_thread = std::thread([&m] {
-    // Handlers do not throw by design; should one (e.g. bad_alloc), keep
-    // serving rather than take the daemon down.
-    for (;;) {
-      try {
-        m.io.run();
-        return;
-      } catch (...) {
-      }
-    }
-  });
+  m.io_thread = std::thread([&m] { net_detail::run_io(m.io); });
   m.encoder = std::thread([&m] {
     for (;;) {
       try {

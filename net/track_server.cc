@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "net/asio_listen.h"
 #include "net/messages.h"
 
 namespace cuetrack {
@@ -151,34 +152,12 @@ struct TrackServer::Impl {
   // --- I/O thread ------------------------------------------------------------
 
   void do_accept() {
-    acceptor.async_accept([this](error_code ec, tcp::socket s) {
-      if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;
-      if (ec) {
-        // E.g. EMFILE: retry later instead of spinning on the error.
-        accept_retry.expires_after(std::chrono::milliseconds(50));
-        accept_retry.async_wait([this](error_code e) {
-          if (!e) do_accept();
-        });
-        return;
-      }
-      on_accept(std::move(s));
-      do_accept();
-    });
+    net_detail::accept_loop(acceptor, accept_retry, [this](tcp::socket s) { on_accept(std::move(s)); });
   }
 
   void do_accept_unix() {
-    unix_acceptor.async_accept([this](error_code ec, unix_stream::socket s) {
-      if (ec == asio::error::operation_aborted || !unix_acceptor.is_open()) return;
-      if (ec) {
-        unix_accept_retry.expires_after(std::chrono::milliseconds(50));
-        unix_accept_retry.async_wait([this](error_code e) {
-          if (!e) do_accept_unix();
-        });
-        return;
-      }
-      on_accept_stream(stream_socket(std::move(s)));
-      do_accept_unix();
-    });
+    net_detail::accept_loop(unix_acceptor, unix_accept_retry,
+                            [this](unix_stream::socket s) { on_accept_stream(stream_socket(std::move(s))); });
   }
 
   // Creates, secures and listens on config.unix_path (I/O thread not yet
@@ -470,43 +449,12 @@ TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Im
   validate(config);
   m.drop_oldest = config.slow_client_policy == "drop_oldest";
 
-  std::string where = config.host + ":" + std::to_string(config.port);
-  error_code ec;
-  tcp::resolver resolver(m.io);
-  auto results = resolver.resolve(config.host, std::to_string(config.port),
-                                  tcp::resolver::passive | tcp::resolver::numeric_service, ec);
-  if (ec || results.empty())
-    throw InputError("server.host: cannot resolve \"" + config.host + "\": " +
-                     (ec ? ec.message() : std::string("no address")));
-  tcp::endpoint ep = results.begin()->endpoint();
-  m.acceptor.open(ep.protocol(), ec);
-  if (!ec) m.acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
-  if (ec) throw InputError("server.host: cannot open a socket for " + where + ": " + ec.message());
-  m.acceptor.bind(ep, ec);
-  if (ec) {
-    // An address that is not local is the host's fault; anything else (in
-    // use, permission) is about the port.
-    const char* key = ec == boost::system::errc::address_not_available ? "server.host" : "server.port";
-    throw InputError(std::string(key) + ": cannot listen on " + where + ": " + ec.message());
-  }
-  m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
-  if (ec) throw InputError("server.port: cannot listen on " + where + ": " + ec.message());
-  m.bound_port = m.acceptor.local_endpoint().port();
+  m.bound_port = net_detail::listen_tcp(m.io, m.acceptor, config.host, config.port, "server");
   if (!config.unix_path.empty()) m.open_unix(config.unix_path);
 
   m.do_accept();
   if (m.unix_acceptor.is_open()) m.do_accept_unix();
-  m.thread = std::thread([&m] {
-    // Handlers do not throw by design; should one (e.g. bad_alloc), keep
-    // serving rather than take the daemon down.
-    for (;;) {
-      try {
-        m.io.run();
-        return;
-      } catch (...) {
-      }
-    }
-  });
+  m.thread = std::thread([&m] { net_detail::run_io(m.io); });
 }
 
 TrackServer::~TrackServer() {

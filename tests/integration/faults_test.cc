@@ -57,6 +57,17 @@ void make_sequence(const fs::path& dir, int n, int fps, bool images) {
   }
 }
 
+// cuetrackd on `cfg`, holding its feeds until one stream client connects;
+// its stdout and stderr go to `dir`/o and `dir`/e.
+Process start_daemon(const fs::path& dir, const std::string& cfg) {
+  return Process({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
+                 (dir / "e").string());
+}
+
+// A client of the daemon's stream port once its log names the port (not
+// connected if it never does within 30 s).
+LineClient stream_client(Process& d) { return LineClient(port_from_log(d, 30)); }
+
 std::vector<cuetrack::MotRow> rows_of(const std::string& path) { return cuetrack::read_mot_file(path); }
 
 }  // namespace
@@ -72,12 +83,9 @@ TEST(Faults, ImageFeedMovedAwayFailsNamingTheFileAndSighupBringsItBack) {
   std::ofstream(cfg) << "server: {port: 0}\nhttp: {port: 0}\nfeeds:\n"
                      << "  - source: {name: cam, uri: " << (dir / "cam").string() << ", realtime: true}\n"
                      << "  - source: {name: keep, uri: " << (dir / "keep").string() << ", realtime: true}\n";
-  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
-            (dir / "e").string());
-  const int port = port_from_log(d, 30);
-  ASSERT_GT(port, 0) << d.err();
-  LineClient c(port);
-  ASSERT_TRUE(c.connected());
+  Process d = start_daemon(dir, cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << "no stream port in the log\n" << d.err();
   std::map<std::string, int> frames;
   std::map<std::string, std::string> state;
   auto read_until = [&](auto done, double timeout_s) {
@@ -204,12 +212,9 @@ TEST(Faults, FullDiskForTheResultsFileFailsNamingTheFile) {
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "source: {name: seq, uri: " << (dir / "seq").string()
                      << "}\noutput: {mot_file: /dev/full}\nserver: {port: 0}\nhttp: {port: 0}\n";
-  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
-            (dir / "e").string());
-  const int port = port_from_log(d, 30);
-  ASSERT_GT(port, 0) << d.err();
-  LineClient c(port);
-  ASSERT_TRUE(c.connected());
+  Process d = start_daemon(dir, cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << "no stream port in the log\n" << d.err();
   std::string last_state;
   while (auto line = c.next(30)) {
     auto j = nlohmann::json::parse(*line);
@@ -231,12 +236,9 @@ TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
   std::ofstream(cfg) << "source: {name: seq, uri: " << (dir / "seq").string()
                      << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\ntracker: {min_hits: 1}\n"
                      << "output: {mot_file: " << res << "}\n";
-  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
-            (dir / "e").string());
-  const int port = port_from_log(d, 30);
-  ASSERT_GT(port, 0) << d.err();
-  LineClient c(port);
-  ASSERT_TRUE(c.connected());
+  Process d = start_daemon(dir, cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << "no stream port in the log\n" << d.err();
   int last_frame = 0;
   const auto t0 = std::chrono::steady_clock::now();
   bool signalled = false;

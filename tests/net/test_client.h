@@ -1,12 +1,13 @@
-// A plain blocking POSIX TCP client for the net tests (loopback only): it
-// stays independent of the server's Asio code, with a receive timeout so a
-// broken server fails a test instead of hanging it.
+// A plain blocking POSIX stream client for the net tests (TCP on loopback, or
+// a Unix domain socket): it stays independent of the server's Asio code,
+// with a receive timeout so a broken server fails a test instead of hanging it.
 #pragma once
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -29,6 +30,14 @@ class TestClient {
     a.sin_family = AF_INET;
     a.sin_port = htons(static_cast<uint16_t>(port));
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  }
+  // A client of the Unix domain socket at `unix_path`.
+  explicit TestClient(const std::string& unix_path) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, unix_path.c_str(), sizeof a.sun_path - 1);
     connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
   }
   ~TestClient() { close(); }

@@ -7,7 +7,6 @@
 #include <sys/un.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -30,60 +29,6 @@ using cuetrack::testing::TestClient;
 using cuetrack::testing::wait_until;
 using nlohmann::json;
 using namespace std::chrono_literals;
-
-// A blocking AF_UNIX stream client with a receive timeout.
-class UnixClient {
- public:
-  explicit UnixClient(const std::string& path) {
-    fd_ = ::socket(AF_UNIX, SOCK_STREAM, 0);
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  }
-  ~UnixClient() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  UnixClient(const UnixClient&) = delete;
-  UnixClient& operator=(const UnixClient&) = delete;
-
-  bool connected() const { return connected_; }
-  bool send_text(const std::string& s) { return ::send(fd_, s.data(), s.size(), MSG_NOSIGNAL) == ssize_t(s.size()); }
-
-  // The next complete line without '\n'; nullopt on EOF, error or timeout.
-  std::optional<std::string> read_line(std::chrono::milliseconds timeout = 3000ms) {
-    auto deadline = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      auto nl = buf_.find('\n');
-      if (nl != std::string::npos) {
-        std::string line = buf_.substr(0, nl);
-        buf_.erase(0, nl + 1);
-        return line;
-      }
-      if (eof_) return std::nullopt;
-      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-      if (left.count() <= 0) return std::nullopt;
-      pollfd p{fd_, POLLIN, 0};
-      int r = ::poll(&p, 1, static_cast<int>(left.count()));
-      if (r < 0 && errno == EINTR) continue;
-      if (r <= 0) return std::nullopt;
-      char tmp[65536];
-      ssize_t n = ::recv(fd_, tmp, sizeof tmp, 0);
-      if (n <= 0) {
-        eof_ = true;
-        continue;
-      }
-      buf_.append(tmp, static_cast<std::size_t>(n));
-    }
-  }
-  bool at_eof() const { return eof_; }
-
- private:
-  int fd_ = -1;
-  bool connected_ = false;
-  bool eof_ = false;
-  std::string buf_;
-};
 
 class UnixSocketTest : public ::testing::Test {
  protected:
@@ -124,7 +69,7 @@ TEST_F(UnixSocketTest, ServesTheSameStreamAsTcp) {
     EXPECT_TRUE(S_ISSOCK(st.st_mode));
     EXPECT_EQ(st.st_mode & 0777, 0660u);
 
-    UnixClient u(path_);
+    TestClient u(path_);
     ASSERT_TRUE(u.connected());
     TestClient t(server.port());
     ASSERT_TRUE(t.connected());
@@ -154,7 +99,7 @@ TEST_F(UnixSocketTest, StaleSocketFileIsReplaced) {
   ASSERT_TRUE(fs::exists(fs::symlink_status(path_)));
 
   TrackServer server(config());
-  UnixClient u(path_);
+  TestClient u(path_);
   ASSERT_TRUE(u.connected());
   ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
   server.publish(test_message(0));
@@ -200,10 +145,10 @@ TEST_F(UnixSocketTest, LiveSocketOrOtherFileIsNotTakenOver) {
 // remove the new file.
 TEST_F(UnixSocketTest, NewServerInThisProcessTakesThePathOver) {
   auto old_server = std::make_unique<TrackServer>(config());
-  UnixClient old_client(path_);
+  TestClient old_client(path_);
   ASSERT_TRUE(wait_until([&] { return old_server->client_count() == 1; }));
   TrackServer new_server(config());
-  UnixClient new_client(path_);
+  TestClient new_client(path_);
   ASSERT_TRUE(wait_until([&] { return new_server.client_count() == 1; }));
   EXPECT_EQ(old_server->client_count(), 1u);
   old_server->publish(test_message(0));
@@ -212,7 +157,7 @@ TEST_F(UnixSocketTest, NewServerInThisProcessTakesThePathOver) {
   EXPECT_TRUE(fs::exists(fs::symlink_status(path_)));
   new_server.publish(test_message(1));
   EXPECT_EQ(seq_of(new_client.read_line()), 0);
-  UnixClient later(path_);
+  TestClient later(path_);
   EXPECT_TRUE(later.connected());
   ASSERT_TRUE(wait_until([&] { return new_server.client_count() == 2; }));
 }
@@ -239,9 +184,9 @@ TEST_F(UnixSocketTest, TokenAndMaxClientsApplyAcrossTransports) {
   c.token = "tok";
   c.max_clients = 2;
   TrackServer server(c);
-  UnixClient good(path_);
+  TestClient good(path_);
   ASSERT_TRUE(good.send_text("tok\n"));
-  UnixClient bad(path_);
+  TestClient bad(path_);
   ASSERT_TRUE(bad.send_text("nope\n"));
   auto err = bad.read_line();
   ASSERT_TRUE(err);
@@ -253,7 +198,7 @@ TEST_F(UnixSocketTest, TokenAndMaxClientsApplyAcrossTransports) {
   ASSERT_TRUE(tcp.send_text("tok\n"));
   ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
   // Third client over either transport: server full.
-  UnixClient extra(path_);
+  TestClient extra(path_);
   auto full = extra.read_line();
   ASSERT_TRUE(full);
   EXPECT_NE(full->find("too many clients"), std::string::npos) << *full;
@@ -268,7 +213,7 @@ TEST_F(UnixSocketTest, SlowUnixClientIsDisconnected) {
   c.client_queue = 8;
   c.send_buffer_bytes = 4096;
   TrackServer server(c);
-  UnixClient stalled(path_);
+  TestClient stalled(path_);
   ASSERT_TRUE(wait_until([&] { return server.client_count() == 1; }));
   for (int i = 0; i < 2000 && server.client_count() == 1; ++i) server.publish(test_message(i, 4000));
   EXPECT_TRUE(wait_until([&] { return server.client_count() == 0; }));
