@@ -1,5 +1,5 @@
 // Speed of the learned similarity (docs/learned-model.md):
-//   BM_Cnn/<model>/<batch>    ms per crop of the appearance CNN (cv::dnn)
+//   BM_Cnn/<model>/<batch>    ms per crop of the appearance CNN (native engine, or cv::dnn with auto:0)
 //   BM_Score/<pairs gated>    LSTM + scoring of a frame of T targets x D detections (A+M+I, H=128, k=100)
 //   BM_Frame                  CNN for 10 detections + A+M+I similarity of 10 x 10, one thread
 // Threads: the last argument (1 or 2) caps oneTBB and cv::dnn.
@@ -156,10 +156,12 @@ cv::Mat frame_image() {
   return img;
 }
 
-std::unique_ptr<CnnAppearanceExtractor> make_cnn(const std::string& which, int batch, benchmark::State& st) {
+std::unique_ptr<CnnAppearanceExtractor> make_cnn(const std::string& which, int batch, benchmark::State& st,
+                                                 const std::string& engine = "auto") {
   FeaturesConfig c;
   c.kind = "cnn";
   c.nets = 2;
+  c.engine = engine;
   if (which == "project") {
     c.model = kModels + "/appearance_cnn_b" + std::to_string(batch) + ".onnx";
     c.batch = batch;
@@ -179,27 +181,32 @@ std::unique_ptr<CnnAppearanceExtractor> make_cnn(const std::string& which, int b
   return std::make_unique<CnnAppearanceExtractor>(c);
 }
 
-// args: model (0 project, 1 osnet), batch, crops, threads
+// args: model (0 project, 1 osnet), batch, crops, threads, engine (1 auto: native for the project's CNN, 0 cv::dnn)
 void BM_Cnn(benchmark::State& st) {
   Threads th(int(st.range(3)));
-  auto ex = make_cnn(st.range(0) == 0 ? "project" : "osnet", int(st.range(1)), st);
+  auto ex = make_cnn(st.range(0) == 0 ? "project" : "osnet", int(st.range(1)), st, st.range(4) ? "auto" : "opencv");
   if (!ex) return;
+  st.SetLabel(ex->engine());
   std::vector<Detection> d(std::size_t(st.range(2)));
   for (std::size_t i = 0; i < d.size(); ++i) d[i].box = {50.0 + 100 * double(i), 200, 60, 160};
   for (auto _ : st) ex->extract(frame_image(), d);
   st.counters["ms_per_crop"] = benchmark::Counter(double(d.size()) * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
                                                                                 benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_Cnn)->ArgNames({"osnet", "batch", "crops", "threads"})
-    ->Args({0, 1, 1, 1})->Args({0, 1, 10, 1})->Args({0, 16, 10, 1})->Args({0, 16, 16, 1})->Args({0, 16, 32, 1})
-    ->Args({0, 1, 10, 2})->Args({0, 16, 32, 2})->Args({1, 1, 1, 1})->Args({1, 1, 10, 2})
+BENCHMARK(BM_Cnn)->ArgNames({"osnet", "batch", "crops", "threads", "auto"})
+    ->Args({0, 1, 1, 1, 1})->Args({0, 1, 10, 1, 1})->Args({0, 16, 10, 1, 1})->Args({0, 16, 32, 1, 1})
+    ->Args({0, 1, 10, 2, 1})->Args({0, 16, 32, 2, 1})
+    ->Args({0, 1, 1, 1, 0})->Args({0, 1, 10, 1, 0})->Args({0, 16, 10, 1, 0})->Args({0, 16, 16, 1, 0})
+    ->Args({0, 16, 32, 1, 0})->Args({0, 1, 10, 2, 0})->Args({0, 16, 32, 2, 0})->Args({1, 1, 1, 1, 1})
+    ->Args({1, 1, 10, 2, 1})
     ->Unit(benchmark::kMillisecond);
 
 // The target: CNN of 10 detections + the A+M+I similarity of 10 targets x 10 detections, one core.
 void BM_Frame(benchmark::State& st) {
   Threads th(1);
-  auto ex = make_cnn("project", int(st.range(0)), st);
+  auto ex = make_cnn("project", int(st.range(0)), st, st.range(2) ? "auto" : "opencv");
   if (!ex) return;
+  st.SetLabel(ex->engine());
   ScoreScene sc(10, 10, st.range(1) != 0);
   CostMatrix cost;
   FramePacket p = sc.now;
@@ -212,7 +219,9 @@ void BM_Frame(benchmark::State& st) {
     benchmark::DoNotOptimize(cost.cost.data());
   }
 }
-BENCHMARK(BM_Frame)->ArgNames({"batch", "prefilter"})->Args({16, 0})->Args({16, 1})->Args({1, 0})->Args({1, 1})
+BENCHMARK(BM_Frame)->ArgNames({"batch", "prefilter", "auto"})
+    ->Args({16, 0, 1})->Args({16, 1, 1})->Args({1, 0, 1})->Args({1, 1, 1})
+    ->Args({16, 0, 0})->Args({16, 1, 0})->Args({1, 0, 0})->Args({1, 1, 0})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -178,6 +178,7 @@ void read_features(Section s, FeaturesConfig& c) {
   s.get_list("mean", c.mean, 3);
   s.get_list("std", c.stddev, 3);
   s.get("nets", c.nets);
+  s.get("engine", c.engine);
   s.done();
 }
 

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <random>
 
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
@@ -13,6 +14,7 @@
 
 #include "core/error.h"
 #include "core/tsan.h"
+#include "pipeline/features/native_cnn.h"
 
 namespace cuetrack {
 
@@ -28,6 +30,16 @@ struct CnnAppearanceExtractor::Impl {
     cv::dnn::Net net;
   };
   std::vector<std::unique_ptr<Slot>> pool;
+  // features.engine: the native engine (native_cnn.h) when it runs the graph, else cv::dnn (the pool).
+  std::unique_ptr<NativeCnn> native;
+
+  // One crop through the native engine: chw -> out (dim floats). The scratch is the
+  // calling thread's (grown to the largest net it has run, then reused).
+  void run_native(const float* chw, float* out) const {
+    thread_local std::vector<float> buf;
+    if (buf.size() < native->scratch_size()) buf.resize(native->scratch_size());
+    native->forward(chw, out, buf.data());
+  }
 
   [[noreturn]] void fail(const std::string& what) const { throw InputError(cfg.model + ": " + what); }
 
@@ -35,6 +47,12 @@ struct CnnAppearanceExtractor::Impl {
   // free net; returns the output as n x dim.
   void run(const float* nchw, std::vector<float>& out, std::size_t hint, int n = 0) const {
     if (n <= 0) n = cfg.batch;
+    if (native) {
+      const std::size_t per = std::size_t(3) * cfg.input_height * cfg.input_width, d = native->output_size();
+      out.resize(std::size_t(n) * d);
+      for (int i = 0; i < n; ++i) run_native(nchw + std::size_t(i) * per, out.data() + std::size_t(i) * d);
+      return;
+    }
     const int sz[4] = {n, 3, cfg.input_height, cfg.input_width};
     const cv::Mat blob(4, sz, CV_32F, const_cast<float*>(nchw));
     Slot* s = nullptr;
@@ -89,7 +107,17 @@ CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl
   std::ifstream f(cfg.model, std::ios::binary);
   if (!f) throw InputError(cfg.model + ": cannot open (features.model)");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  for (int k = 0; k < cfg.nets; ++k) {
+  if (cfg.engine != "auto" && cfg.engine != "native" && cfg.engine != "opencv")
+    bad("engine", "must be auto, native or opencv, got '" + cfg.engine + "'");
+  std::string why;
+  if (cfg.engine != "opencv") {
+    s.native = NativeCnn::load(bytes, 3, cfg.input_height, cfg.input_width, &why);
+    if (!s.native && cfg.engine == "native")
+      throw InputError(cfg.model + ": features.engine: native cannot run this graph (" + why + ")");
+  }
+  // cv::dnn nets: the engine of kind opencv, and in auto the reference the native engine is checked against.
+  const int nets = cfg.engine == "native" ? 0 : cfg.engine == "auto" && s.native ? 1 : cfg.nets;
+  for (int k = 0; k < nets; ++k) {
     auto slot = std::make_unique<Impl::Slot>();
     try {
       slot->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
@@ -100,6 +128,42 @@ CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl
     slot->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
     slot->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
     s.pool.push_back(std::move(slot));
+  }
+  if (s.native && !s.pool.empty()) {
+    // auto: the native engine must agree with cv::dnn on a fixed pseudo-random batch of
+    // pixels (through the configured normalisation), else cv::dnn runs the model.
+    const std::size_t plane = std::size_t(cfg.input_height) * cfg.input_width;
+    std::vector<float> in(std::size_t(cfg.batch) * 3 * plane), ref, got;
+    std::mt19937 rng(12345);
+    std::uniform_real_distribution<double> pix(0.0, 255.0);
+    for (std::size_t i = 0; i < in.size(); ++i) {
+      const std::size_t ch = (i / plane) % 3;
+      in[i] = float((pix(rng) * cfg.scale - cfg.mean[ch]) / cfg.stddev[ch]);
+    }
+    std::unique_ptr<NativeCnn> native = std::move(s.native);
+    s.run(in.data(), ref, 0);  // cv::dnn
+    s.native = std::move(native);
+    bool same = false;
+    if (ref.size() == std::size_t(cfg.batch) * s.native->output_size()) {
+      s.run(in.data(), got, 0);
+      double scale = 0;
+      for (float v : ref) scale = std::max(scale, double(std::abs(v)));
+      same = true;
+      for (std::size_t i = 0; i < ref.size() && same; ++i)
+        same = std::abs(double(got[i]) - ref[i]) <= 1e-4 * (1.0 + scale);
+    }
+    if (!same) {  // fall back: the full cv::dnn pool
+      s.native.reset();
+      for (int k = 1; k < cfg.nets; ++k) {
+        auto slot = std::make_unique<Impl::Slot>();
+        slot->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
+        slot->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+        slot->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        s.pool.push_back(std::move(slot));
+      }
+    } else {
+      s.pool.clear();  // not needed any more
+    }
   }
   // One zero batch: checks the input size and learns the output size.
   std::vector<float> zeros(std::size_t(cfg.batch) * 3 * cfg.input_height * cfg.input_width, 0.f), out;
@@ -124,6 +188,8 @@ CnnAppearanceExtractor::~CnnAppearanceExtractor() = default;
 std::size_t CnnAppearanceExtractor::dimension() const { return impl_->dim; }
 
 bool CnnAppearanceExtractor::runs_any_batch() const { return impl_->any_batch; }
+
+std::string CnnAppearanceExtractor::engine() const { return impl_->native ? "native" : "opencv"; }
 
 void CnnAppearanceExtractor::preprocess(const cv::Mat& bgr, const Box& box, float* chw) const {
   const FeaturesConfig& c = impl_->cfg;
@@ -164,6 +230,23 @@ void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector
   const std::size_t B = std::size_t(s.cfg.batch);
   const std::size_t per = std::size_t(3) * s.cfg.input_height * s.cfg.input_width;
   out.resize(n);
+  auto normalise = [&](const float* row, std::vector<float>& f) {
+    double ss = 0;
+    for (std::size_t d = 0; d < s.dim; ++d) ss += double(row[d]) * row[d];
+    const float inv = float(1.0 / std::sqrt(ss + 1e-12));
+    f.resize(s.dim);
+    for (std::size_t d = 0; d < s.dim; ++d) f[d] = row[d] * inv;
+  };
+  if (s.native) {  // one crop per task: the result does not depend on the batch or the thread count
+    tsan_release(&out);
+    tbb::parallel_for(std::size_t(0), n, tsan_task(&out, [&](std::size_t i) {
+      std::vector<float> y(s.dim);
+      s.run_native(nchw + i * per, y.data());
+      normalise(y.data(), out[i]);
+    }));
+    tsan_acquire(&out);
+    return;
+  }
   const std::size_t nb = (n + B - 1) / B;
   tsan_release(&out);  // oneTBB's handoffs are invisible to TSan (core/tsan.h)
   tbb::parallel_for(std::size_t(0), nb, tsan_task(&out, [&](std::size_t k) {
@@ -180,15 +263,7 @@ void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector
     } else {
       s.run(src, y, k);
     }
-    for (std::size_t i = 0; i < count; ++i) {
-      const float* row = y.data() + i * s.dim;
-      double ss = 0;
-      for (std::size_t d = 0; d < s.dim; ++d) ss += double(row[d]) * row[d];
-      const float inv = float(1.0 / std::sqrt(ss + 1e-12));
-      auto& f = out[first + i];
-      f.resize(s.dim);
-      for (std::size_t d = 0; d < s.dim; ++d) f[d] = row[d] * inv;
-    }
+    for (std::size_t i = 0; i < count; ++i) normalise(y.data() + i * s.dim, out[first + i]);
   }));
   tsan_acquire(&out);
 }

@@ -2,7 +2,9 @@
 // a padded last batch, L2 normalisation and errors on a tiny synthetic ONNX
 // fixture (data/tiny_b4.onnx, made by make_cnn_fixture.py); a user's own
 // re-ID model (OSNet, skipped when absent); parity of the project's CNN with
-// PyTorch on the golden file (skipped until models/ lands).
+// PyTorch on the golden file (skipped until models/ lands). Each runs on both
+// engines (features.engine: opencv, and auto, which takes the native engine
+// for these graphs; native_cnn_test.cc covers the native engine itself).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -33,9 +35,12 @@ const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CU
 const double kW[3][3] = {{1.0, 0.5, -0.25}, {0.0, 2.0, 0.5}, {-1.0, 0.25, 1.5}};
 const double kB[3] = {0.1, -0.2, 0.3};
 
-FeaturesConfig tiny_cfg() {
+const char* const kEngines[] = {"opencv", "auto"};
+
+FeaturesConfig tiny_cfg(const std::string& engine = "auto") {
   FeaturesConfig c;
   c.kind = "cnn";
+  c.engine = engine;
   c.model = kTiny;
   c.input_width = 8;
   c.input_height = 16;
@@ -88,8 +93,9 @@ cv::Mat scene(std::vector<Detection>& d, std::vector<cv::Vec3d>& colours) {
 }  // namespace
 
 TEST(CnnAppearance, BatchesPadsNormalisesAndOrdersChannels) {
+  for (const char* engine : kEngines)
   for (bool rgb : {true, false}) {
-    FeaturesConfig c = tiny_cfg();
+    FeaturesConfig c = tiny_cfg(engine);
     c.rgb = rgb;
     auto ex = make_appearance_extractor(c);
     ASSERT_EQ(ex->name(), "cnn");
@@ -101,14 +107,17 @@ TEST(CnnAppearance, BatchesPadsNormalisesAndOrdersChannels) {
     for (std::size_t i = 0; i < d.size(); ++i) {
       ASSERT_EQ(d[i].feature.size(), 3u);
       const auto e = expected(c, col[i]);
-      for (int k = 0; k < 3; ++k) EXPECT_NEAR(d[i].feature[std::size_t(k)], e[std::size_t(k)], 1e-5) << i << " rgb " << rgb;
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(d[i].feature[std::size_t(k)], e[std::size_t(k)], 1e-5) << i << " rgb " << rgb << " " << engine;
     }
   }
 }
 
 TEST(CnnAppearance, BoxesOutsideTheImageAreZeroPadded) {
-  FeaturesConfig c = tiny_cfg();
+  for (const char* engine : kEngines) {
+  FeaturesConfig c = tiny_cfg(engine);
   CnnAppearanceExtractor ex(c);
+  EXPECT_EQ(ex.engine(), std::string(engine) == "auto" ? "native" : "opencv");
   cv::Mat img(64, 64, CV_8UC3, cv::Scalar(40, 80, 160));
   std::vector<Detection> d(2);
   d[0].box = {56, 0, 16, 32};   // the right half is outside: mean colour halves
@@ -120,14 +129,15 @@ TEST(CnnAppearance, BoxesOutsideTheImageAreZeroPadded) {
     EXPECT_NEAR(d[0].feature[std::size_t(k)], e0[std::size_t(k)], 1e-5);
     EXPECT_NEAR(d[1].feature[std::size_t(k)], e1[std::size_t(k)], 1e-5);
   }
+  }
 }
 
 TEST(CnnAppearance, ParallelNetsEqualOneNet) {
-  std::vector<std::vector<float>> out[2];
+  std::vector<std::vector<float>> out[3];
   cv::Mat img(240, 320, CV_8UC3);
   cv::randu(img, 0, 255);
-  for (int nets : {1, 2}) {
-    FeaturesConfig c = tiny_cfg();
+  for (int nets : {1, 2, 3}) {  // 3: the native engine (one crop per task)
+    FeaturesConfig c = tiny_cfg(nets == 3 ? "native" : "opencv");
     c.nets = nets;
     CnnAppearanceExtractor ex(c);
     std::vector<Detection> d(23);
@@ -135,10 +145,12 @@ TEST(CnnAppearance, ParallelNetsEqualOneNet) {
     ex.extract(img, d);
     for (auto& x : d) out[nets - 1].push_back(x.feature);
   }
-  ASSERT_EQ(out[0].size(), out[1].size());
-  for (std::size_t i = 0; i < out[0].size(); ++i) {
-    ASSERT_EQ(out[0][i].size(), 3u);
-    for (int k = 0; k < 3; ++k) EXPECT_NEAR(out[0][i][std::size_t(k)], out[1][i][std::size_t(k)], 1e-6) << i;
+  for (int e : {1, 2}) {
+    ASSERT_EQ(out[0].size(), out[e].size());
+    for (std::size_t i = 0; i < out[0].size(); ++i) {
+      ASSERT_EQ(out[0][i].size(), 3u);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(out[0][i][std::size_t(k)], out[e][i][std::size_t(k)], 1e-6) << i;
+    }
   }
 }
 
@@ -148,8 +160,10 @@ TEST(CnnAppearance, ParallelNetsEqualOneNet) {
 TEST(CnnAppearance, LastBatchRunsUnpaddedWhenTheNetAllows) {
   const std::string model = kModels + "/appearance_cnn_b16.onnx";
   if (!std::filesystem::exists(model)) GTEST_SKIP() << "model not found: " << model;
+  for (const char* engine : kEngines) {
   FeaturesConfig c;
   c.kind = "cnn";
+  c.engine = engine;
   c.model = model;
   c.batch = 16;
   c.nets = 1;
@@ -168,8 +182,9 @@ TEST(CnnAppearance, LastBatchRunsUnpaddedWhenTheNetAllows) {
     for (std::size_t i = 0; i < n; ++i) {
       ASSERT_EQ(d[i].feature.size(), one[i].feature.size());
       for (std::size_t k = 0; k < d[i].feature.size(); ++k)
-        ASSERT_NEAR(d[i].feature[k], one[i].feature[k], 1e-5) << n << " crops, crop " << i << " value " << k;
+        ASSERT_NEAR(d[i].feature[k], one[i].feature[k], 1e-5) << n << " crops, crop " << i << " value " << k << " " << engine;
     }
+  }
   }
 }
 
@@ -255,15 +270,18 @@ TEST(CnnAppearance, ProjectCnnMatchesPyTorchOnTheGoldenFile) {
   const CtwTensor& feat = g.get("feature", {std::uint32_t(n), 0});
   const CtwTensor& emb = g.get("embedding", {std::uint32_t(n), 0});
   const std::size_t D = feat.shape[1];
+  for (const char* engine : kEngines)
   for (int batch : {1, 16}) {
     const std::string model = kModels + "/appearance_cnn_b" + std::to_string(batch) + ".onnx";
     if (!std::filesystem::exists(model)) continue;
     FeaturesConfig c;  // the defaults are the project's CNN
     c.kind = "cnn";
+    c.engine = engine;
     c.model = model;
     c.batch = batch;
     CnnAppearanceExtractor ex(c);
     ASSERT_EQ(ex.dimension(), D);
+    EXPECT_EQ(ex.engine(), std::string(engine) == "auto" ? "native" : "opencv");
     if (batch == 1) {
       for (std::size_t i = 0; i < n; ++i) {
         std::vector<float> raw;

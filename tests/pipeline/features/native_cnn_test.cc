@@ -1,0 +1,177 @@
+// The native CNN engine (pipeline/features/native_cnn.h, features.engine):
+// equal to cv::dnn on the project's two committed CNNs, and to torch on a
+// fixture with every op form it implements (data/native_ops.onnx and its
+// expected output data/native_ops_io.ctw, make_native_fixture.py; OpenCV
+// cannot import it), with every kernel (AVX-512, AVX2, portable); auto picks cv::dnn for a graph
+// it does not run (OSNet); cut or corrupted files are refused, never crash.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+
+#include "core/error.h"
+#include "pipeline/features/cnn_appearance.h"
+#include "pipeline/features/native_cnn.h"
+#include "pipeline/scoring/ctw.h"
+
+using namespace cuetrack;
+
+namespace {
+
+const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
+                                                                : std::string(CUETRACK_SOURCE_DIR) + "/models";
+const std::string kFixture = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/features/data/native_ops.onnx";
+const std::string kOsnet = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
+
+std::vector<char> bytes_of(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::vector<char>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+std::vector<float> random_input(std::size_t n, double lo, double hi, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = float(u(rng));
+  return v;
+}
+
+FeaturesConfig cfg_for(const std::string& model, int w, int h, int batch, const std::string& engine) {
+  FeaturesConfig c;
+  c.kind = "cnn";
+  c.model = model;
+  c.input_width = w;
+  c.input_height = h;
+  c.batch = batch;
+  c.engine = engine;
+  return c;
+}
+
+// Raw outputs of one batch through both engines, every native kernel; max |diff| relative to max |ref|.
+void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, double lo, double hi) {
+  CnnAppearanceExtractor ref(cfg_for(model, w, h, batch, "opencv"));
+  ASSERT_EQ(ref.engine(), "opencv");
+  const auto in = random_input(std::size_t(batch) * 3 * h * w, lo, hi, 7);
+  std::vector<float> want;
+  ref.forward_raw(in.data(), want);
+  double scale = 0;
+  for (float v : want) scale = std::max(scale, double(std::abs(v)));
+  ASSERT_GT(scale, 0) << model;
+  for (int level : {2, 1, 0}) {
+    NativeCnn::limit_isa(level);
+    CnnAppearanceExtractor nat(cfg_for(model, w, h, batch, "native"));
+    ASSERT_EQ(nat.engine(), "native");
+    std::vector<float> got;
+    nat.forward_raw(in.data(), got);
+    ASSERT_EQ(got.size(), want.size()) << model;
+    double worst = 0;
+    for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(double(got[i]) - want[i]));
+    EXPECT_LE(worst, 2e-5 * (1 + scale)) << model << " kernel " << NativeCnn::kernel_name() << " max |ref| " << scale;
+  }
+  NativeCnn::limit_isa(2);
+}
+
+}  // namespace
+
+TEST(NativeCnn, EveryOpFormMatchesTorchWithEveryKernel) {
+  const CtwFile io = CtwFile::load(std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/features/data/native_ops_io.ctw");
+  const CtwTensor& in = io.get("input", {2, 3, 17, 9});
+  const CtwTensor& want = io.get("output", {2, 7});
+  double scale = 0;
+  for (float v : want.data) scale = std::max(scale, double(std::abs(v)));
+  for (int level : {2, 1, 0}) {
+    NativeCnn::limit_isa(level);
+    CnnAppearanceExtractor nat(cfg_for(kFixture, 9, 17, 2, "native"));
+    EXPECT_TRUE(nat.runs_any_batch());
+    std::vector<float> got;
+    nat.forward_raw(in.data.data(), got);
+    ASSERT_EQ(got.size(), want.data.size());
+    for (std::size_t i = 0; i < got.size(); ++i)
+      EXPECT_NEAR(got[i], want.data[i], 1e-5 * (1 + scale)) << i << " kernel " << NativeCnn::kernel_name();
+  }
+  NativeCnn::limit_isa(2);
+  // auto: cv::dnn cannot read it, so the extractor fails as it did before the native engine.
+  EXPECT_THROW(CnnAppearanceExtractor(cfg_for(kFixture, 9, 17, 2, "auto")), InputError);
+}
+
+TEST(NativeCnn, BothProjectCnnsMatchCvDnnWithEveryKernel) {
+  int found = 0;
+  for (const std::string dir : {kModels, kModels + "/cuenet-s2"})
+    for (int batch : {1, 16}) {
+      const std::string model = dir + "/appearance_cnn_b" + std::to_string(batch) + ".onnx";
+      if (!std::filesystem::exists(model)) continue;
+      ++found;
+      expect_same_as_cvdnn(model, 64, 128, batch, 0, 255);
+    }
+  if (!found) GTEST_SKIP() << "no project CNN under " << kModels;
+}
+
+TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndCvDnnForOtherGraphs) {
+  const std::string model = kModels + "/appearance_cnn_b1.onnx";
+  if (std::filesystem::exists(model)) {
+    EXPECT_EQ(CnnAppearanceExtractor(cfg_for(model, 64, 128, 1, "auto")).engine(), "native");
+    EXPECT_EQ(CnnAppearanceExtractor(cfg_for(model, 64, 128, 1, "opencv")).engine(), "opencv");
+  }
+  if (!std::filesystem::exists(kOsnet)) GTEST_SKIP() << kOsnet << " absent";
+  FeaturesConfig c = cfg_for(kOsnet, 128, 256, 1, "auto");
+  c.scale = 1.0 / 255;
+  c.mean = {0.485, 0.456, 0.406};
+  c.stddev = {0.229, 0.224, 0.225};
+  EXPECT_EQ(CnnAppearanceExtractor(c).engine(), "opencv");
+  c.engine = "native";
+  std::string msg;
+  try {
+    CnnAppearanceExtractor x(c);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find(kOsnet + ": features.engine: native cannot run this graph (op "), std::string::npos) << msg;
+  c.engine = "tensorrt";
+  msg.clear();
+  try {
+    CnnAppearanceExtractor x(c);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("features.engine: must be auto, native or opencv"), std::string::npos) << msg;
+}
+
+TEST(NativeCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
+  const auto good = bytes_of(kFixture);
+  ASSERT_GT(good.size(), 1000u);
+  std::string why;
+  auto full = NativeCnn::load(good, 3, 17, 9, &why);
+  ASSERT_TRUE(full) << why;
+  const auto in = random_input(3 * 17 * 9, 0, 255, 3);
+  std::vector<float> want(full->output_size()), scratch(full->scratch_size());
+  full->forward(in.data(), want.data(), scratch.data());
+  // Every cut: refused, or (a cut after the graph: the opset list alone lost) the same model.
+  for (std::size_t n = 0; n < good.size(); ++n) {
+    const std::vector<char> cut(good.begin(), good.begin() + std::ptrdiff_t(n));
+    auto m = NativeCnn::load(cut, 3, 17, 9, &why);
+    if (!m) {
+      EXPECT_FALSE(why.empty());
+      continue;
+    }
+    ASSERT_EQ(m->output_size(), want.size()) << n;
+    std::vector<float> got(m->output_size()), s2(m->scratch_size());
+    m->forward(in.data(), got.data(), s2.data());
+    for (std::size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i], want[i]) << "cut at " << n;
+  }
+  // Random byte changes: load or refuse, never crash.
+  std::mt19937 rng(1);
+  for (int k = 0; k < 3000; ++k) {
+    auto bad = good;
+    for (int j = 0; j < 1 + k % 4; ++j) bad[rng() % bad.size()] = char(rng());
+    auto m = NativeCnn::load(bad, 3, 17, 9, &why);
+    if (m) {
+      std::vector<float> got(m->output_size()), s2(m->scratch_size());
+      m->forward(in.data(), got.data(), s2.data());
+    }
+  }
+  EXPECT_FALSE(NativeCnn::load(std::vector<char>{'x', 'y'}, 3, 17, 9, &why));
+}
