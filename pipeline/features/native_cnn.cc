@@ -621,9 +621,11 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
         if (ival(n, "axis", 1) != 1) throw Unsupported("Flatten with axis != 1");
         const int x = value(n.in[0]);
         const auto& v = g->values[std::size_t(x)];
+        const std::int64_t flat = std::int64_t(v.c) * v.h * v.w;
+        if (flat > (std::int64_t(1) << 26)) throw Unsupported("Flatten of more than 2^26 values");
         Graph::Value o;
         o.flat = true;
-        o.c = o.cs = v.c * v.h * v.w;
+        o.c = o.cs = int(flat);
         s.op = Graph::Op::kFlatten, s.in0 = x;
         s.out = add_value(out, o);
       } else if (n.op == "Gemm") {
@@ -685,6 +687,9 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
     return nullptr;
   } catch (const std::bad_alloc&) {
     if (why) *why = "out of memory while reading the graph";
+    return nullptr;
+  } catch (const std::exception& e) {  // e.g. a length_error from a size no check above caught
+    if (why) *why = std::string("cannot read the graph: ") + e.what();
     return nullptr;
   }
 }
