@@ -1,6 +1,14 @@
 # One library per stage, in the order frames flow; the runner wires them.
 add_library(cuetrack_frame STATIC frame.cc latency_stats.cc)
 target_link_libraries(cuetrack_frame PUBLIC cuetrack_core opencv_core)
+# ThreadSanitizer builds: OpenCV takes its thread count from OPENCV_FOR_THREADS_NUM
+# in every binary that links cuetrack_frame (tsan_opencv.cc; an object file on
+# each consumer's link line, so its start-up code is always linked in).
+if(CUETRACK_TSAN)
+  add_library(cuetrack_tsan_opencv OBJECT tsan_opencv.cc)
+  target_link_libraries(cuetrack_tsan_opencv PRIVATE opencv_core INTERFACE $<TARGET_OBJECTS:cuetrack_tsan_opencv>)
+  target_link_libraries(cuetrack_frame INTERFACE cuetrack_tsan_opencv)
+endif()
 
 add_subdirectory(capture)
 add_subdirectory(detection)

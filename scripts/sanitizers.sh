@@ -19,7 +19,7 @@ supp="$PWD/tests/sanitizers"
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:strict_init_order=1:check_initialization_order=1:detect_stack_use_after_return=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp"
-export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=5:suppressions=$supp/tsan.supp"
 
 suite() {  # suite NAME SANITIZERS [ctest args...]
   local name=$1 sanitize=$2
@@ -41,7 +41,9 @@ failed=()
 # Under TSan, OpenCV's own parallel_for_ (uninstrumented libopencv_* on
 # oneTBB, handing buffers between its threads unseen by TSan) runs serially,
 # so TSan checks our threads: pipeline stages, our parallel_for bodies, the
-# servers. ASan (above) and the normal suite keep OpenCV's threads.
+# servers. OpenCV applies the variable only through cv::setNumThreads(-1),
+# which a TSan build calls at start-up (pipeline/tsan_opencv.cc). ASan
+# (above) and the normal suite keep OpenCV's threads.
 [ "$which" = asan ] || OPENCV_FOR_THREADS_NUM=1 suite tsan thread "$@" || failed+=(tsan)
 if ((${#failed[@]})); then
   echo "sanitizers: FAILED under ${failed[*]}" >&2

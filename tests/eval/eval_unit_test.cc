@@ -312,9 +312,9 @@ TEST(EvalPerf, Mot17_04DpmSizedInputIsFast) {
   EXPECT_LT(m.idf1, m.recall);
   EXPECT_EQ(d.tp + d.fn, m.gt_boxes);
   EXPECT_LE(d.idf1, 2.0 * double(d.gt_ids) / double(d.gt_boxes + d.res_boxes) + 1e-12);  // one frame per id pair
-#ifdef NDEBUG  // "well under a few seconds" on one core of a shared 2-core machine
-  EXPECT_LT(s1, 3.0);
-  EXPECT_LT(s2, 3.0);
+#ifdef NDEBUG  // "well under a few seconds" on one core of a shared 2-core machine (sanitizers: slower)
+  EXPECT_LT(s1, 3.0 * testing_util::kSanitizerSlowdown);
+  EXPECT_LT(s2, 3.0 * testing_util::kSanitizerSlowdown);
 #endif
 }
 

@@ -378,25 +378,38 @@ TEST(HttpViewer, RateLimitedToViewerFps) {
   WsClient ws(srv.port());
   ASSERT_TRUE(ws.open());
   ASSERT_TRUE(wait_until([&] { return srv.stats().viewers == 1; }));
-  const auto t0 = std::chrono::steady_clock::now();
+  // The first frame goes out at once. Wait for it before measuring: the first
+  // JPEG starts OpenCV's codecs (0.4 s under TSan, when the test thread
+  // stalled too), which is not the rate under test.
   int f = 0;
+  sink.consume(packet(++f));
+  auto first = ws.read_viewer();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(nlohmann::json::parse(first->json)["frame"], 1);
+  const auto enc0 = srv.stats().viewer_frames_encoded;
+  const auto t0 = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - t0 < 1000ms) {
     sink.consume(packet(++f));
     std::this_thread::sleep_for(5ms);
   }
-  ASSERT_GT(f, 50);
+  // Offered at 4x the viewer rate or more (~180/s here; a sanitizer build on a
+  // loaded machine ~30/s, still far above it).
+  const int offered = f - 1;
+  ASSERT_GT(offered, 4 * c.viewer_fps);
   std::this_thread::sleep_for(100ms);
-  const auto enc = srv.stats().viewer_frames_encoded;
-  EXPECT_GE(enc, 4u);  // 1 s at 5/s: 5 or 6, with slack for a loaded machine
-  EXPECT_LE(enc, 7u);
-  auto first = ws.read_viewer();
-  ASSERT_TRUE(first);
-  EXPECT_EQ(nlohmann::json::parse(first->json)["frame"], 1);
-  auto second = ws.read_viewer();
-  ASSERT_TRUE(second);
-  auto j = nlohmann::json::parse(second->json);
-  EXPECT_GT(j["frame"].get<int>(), 5);    // the frames in between were never encoded
-  EXPECT_GT(j["hz"].get<double>(), 20);  // the pipeline rate, not the viewer rate
+  const auto enc = srv.stats().viewer_frames_encoded - enc0;
+  EXPECT_GE(enc, 3u);  // 1 s at 5/s after the first: 4 or 5, with slack for a loaded machine
+  EXPECT_LE(enc, 6u);
+  auto a = ws.read_viewer();
+  ASSERT_TRUE(a);
+  auto b = ws.read_viewer();
+  ASSERT_TRUE(b);
+  const auto ja = nlohmann::json::parse(a->json), jb = nlohmann::json::parse(b->json);
+  // The frames in between were never encoded: consecutive viewer frames are a
+  // viewer period (200 ms: offered/5 frames) apart, half of it at least.
+  EXPECT_GE(jb["frame"].get<int>() - ja["frame"].get<int>(), offered / (2 * c.viewer_fps)) << offered << " offered";
+  // The pipeline rate (about `offered` a second), not the viewer rate (5).
+  EXPECT_GT(jb["hz"].get<double>(), 2.0 * c.viewer_fps) << offered << " offered";
 }
 
 TEST(HttpViewer, StalledViewerNeverBlocksConsumeNorOtherViewers) {
@@ -415,7 +428,7 @@ TEST(HttpViewer, StalledViewerNeverBlocksConsumeNorOtherViewers) {
   std::atomic<int> fast_frames{0};
   std::thread reader([&] {
     while (!done) {
-      auto m = fast.read_viewer(500ms);
+      auto m = fast.read_viewer(500ms * testing_util::kSanitizerSlowdown);  // a timeout closes the client
       if (m) ++fast_frames;
       else if (!fast.open()) break;
     }

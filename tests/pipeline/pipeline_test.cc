@@ -124,7 +124,13 @@ TEST(Pipeline, LiveSourceThatKeepsUpDropsNothing) {
   RecordingSink sink;
   // A frame every 3 ms (30 ms under a sanitizer, which slows the stages ~10x).
   const auto period = std::chrono::microseconds(3000) * testing_util::kSanitizerSlowdown;
-  RunSummary s = run_fake(true, 30, period, std::chrono::microseconds(100), sink);
+  // Under a sanitizer the whole process can stall for 100 ms and more (TSan
+  // once dropped 4 of 30 frames on a loaded machine): a 4-frame queue there
+  // absorbs one such stall, and a pipeline slower than the source by more
+  // than ~15% still overflows it within 30 frames.
+  PipelineConfig cfg;
+  cfg.live_queue = testing_util::kSanitizerSlowdown > 1 ? 4 : 2;
+  RunSummary s = run_fake(true, 30, period, std::chrono::microseconds(100), sink, cfg);
   EXPECT_EQ(s.frames, 30);
   EXPECT_EQ(s.dropped, 0u);
 }
