@@ -6,7 +6,6 @@ CUETRACK_WITH_TRAINING=1 CUETRACK_WITH_BROWSER=1 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 # The libFuzzer targets, a bounded run each (docs/fuzzing.md).
 scripts/fuzz.sh
-# The C++ suite again under ASan+UBSan (docs/sanitizers.md). The TSan suite
-# (`scripts/sanitizers.sh tsan`) is not in CI yet: it still reports races
-# inside uninstrumented OpenCV/oneTBB code (docs/sanitizers.md, "Status").
-scripts/sanitizers.sh asan
+# The C++ suite again under ASan+UBSan, then under ThreadSanitizer
+# (docs/sanitizers.md); both run even when the first fails.
+scripts/sanitizers.sh
