@@ -19,8 +19,25 @@ namespace {
 // ---------------------------------------------------------------- protobuf
 // Only what an ONNX graph of float tensors needs; any malformed length or
 // field throws Unsupported (caught by load()).
+// Names in the messages come from the file: control bytes (a NUL would cut
+// the message short, even to nothing) are written as \xNN.
+std::string printable(const std::string& s) {
+  std::string r;
+  for (const unsigned char c : s) {
+    if (c >= 0x20 && c != 0x7f) {
+      r += char(c);
+    } else {
+      static const char* hex = "0123456789abcdef";
+      r += "\\x";
+      r += hex[c >> 4];
+      r += hex[c & 15];
+    }
+  }
+  return r;
+}
+
 struct Unsupported : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit Unsupported(const std::string& why) : std::runtime_error(printable(why)) {}
 };
 
 struct Pb {
@@ -154,7 +171,7 @@ Tensor parse_tensor(Pb pb) {
   if (has_raw) {
     if (raw.size() != t.count() * 4) throw Unsupported("tensor '" + t.name + "': raw_data size does not match");
     t.data.resize(t.count());
-    std::memcpy(t.data.data(), raw.data(), raw.size());
+    if (!raw.empty()) std::memcpy(t.data.data(), raw.data(), raw.size());  // an empty tensor has no buffer
   }
   if (t.data.size() != t.count()) throw Unsupported("tensor '" + t.name + "': data size does not match its shape");
   return t;

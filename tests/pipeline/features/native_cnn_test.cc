@@ -175,3 +175,26 @@ TEST(NativeCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
   }
   EXPECT_FALSE(NativeCnn::load(std::vector<char>{'x', 'y'}, 3, 17, 9, &why));
 }
+
+// Found by native_cnn_fuzz (tests/fuzz/corpus/native_cnn_fuzz/found_nul_op_name.onnx):
+// a node whose op name is NUL bytes gave an empty reason, because the name
+// cut the message short. Control bytes from the file are now written out.
+TEST(NativeCnn, ControlBytesInNamesAreWrittenOutInTheReason) {
+  const auto bytes = bytes_of(std::string(CUETRACK_SOURCE_DIR) + "/tests/fuzz/corpus/native_cnn_fuzz/found_nul_op_name.onnx");
+  ASSERT_FALSE(bytes.empty());
+  std::string why;
+  EXPECT_EQ(NativeCnn::load(bytes, 3, 16, 8, &why), nullptr);
+  EXPECT_EQ(why, "\\x00\\x00\\x00\\x00\\x00\\x00\\x00 with 0 outputs");
+}
+
+// Found by native_cnn_fuzz (corpus/native_cnn_fuzz/found_empty_raw_tensor.onnx):
+// an initializer with a zero dimension and empty raw_data passed a null
+// buffer to memcpy (undefined behaviour, fatal under the UBSan suite).
+TEST(NativeCnn, AnEmptyRawTensorIsReadWithoutUndefinedBehaviour) {
+  const auto bytes =
+      bytes_of(std::string(CUETRACK_SOURCE_DIR) + "/tests/fuzz/corpus/native_cnn_fuzz/found_empty_raw_tensor.onnx");
+  ASSERT_FALSE(bytes.empty());
+  std::string why;
+  EXPECT_EQ(NativeCnn::load(bytes, 3, 16, 8, &why), nullptr);
+  EXPECT_EQ(why, "bad wire type 6");
+}
