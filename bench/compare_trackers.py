@@ -1,0 +1,230 @@
+#!/usr/bin/python3
+"""cuetrack against the trackers people use today (SORT, ByteTrack, OC-SORT) on the same detections.
+
+    bench/compare_trackers.py [BUILD_DIR] [--out docs/comparison.md] [--models models] [--keep DIR]
+
+On the held-out sequences of bench/accuracy_report.py (TUD-Campus, PETS09-S3MF1, MOT17-02-DPM,
+MOT17-10-DPM) it runs
+  - cuetrack's rows `baseline`, `mdp_handcrafted` and `full`, with the configs accuracy_report.py
+    writes (imported from it: its ROWS and yaml_config), through `cuetrack track SEQ --config ...`;
+  - the reference trackers of bench/reference_trackers/ (run.py sort|bytetrack|ocsort), on the SAME
+    det.txt with the SAME score filter: the `detector.min_score` of the config accuracy_report.py
+    writes for that sequence (none with images; 0 on the MOT17 sequences), read from that config;
+and scores every tracker's folder with `cuetrack eval --gt ... --res ... --json` (per sequence and
+combined as the evaluator combines). Writes the Markdown report (default docs/comparison.md); the
+hand-written part after the report's marker is kept. No figure in the report is typed in by hand.
+"""
+import argparse
+import datetime
+import os
+import re
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import accuracy_report as ar  # noqa: E402
+
+REPO = ar.REPO
+SEQS = ar.SEQS_IMG + ar.SEQS_BOX
+CUETRACK_ROWS = ["baseline", "mdp_handcrafted", "full"]
+SHORT = {"sort": "SORT", "bytetrack": "ByteTrack", "ocsort": "OC-SORT", "bytetrack-one": "ByteTrack (thresholds off)",
+         "ocsort-one": "OC-SORT (thresholds off)"}
+REFERENCE = [("sort", "SORT (Bewley et al. 2016)"), ("bytetrack", "ByteTrack (Zhang et al. 2022)"),
+             ("ocsort", "OC-SORT (Cao et al. 2023)")]
+# Sensitivity check, not the comparison's rule: every given detection scores 1 (thresholds off). SORT reads
+# no score, so only the two thresholded trackers get this row.
+SENSITIVITY = [("bytetrack-one", "ByteTrack, score thresholds off (sensitivity check)"),
+               ("ocsort-one", "OC-SORT, score thresholds off (sensitivity check)")]
+COLS = ["MOTA", "IDF1", "HOTA", "IDSW", "FP", "FN"]
+MARKER = "<!-- end of generated part: everything below is kept by bench/compare_trackers.py -->"
+
+
+def seqinfo(path):
+    d = {}
+    for line in open(os.path.join(path, "seqinfo.ini")):
+        if "=" in line:
+            k, v = line.strip().split("=", 1)
+            d[k.strip()] = v.strip()
+    return int(d["seqLength"]), float(d.get("frameRate", 30))
+
+
+def min_score_of(cfg_text):
+    """detector.min_score in a config written by accuracy_report.yaml_config, or None (keep every box)."""
+    m = re.search(r"^detector:\n(?:  .*\n)*?  min_score: *(\S+)", cfg_text, re.M)
+    return float(m.group(1)) if m else None
+
+
+def cells(m):
+    return ["%.1f" % (100 * m["MOTA"]), "%.1f" % (100 * m["IDF1"]), "%.1f" % (100 * m["HOTA"]),
+            str(m["IDSW"]), str(m["FP"]), str(m["FN"])]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("build", nargs="?", default="build")
+    ap.add_argument("--out", default=os.path.join(REPO, "docs", "comparison.md"))
+    ap.add_argument("--models", default=os.path.join(REPO, "models"))
+    ap.add_argument("--keep", default="", help="keep configs, filtered det files and results in this folder")
+    a = ap.parse_args()
+    cuetrack = os.path.abspath(os.path.join(a.build, "bin", "cuetrack"))
+    if not os.access(cuetrack, os.X_OK):
+        sys.exit("compare_trackers: %s not found (ninja -C %s cuetrack)" % (cuetrack, a.build))
+    models = os.path.abspath(a.models)
+    data = ar.data_dir()
+    gt_root = os.path.join(data, "mot")
+    work = a.keep or tempfile.mkdtemp(prefix="cuetrack-cmp-")
+    os.makedirs(work, exist_ok=True)
+    t0 = time.time()
+    log = []
+    rows = {r[0]: r for r in ar.ROWS}
+    trackers = ([(n, "cuetrack `%s`: %s" % (n, rows[n][1].replace("**", ""))) for n in CUETRACK_ROWS] + REFERENCE
+                + SENSITIVITY)
+    filters = {}
+    for seq in SEQS:
+        pixels = seq in ar.SEQS_IMG
+        for name in CUETRACK_ROWS:
+            keys = rows[name][3]
+            if keys.get("similarity") == "learned" and ar.model_file(models, keys, pixels) is None:
+                sys.exit("compare_trackers: no model file for row %s on %s" % (name, seq))
+            text = ar.yaml_config(keys, pixels, models)
+            ms = min_score_of(text)
+            if filters.setdefault(seq, ms) != ms:
+                sys.exit("compare_trackers: the cuetrack rows filter %s's detections differently" % seq)
+            cfg = os.path.join(work, "%s-%s.yaml" % (name, "img" if pixels else "box"))
+            with open(cfg, "w") as f:
+                f.write(text)
+            os.makedirs(os.path.join(work, name), exist_ok=True)
+            ar.run([cuetrack, "track", os.path.join(gt_root, seq), "--config", cfg, "--out",
+                    os.path.join(work, name, seq + ".txt"), "--threads", "2", "--quiet"], log)
+        n, fps = seqinfo(os.path.join(gt_root, seq))
+        for name, _ in REFERENCE + SENSITIVITY:
+            os.makedirs(os.path.join(work, name), exist_ok=True)
+            cmd = ["/usr/bin/python3", os.path.join(HERE, "reference_trackers", "run.py"), name.split("-")[0],
+                   "--det", os.path.join(gt_root, seq, "det", "det.txt"), "--out",
+                   os.path.join(work, name, seq + ".txt"), "--frames", str(n), "--frame-rate", str(fps)]
+            if filters[seq] is not None:
+                cmd += ["--min-score", repr(filters[seq])]
+            if name.endswith("-one"):
+                cmd += ["--scores", "one"]
+            ar.run(cmd, log)
+        print("%-14s done" % seq, flush=True)
+    gt_all = ar.gt_folder(work, gt_root, SEQS)
+    gt_img = ar.gt_folder(work, gt_root, ar.SEQS_IMG)
+    gt_box = ar.gt_folder(work, gt_root, ar.SEQS_BOX)
+    res = {}
+    for name, _ in trackers:
+        per, comb = ar.evaluate(cuetrack, gt_all, os.path.join(work, name), log)
+        _, comb_img = ar.evaluate(cuetrack, gt_img, os.path.join(work, name), log)
+        _, comb_box = ar.evaluate(cuetrack, gt_box, os.path.join(work, name), log)
+        res[name] = (per, comb, comb_img, comb_box)
+    load = os.getloadavg()
+    write_report(a, trackers, res, filters, time.time() - t0, log, load)
+    print("wrote %s in %.0f s" % (a.out, time.time() - t0))
+
+
+def verdict(trackers, res, refs):
+    """Where each cuetrack row wins and loses against each of `refs`, on the combined MOTA, IDF1, HOTA."""
+    L = []
+    for c in CUETRACK_ROWS:
+        for scope, idx in [("all four", 1), ("with images", 2), ("MOT17, no images", 3)]:
+            won, lost = [], []
+            for r in refs:
+                for k in ["MOTA", "IDF1", "HOTA"]:
+                    d = 100 * (res[c][idx][k] - res[r][idx][k])
+                    (won if d > 0 else lost).append("%s %s %+.1f" % (SHORT[r], k, d))
+            L.append("- `%s`, %s: ahead on %d of %d; %s." % (
+                c, scope, len(won), len(won) + len(lost),
+                "behind or level on: " + ", ".join(lost) if lost else "behind on none"))
+    return L
+
+
+def seq_losses(trackers, res, c, refs):
+    """Per sequence, the (reference, score) pairs where cuetrack row c is behind or level."""
+    L = []
+    for seq in SEQS:
+        lost = []
+        for r in refs:
+            for k in ["MOTA", "IDF1", "HOTA"]:
+                d = 100 * (res[c][0][seq][k] - res[r][0][seq][k])
+                if d <= 0:
+                    lost.append("%s %s %+.1f" % (SHORT[r], k, d))
+        L.append("- %s: %s." % (seq, "behind or level on: " + ", ".join(lost) if lost else "ahead on every score"))
+    return L
+
+
+def write_report(a, trackers, res, filters, elapsed, log, load):
+    now = datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC")
+    args = os.path.relpath(os.path.abspath(a.build), REPO)
+    if os.path.abspath(a.models) != os.path.join(REPO, "models"):
+        args += " --models %s" % os.path.relpath(os.path.abspath(a.models), REPO)
+    if os.path.abspath(a.out) != os.path.join(REPO, "docs", "comparison.md"):
+        args += " --out %s" % os.path.relpath(os.path.abspath(a.out), REPO)
+    L = ["# cuetrack against SORT, ByteTrack and OC-SORT on the same detections", ""]
+    L.append("Generated by one command, %s, in %.0f s of wall time on the shared 2-core machine (load average"
+             " %.2f / %.2f / %.2f when it ended; %d `cuetrack track` runs, %d reference-tracker runs and %d"
+             " `cuetrack eval` runs, niced):" % (now, elapsed, load[0], load[1], load[2],
+                                                  sum(1 for c, _, _ in log if c[1] == "track"),
+                                                  sum(1 for c, _, _ in log if c[0] == "/usr/bin/python3"),
+                                                  sum(1 for c, _, _ in log if c[1] == "eval")))
+    L += ["", "    bench/compare_trackers.py %s" % args, ""]
+    L.append("Sequences: the held-out ones of [accuracy.md](accuracy.md) (never used in training). Every tracker"
+             " gets the sequence's public `det/det.txt` with the same score filter, the `detector.min_score` of"
+             " the cuetrack config `bench/accuracy_report.py` writes: %s. cuetrack's rows run exactly as in"
+             " accuracy.md (images and optical flow on TUD-Campus and PETS09-S3MF1; none on MOT17); the reference"
+             " trackers use boxes and scores only. Their parameters are the published defaults"
+             " (see \"Reference trackers\" below), with one documented score mapping, nothing tuned."
+             % "; ".join("%s %s" % (s, "none (every box)" if v is None else "score >= %g" % v)
+                         for s, v in filters.items()))
+    L.append("")
+    L.append("Scores: `cuetrack eval --gt GT --res RES --json` ([evaluator.md](evaluator.md)); combined = the"
+             " evaluator's combination (counts summed, HOTA per TrackEval), not a mean. The MOT17 sequences hold"
+             " most of the ground truth, so \"all four\" is dominated by them.")
+    L.append("")
+    for title, idx in [("Combined, all four sequences", 1), ("Combined, with images (TUD-Campus + PETS09-S3MF1)", 2),
+                       ("Combined, MOT17-02-DPM + MOT17-10-DPM (no images)", 3)]:
+        L += ["## " + title, "", "| tracker | " + " | ".join(COLS) + " |", "|---" * (len(COLS) + 1) + "|"]
+        for n, label in trackers:
+            L.append("| %s | %s |" % (label, " | ".join(cells(res[n][idx]))))
+        L.append("")
+    L += ["## Per sequence", ""]
+    for seq in SEQS:
+        L += ["### " + seq, "", "| tracker | " + " | ".join(COLS) + " |", "|---" * (len(COLS) + 1) + "|"]
+        for n, label in trackers:
+            L.append("| %s | %s |" % (label, " | ".join(cells(res[n][0][seq]))))
+        L.append("")
+    L += ["## Where cuetrack wins and loses", "",
+          "Differences in points (cuetrack row minus reference tracker; written out where cuetrack is behind or"
+          " level) of the combined MOTA, IDF1 and HOTA, against the reference trackers under the comparison's rule"
+          " (per-sequence score CDF):", ""]
+    L += verdict(trackers, res, [n for n, _ in REFERENCE])
+    L += ["", "The same against the sensitivity rows (ByteTrack and OC-SORT with every score threshold off):", ""]
+    L += verdict(trackers, res, [n for n, _ in SENSITIVITY])
+    L += ["", "Per sequence, the full model (`full`) against all five reference rows:", ""]
+    L += seq_losses(trackers, res, "full", [n for n, _ in REFERENCE + SENSITIVITY])
+    L.append("")
+    L.append("Per sequence, the best tracker on each score:")
+    L.append("")
+    for seq in SEQS:
+        best = []
+        for k in ["MOTA", "IDF1", "HOTA"]:
+            n = max(trackers, key=lambda t: res[t[0]][0][seq][k])[0]
+            best.append("%s `%s` (%.1f)" % (k, n, 100 * res[n][0][seq][k]))
+        L.append("- %s: %s." % (seq, ", ".join(best)))
+    L.append("")
+    with open(a.out + ".tmp", "w") as f:
+        f.write("\n".join(L) + "\n")
+    tail = ""
+    if os.path.exists(a.out):
+        old = open(a.out).read()
+        k = old.find(MARKER)
+        if k >= 0:
+            tail = old[k:]
+    with open(a.out + ".tmp", "a") as f:
+        f.write("\n" + (tail if tail else MARKER + "\n"))
+    os.replace(a.out + ".tmp", a.out)
+
+
+if __name__ == "__main__":
+    main()
