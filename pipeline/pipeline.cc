@@ -1,10 +1,12 @@
 #include "pipeline/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -166,6 +168,31 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     ~StageScope() { tsan_release(&kRunEnd); }
   };
 
+  // The packets between the input and the output stage. A stage that throws
+  // cancels the pipeline, and oneTBB drops the packets it holds between
+  // stages without running the next one: they are freed here, after the
+  // run (found by LeakSanitizer: a full disk for the results file leaked
+  // the 3 other frames in flight).
+  struct InFlight {
+    std::mutex mu;
+    std::vector<FramePacket*> packets;
+    ~InFlight() {
+      for (FramePacket* p : packets) delete p;
+    }
+    void add(FramePacket* p) {
+      std::lock_guard lk(mu);
+      packets.push_back(p);
+    }
+    void remove(FramePacket* p) {
+      std::lock_guard lk(mu);
+      auto it = std::find(packets.begin(), packets.end(), p);
+      if (it == packets.end()) return;
+      *it = packets.back();
+      packets.pop_back();
+    }
+  } in_flight;
+  in_flight.packets.reserve(std::size_t(cfg_.max_in_flight));
+
   auto input = [&](tbb::flow_control& fc) -> FramePacket* {
     const StageScope scope;
     tsan_acquire(k_input);
@@ -191,6 +218,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     // Live frames: from the moment the frame was grabbed, queue wait included.
     p->stage_ms[int(Stage::Capture)] =
         live ? double(steady_ns() - p->capture_steady_ns) / 1e6 : ms_since(t);
+    in_flight.add(p.get());
     tsan_release(p.get());
     return p.release();
   };
@@ -223,6 +251,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     const StageScope scope;
     tsan_acquire(k_output), tsan_acquire(p);
     const ReleaseOnExit done{k_output};
+    in_flight.remove(p);
     std::unique_ptr<FramePacket> own(p);
     const auto t = Clock::now();
     own->stage_ms[int(Stage::Output)] = 0;
