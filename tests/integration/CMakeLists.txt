@@ -6,7 +6,7 @@ add_dependencies(integration_test cuetrack cuetrackd)
 # 64 stream clients and a stalled one against the real daemon, paced source
 # (about 15 s per slow-client policy).
 find_package(Boost 1.74 REQUIRED)
-cuetrack_add_test(integration_load_test
+cuetrack_add_test(integration_load_test SERIAL
   SOURCES load_test.cc
   LIBS cuetrack_net nlohmann_json::nlohmann_json Boost::headers)
 add_dependencies(integration_load_test cuetrackd)

@@ -5,7 +5,7 @@ cuetrack_add_test(test_net
   LIBS cuetrack_net nlohmann_json::nlohmann_json)
 # MQTT output against a real mosquitto broker each test starts on a free
 # loopback port (skips when /usr/sbin/mosquitto is absent). Bounded waits.
-cuetrack_add_test(test_mqtt
+cuetrack_add_test(test_mqtt SERIAL
   SOURCES mqtt_publisher_test.cc
   LIBS cuetrack_mqtt PkgConfig::MOSQUITTO nlohmann_json::nlohmann_json)
 
