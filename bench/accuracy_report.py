@@ -345,21 +345,26 @@ def write_report(a, rows, results, models, elapsed, log, cuetrack, sp, load):
         if ca and not missing:
             L.append("| **overall, all four** | %s |" % fmt(ca, bold=True))
         L.append("")
-    with open(a.out + ".tmp", "w") as f:
-        f.write("\n".join(L) + "\n")
     # The hand-written part (analysis, tuning protocol, speed) lives after this marker and is kept.
-    tail = ""
-    if os.path.exists(a.out):
-        old = open(a.out).read()
-        k = old.find(MARKER)
-        if k >= 0:
-            tail = old[k:]
-    with open(a.out + ".tmp", "a") as f:
-        f.write("\n" + (tail if tail else MARKER + "\n"))
-    os.replace(a.out + ".tmp", a.out)
+    write_report(a.out, L, MARKER)
 
 
 MARKER = "<!-- end of generated part: everything below is kept by bench/accuracy_report.py -->"
+
+
+def write_report(path, lines, marker):
+    """Writes the generated `lines` to `path` (atomically), then keeps whatever the old
+    file had from `marker` on: the hand-written part below the generated one."""
+    tail = ""
+    if os.path.exists(path):
+        old = open(path).read()
+        k = old.find(marker)
+        if k >= 0:
+            tail = old[k:]
+    with open(path + ".tmp", "w") as f:
+        f.write("\n".join(lines) + "\n")
+        f.write("\n" + (tail if tail else marker + "\n"))
+    os.replace(path + ".tmp", path)
 
 if __name__ == "__main__":
     main()

@@ -213,17 +213,7 @@ def write_report(a, trackers, res, filters, elapsed, log, load):
             best.append("%s `%s` (%.1f)" % (k, n, 100 * res[n][0][seq][k]))
         L.append("- %s: %s." % (seq, ", ".join(best)))
     L.append("")
-    with open(a.out + ".tmp", "w") as f:
-        f.write("\n".join(L) + "\n")
-    tail = ""
-    if os.path.exists(a.out):
-        old = open(a.out).read()
-        k = old.find(MARKER)
-        if k >= 0:
-            tail = old[k:]
-    with open(a.out + ".tmp", "a") as f:
-        f.write("\n" + (tail if tail else MARKER + "\n"))
-    os.replace(a.out + ".tmp", a.out)
+    ar.write_report(a.out, L, MARKER)
 
 
 if __name__ == "__main__":

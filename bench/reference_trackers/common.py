@@ -75,6 +75,32 @@ def linear_assignment(cost):
     return np.stack([r, c], axis=1) if len(r) else np.empty((0, 2), dtype=int)
 
 
+def match_iou(iou, iou_threshold, cost):
+    """SORT's and OC-SORT's matching step, as both official repositories write it: when
+    every detection and track has at most one pair above the IoU threshold, those pairs;
+    otherwise a min-`cost` assignment. Assigned pairs below the threshold are dropped.
+    Returns (matches K x 2 of [det, track], unmatched dets, unmatched tracks)."""
+    if min(iou.shape) > 0:
+        a = (iou > iou_threshold).astype(np.int32)
+        if a.sum(1).max() == 1 and a.sum(0).max() == 1:
+            matched = np.stack(np.where(a), axis=1)
+        else:
+            matched = linear_assignment(cost)
+    else:
+        matched = np.empty((0, 2), dtype=int)
+    um_d = [d for d in range(iou.shape[0]) if d not in matched[:, 0]]
+    um_t = [t for t in range(iou.shape[1]) if t not in matched[:, 1]]
+    matches = []
+    for m in matched:
+        if iou[m[0], m[1]] < iou_threshold:
+            um_d.append(m[0])
+            um_t.append(m[1])
+        else:
+            matches.append(m.reshape(1, 2))
+    matches = np.concatenate(matches, axis=0) if matches else np.empty((0, 2), dtype=int)
+    return matches, np.array(um_d, dtype=int), np.array(um_t, dtype=int)
+
+
 def lapjv_limited(cost, thresh):
     """ByteTrack's matching.linear_assignment: lap.lapjv(cost, extend_cost=True, cost_limit=thresh).
 

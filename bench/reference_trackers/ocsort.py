@@ -20,7 +20,7 @@ import copy
 
 import numpy as np
 
-from common import box_kf, bbox_to_z, x_to_bbox, iou_batch, linear_assignment
+from common import box_kf, bbox_to_z, x_to_bbox, iou_batch, linear_assignment, match_iou
 
 PARAMS = {"det_thresh": 0.6, "max_age": 30, "min_hits": 3, "iou_threshold": 0.3, "delta_t": 3, "inertia": 0.2,
           "low_thresh": 0.1, "use_byte": False, "min_box_area": 10, "aspect_ratio_thresh": 1.6}
@@ -169,25 +169,7 @@ def associate(dets, trks, iou_threshold, velocities, previous_obs, vdc_weight):
     scores = np.repeat(dets[:, -1][:, None], trks.shape[0], axis=1)
     valid = np.repeat(valid[:, None], X.shape[1], axis=1)
     angle_cost = ((valid * diff) * vdc_weight).T * scores
-    if min(iou.shape) > 0:
-        a = (iou > iou_threshold).astype(np.int32)
-        if a.sum(1).max() == 1 and a.sum(0).max() == 1:
-            matched = np.stack(np.where(a), axis=1)
-        else:
-            matched = linear_assignment(-(iou + angle_cost))
-    else:
-        matched = np.empty((0, 2), dtype=int)
-    um_d = [d for d in range(len(dets)) if d not in matched[:, 0]]
-    um_t = [t for t in range(len(trks)) if t not in matched[:, 1]]
-    matches = []
-    for m in matched:
-        if iou[m[0], m[1]] < iou_threshold:
-            um_d.append(m[0])
-            um_t.append(m[1])
-        else:
-            matches.append(m.reshape(1, 2))
-    matches = np.concatenate(matches, axis=0) if matches else np.empty((0, 2), dtype=int)
-    return matches, np.array(um_d, dtype=int), np.array(um_t, dtype=int)
+    return match_iou(iou, iou_threshold, -(iou + angle_cost))
 
 
 class OCSort:

@@ -8,7 +8,7 @@ Deviation: none intended (filterpy is replaced by an equivalent numpy filter, co
 """
 import numpy as np
 
-from common import box_kf, bbox_to_z, x_to_bbox, iou_batch, linear_assignment
+from common import box_kf, bbox_to_z, x_to_bbox, iou_batch, match_iou
 
 PARAMS = {"max_age": 1, "min_hits": 3, "iou_threshold": 0.3}
 
@@ -52,25 +52,7 @@ def associate(dets, trks, iou_threshold):
     if len(trks) == 0:
         return np.empty((0, 2), dtype=int), np.arange(len(dets)), np.empty((0,), dtype=int)
     iou = iou_batch(dets, trks)
-    if min(iou.shape) > 0:
-        a = (iou > iou_threshold).astype(np.int32)
-        if a.sum(1).max() == 1 and a.sum(0).max() == 1:
-            matched = np.stack(np.where(a), axis=1)
-        else:
-            matched = linear_assignment(-iou)
-    else:
-        matched = np.empty((0, 2), dtype=int)
-    um_d = [d for d in range(len(dets)) if d not in matched[:, 0]]
-    um_t = [t for t in range(len(trks)) if t not in matched[:, 1]]
-    matches = []
-    for m in matched:
-        if iou[m[0], m[1]] < iou_threshold:
-            um_d.append(m[0])
-            um_t.append(m[1])
-        else:
-            matches.append(m.reshape(1, 2))
-    matches = np.concatenate(matches, axis=0) if matches else np.empty((0, 2), dtype=int)
-    return matches, np.array(um_d, dtype=int), np.array(um_t, dtype=int)
+    return match_iou(iou, iou_threshold, -iou)
 
 
 class Sort:
