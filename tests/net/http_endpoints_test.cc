@@ -147,6 +147,52 @@ TEST(HttpMetrics, PromtoolAcceptsTheExposition) {
   EXPECT_EQ(report, "");
 }
 
+// An independent reading of the format that runs wherever the test suite
+// does: the official Python client's parser (Debian package
+// python3-prometheus-client, installed by scripts/setup.sh) reads every
+// family with its type, and the values and escaped label values come back
+// as they were.
+TEST(HttpMetrics, PrometheusClientParserReadsTheExposition) {
+  if (std::system("/usr/bin/python3 -c 'import prometheus_client' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "python3-prometheus-client not installed";
+  const std::string path = ::testing::TempDir() + "cuetrack_metrics_py_" + std::to_string(::getpid()) + ".txt";
+  const std::string text = render_metrics(fake_status(), {});
+  std::ofstream(path) << text;
+  const std::string cmd = "/usr/bin/python3 " CUETRACK_SOURCE_DIR "/tests/net/prometheus_parse.py " + path + " > " +
+                          path + ".json 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(path + ".json");
+  const std::string out((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::remove(path.c_str());
+  std::remove((path + ".json").c_str());
+  ASSERT_EQ(rc, 0) << out;
+  const auto fams = nlohmann::json::parse(out);
+  std::map<std::string, std::string> type_of;
+  std::map<std::string, double> frames;
+  for (const auto& f : fams) {
+    type_of[f["name"]] = f["type"];
+    for (const auto& s : f["samples"])
+      if (s[0] == "cuetrack_frames_total") frames[s[1]["source"]] = s[2];
+  }
+  // Every # TYPE line of ours is a family the parser typed the same way.
+  std::istringstream lines(text);
+  int typed = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("# TYPE ", 0) != 0) continue;
+    std::istringstream w(line.substr(7));
+    std::string name, type;
+    w >> name >> type;
+    if (type == "counter" && name.size() > 6 && name.compare(name.size() - 6, 6, "_total") == 0)
+      name.resize(name.size() - 6);  // the client names a counter family without its _total
+    EXPECT_EQ(type_of[name], type) << name;
+    ++typed;
+  }
+  EXPECT_GT(typed, 5);
+  EXPECT_EQ(type_of.size(), std::size_t(typed));
+  EXPECT_EQ(frames["cam1"], 1200);
+  EXPECT_EQ(frames["file\"2\\x"], 795);  // the escaped label value, read back as it was
+}
+
 TEST(HttpMetrics, LabelValuesAreEscaped) {
   EXPECT_EQ(prometheus_escape("a\"b\\c\nd"), "a\\\"b\\\\c\\nd");
   const std::string text = render_metrics(fake_status(), {});
