@@ -346,13 +346,13 @@ def write_report(a, rows, results, models, elapsed, log, cuetrack, sp, load):
             L.append("| **overall, all four** | %s |" % fmt(ca, bold=True))
         L.append("")
     # The hand-written part (analysis, tuning protocol, speed) lives after this marker and is kept.
-    write_report(a.out, L, MARKER)
+    write_keeping_tail(a.out, L, MARKER)
 
 
 MARKER = "<!-- end of generated part: everything below is kept by bench/accuracy_report.py -->"
 
 
-def write_report(path, lines, marker):
+def write_keeping_tail(path, lines, marker):
     """Writes the generated `lines` to `path` (atomically), then keeps whatever the old
     file had from `marker` on: the hand-written part below the generated one."""
     tail = ""

@@ -213,7 +213,7 @@ def write_report(a, trackers, res, filters, elapsed, log, load):
             best.append("%s `%s` (%.1f)" % (k, n, 100 * res[n][0][seq][k]))
         L.append("- %s: %s." % (seq, ", ".join(best)))
     L.append("")
-    ar.write_report(a.out, L, MARKER)
+    ar.write_keeping_tail(a.out, L, MARKER)
 
 
 if __name__ == "__main__":
