@@ -1,4 +1,4 @@
-# Learned similarity (issue 3): CNN per crop, LSTM + scoring per pair, a full frame.
+# Learned similarity: CNN per crop, LSTM + scoring per pair, a full frame.
 add_executable(learned_bench ${CMAKE_CURRENT_LIST_DIR}/learned_bench.cc)
 target_link_libraries(learned_bench PRIVATE cuetrack_scoring cuetrack_features opencv_core
   benchmark::benchmark benchmark::benchmark_main)

@@ -145,7 +145,7 @@ void validate(const TrackerConfig& c) {
 }
 
 std::unique_ptr<Similarity> make_similarity(const TrackerConfig& c) {
-  // Issue 3 adds the learned similarity here ("lstm"), keyed by c.similarity.
+  // Keyed by c.similarity; validate() lists the same names.
   if (c.similarity == "handcrafted") {
     HandcraftedParams p;
     p.iou_weight = c.iou_weight;

@@ -6,7 +6,7 @@
 // (DeepSORT's choice), so the filter behaves the same for near and far people.
 //
 // Motion belongs to the scoring stage: the similarity gates on the predicted
-// box, and a learned motion model (issue 3) can read the same state.
+// box, and the learned motion cue can read the same state.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-// The paper's learned similarity (section 3, issue 3): for every target t and
+// The paper's learned similarity (section 3): for every target t and
 // detection d of a frame, the appearance (A), motion (M) and interaction (I)
 // cue networks feed the target network O, which gives phi(t, d) and
 // p(match); the cost handed to the Hungarian is 1 - p(match), and pairs with

@@ -3,7 +3,7 @@
 // The tracker (association stage) owns the targets; once a frame it calls
 //   begin_frame(p) -> score(targets, dets, cost) [one or more times]
 //   -> on_target_created / on_target_updated / on_target_removed
-// A learned similarity (issue 3: appearance, motion and interaction LSTMs
+// A learned similarity (appearance, motion and interaction LSTMs
 // combined by a target LSTM) keeps its per-target recurrent state keyed by
 // Target::id, advances it in on_target_updated and frees it in
 // on_target_removed; score() sees all targets at once, so an interaction

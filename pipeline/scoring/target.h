@@ -52,7 +52,7 @@ struct TargetObservation {
 
 // Internal lifecycle of the baseline. Tentative: not yet min_hits
 // consecutive matches. Confirmed: born; reported Tracked when matched in the
-// current frame and Lost while coasting. The MDP lifecycle (issue 4) keeps
+// current frame and Lost while coasting. The MDP lifecycle keeps
 // its own states in its own tracker and may ignore this field.
 enum class TargetStatus : int { Tentative = 0, Confirmed };
 

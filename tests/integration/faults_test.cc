@@ -1,4 +1,4 @@
-// Faults of issue 6, item 4, against the real binaries; docs/faults.md lists
+// Faults against the real binaries; docs/faults.md lists
 // every fault, its expected behaviour and the test that proves it (these
 // and the ones in tests/pipeline/capture, tests/pipeline/output,
 // tests/net and daemon_test.cc).

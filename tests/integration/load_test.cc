@@ -1,4 +1,4 @@
-// Load, as issue 6 states it: 64 TCP clients on loopback read the real
+// Load: 64 TCP clients on loopback read the real
 // cuetrackd's stream for a bounded time while a paced source feeds it at a
 // known rate. Every client that keeps up receives every message (contiguous
 // seq from 0, every frame exactly once); a deliberately stalled client (it
