@@ -6,7 +6,8 @@ add_library(cuetrack_association STATIC
   lifecycle_common.cc
   baseline_tracker.cc
   mdp_tracker.cc
+  active_policy.cc
   ${CMAKE_SOURCE_DIR}/pipeline/scoring/optical_flow.cc
 )
 target_link_libraries(cuetrack_association PUBLIC cuetrack_scoring cuetrack_frame cuetrack_core
-  PRIVATE opencv_video opencv_imgproc)
+  PRIVATE opencv_video opencv_imgproc nlohmann_json::nlohmann_json)

@@ -1,2 +1,5 @@
 add_test(NAME training.smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/smoke.sh)
 set_tests_properties(training.smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS not_cxx)
+# training/active_policy.py (the MDP's learned Active policy) on synthetic sequences; a few seconds, no data.
+add_test(NAME training.active_policy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/active_policy_test.py)
+set_tests_properties(training.active_policy PROPERTIES TIMEOUT 60 LABELS not_cxx)

@@ -5,3 +5,7 @@ cuetrack_add_test(association_test
 cuetrack_add_test(mdp_test
   SOURCES mdp_flow_test.cc mdp_test.cc mdp_alloc_test.cc
   LIBS cuetrack_association opencv_imgproc opencv_imgcodecs)
+# The learned Active policy (docs/mdp.md): parity with training/active_policy.py, the shipped policies, bad files.
+cuetrack_add_test(active_policy_test
+  SOURCES active_policy_test.cc
+  LIBS cuetrack_association nlohmann_json::nlohmann_json)

@@ -1,0 +1,181 @@
+#include "pipeline/association/active_policy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/box.h"
+#include "core/error.h"
+
+namespace cuetrack {
+
+const std::array<const char*, ActivePolicy::kFeatureCount> ActivePolicy::kFeatureNames = {
+    "quantile", "score", "log_height", "log_aspect", "bottom", "overlap_frame", "overlap_higher", "support_prev"};
+
+namespace {
+
+constexpr const char* kFormat = "cuetrack active policy 1";
+
+[[noreturn]] void bad(const std::string& path, const std::string& key, const std::string& what) {
+  throw InputError(path + ": key '" + key + "': " + what);
+}
+
+const nlohmann::json& need(const nlohmann::json& j, const std::string& path, const std::string& key) {
+  auto it = j.find(key);
+  if (it == j.end()) bad(path, key, "missing");
+  return *it;
+}
+
+double finite_number(const nlohmann::json& v, const std::string& path, const std::string& key) {
+  if (!v.is_number()) bad(path, key, "must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) bad(path, key, "must be finite");
+  return d;
+}
+
+std::vector<double> numbers(const nlohmann::json& j, const std::string& path, const std::string& key, std::size_t n) {
+  const nlohmann::json& v = need(j, path, key);
+  if (!v.is_array()) bad(path, key, "must be a list of numbers");
+  if (v.size() != n)
+    bad(path, key, std::to_string(v.size()) + " values, 'features' has " + std::to_string(n));
+  std::vector<double> out;
+  for (std::size_t i = 0; i < v.size(); ++i) out.push_back(finite_number(v[i], path, key + "[" + std::to_string(i) + "]"));
+  return out;
+}
+
+bool usable(const Detection& d) {
+  return std::isfinite(d.score) && std::isfinite(d.box.x) && std::isfinite(d.box.y) && d.box.w > 0 && d.box.h > 0 &&
+         std::isfinite(d.box.w) && std::isfinite(d.box.h);
+}
+
+}  // namespace
+
+ActivePolicy ActivePolicy::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the Active policy file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": not valid JSON: " + e.what());
+  }
+  if (!j.is_object()) throw InputError(path + ": not an Active policy (a JSON object is expected)");
+  const nlohmann::json& fmt = need(j, path, "format");
+  if (!fmt.is_string() || fmt.get<std::string>() != kFormat)
+    bad(path, "format", std::string("must be \"") + kFormat + "\"");
+  ActivePolicy p;
+  p.path_ = path;
+  const nlohmann::json& fam = need(j, path, "family");
+  if (!fam.is_string() || fam.get<std::string>().empty()) bad(path, "family", "must be a non-empty string");
+  p.family_ = fam.get<std::string>();
+  const nlohmann::json& feats = need(j, path, "features");
+  if (!feats.is_array() || feats.empty()) bad(path, "features", "must be a non-empty list of feature names");
+  for (std::size_t k = 0; k < feats.size(); ++k) {
+    const std::string key = "features[" + std::to_string(k) + "]";
+    if (!feats[k].is_string()) bad(path, key, "must be a feature name");
+    const std::string name = feats[k].get<std::string>();
+    auto it = std::find_if(kFeatureNames.begin(), kFeatureNames.end(), [&](const char* n) { return name == n; });
+    if (it == kFeatureNames.end()) {
+      std::string known;
+      for (const char* n : kFeatureNames) known += std::string(known.empty() ? "" : ", ") + n;
+      bad(path, key, "unknown feature '" + name + "' (known: " + known + ")");
+    }
+    const std::size_t idx = std::size_t(it - kFeatureNames.begin());
+    if (std::find(p.index_.begin(), p.index_.end(), idx) != p.index_.end()) bad(path, key, "'" + name + "' given twice");
+    p.names_.push_back(name);
+    p.index_.push_back(idx);
+  }
+  const std::size_t n = p.names_.size();
+  p.mean_ = numbers(j, path, "mean", n);
+  p.scale_ = numbers(j, path, "scale", n);
+  p.weights_ = numbers(j, path, "weights", n);
+  for (std::size_t k = 0; k < n; ++k)
+    if (!(p.scale_[k] > 0)) bad(path, "scale[" + std::to_string(k) + "]", "must be > 0");
+  p.bias_ = finite_number(need(j, path, "bias"), path, "bias");
+  p.threshold_ = finite_number(need(j, path, "threshold"), path, "threshold");
+  if (p.threshold_ < 0 || p.threshold_ > 1) bad(path, "threshold", "must be in [0, 1]");
+  const nlohmann::json& win = need(j, path, "quantile_window");
+  if (!win.is_number_integer() || win.get<long long>() < 1 || win.get<long long>() > 1000000)
+    bad(path, "quantile_window", "must be an integer in [1, 1000000]");
+  p.window_ = std::size_t(win.get<long long>());
+  p.ring_.reserve(p.window_);
+  p.sorted_.reserve(p.window_);
+  return p;
+}
+
+double ActivePolicy::probability(const Features& f) const {
+  double z = bias_;
+  for (std::size_t k = 0; k < index_.size(); ++k) z += weights_[k] * (f[index_[k]] - mean_[k]) / scale_[k];
+  return 1.0 / (1.0 + std::exp(-z));
+}
+
+void ActivePolicy::reset() {
+  ring_.clear();
+  sorted_.clear();
+  head_ = 0;
+  prev_.clear();
+  prev_frame_ = -1;
+}
+
+double ActivePolicy::quantile(double s) const {
+  if (sorted_.empty()) return 0.5;
+  const auto lo = std::lower_bound(sorted_.begin(), sorted_.end(), s);
+  const auto hi = std::upper_bound(lo, sorted_.end(), s);
+  return (double(lo - sorted_.begin()) + 0.5 * double(hi - lo)) / double(sorted_.size());
+}
+
+void ActivePolicy::begin_frame(const std::vector<Detection>& dets, int height, int frame) {
+  const std::size_t n = dets.size();
+  if (frame != prev_frame_ + 1) prev_.clear();  // support_prev: the previous frame only
+  prev_frame_ = frame;
+  used_.assign(n, 0);
+  scores_.clear();
+  cur_.clear();
+  for (std::size_t j = 0; j < n; ++j)
+    if (usable(dets[j])) {
+      used_[j] = 1;
+      scores_.push_back(dets[j].score);
+    }
+  // The frame's scores enter the window in ascending order (the order of a
+  // frame's detections then does not matter).
+  std::sort(scores_.begin(), scores_.end());
+  for (double s : scores_) {
+    if (ring_.size() < window_) {
+      ring_.push_back(s);
+    } else {
+      sorted_.erase(std::lower_bound(sorted_.begin(), sorted_.end(), ring_[head_]));
+      ring_[head_] = s;
+      head_ = (head_ + 1) % window_;
+    }
+    sorted_.insert(std::upper_bound(sorted_.begin(), sorted_.end(), s), s);
+  }
+  feat_.resize(n);
+  prob_.assign(n, 0.0);
+  const double H = height > 0 ? double(height) : 1.0;
+  for (std::size_t j = 0; j < n; ++j) {
+    Features& f = feat_[j];
+    f.fill(0.0);
+    if (!used_[j]) continue;
+    const Detection& d = dets[j];
+    double ov = 0, ov_higher = 0, sup = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (k == j || !used_[k]) continue;
+      const double o = iou(d.box, dets[k].box);
+      ov = std::max(ov, o);
+      if (dets[k].score > d.score) ov_higher = std::max(ov_higher, o);
+    }
+    for (const Box& b : prev_) sup = std::max(sup, iou(d.box, b));
+    f = {quantile(d.score), d.score, std::log(d.box.h / H), std::log(d.box.w / d.box.h), d.box.bottom() / H, ov,
+         ov_higher, sup};
+    prob_[j] = probability(f);
+    cur_.push_back(d.box);
+  }
+  prev_.swap(cur_);
+}
+
+}  // namespace cuetrack

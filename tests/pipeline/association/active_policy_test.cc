@@ -1,0 +1,154 @@
+// The learned Active policy: parity with the trainer (training/active_policy.py)
+// on its fixture, the shipped policies, and bad files. Regenerate the fixture with
+//   /usr/bin/python3 training/active_policy.py --parity-fixture tests/pipeline/association/golden/active_policy_parity.json
+#include "pipeline/association/active_policy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+
+namespace cuetrack {
+namespace {
+
+const std::string kSrc = CUETRACK_SOURCE_DIR;
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in) << path;
+  return nlohmann::json::parse(in);
+}
+
+std::string write_tmp(const std::string& name, const std::string& text) {
+  const auto dir = std::filesystem::temp_directory_path() / "cuetrack-active-policy-test";
+  std::filesystem::create_directories(dir);
+  const std::string p = (dir / name).string();
+  std::ofstream(p, std::ios::binary) << text;
+  return p;
+}
+
+TEST(ActivePolicyParity, FeaturesAndProbabilitiesMatchTheTrainer) {
+  const std::string fx = kSrc + "/tests/pipeline/association/golden/active_policy_parity.json";
+  const nlohmann::json j = read_json(fx);
+  const std::string pol = write_tmp("parity.json", j["policy"].dump());
+  ActivePolicy p = ActivePolicy::load(pol);
+  const int height = j["height"].get<int>();
+  int checked = 0;
+  for (const auto& fr : j["frames"]) {
+    std::vector<Detection> dets;
+    for (const auto& d : fr["detections"])
+      dets.push_back(Detection{Box{d[0].get<double>(), d[1].get<double>(), d[2].get<double>(), d[3].get<double>()},
+                               d[4].get<double>(), {}});
+    p.begin_frame(dets, height, fr["frame"].get<int>());
+    for (std::size_t i = 0; i < dets.size(); ++i) {
+      for (std::size_t k = 0; k < ActivePolicy::kFeatureCount; ++k)
+        EXPECT_NEAR(p.features(i)[k], fr["features"][i][k].get<double>(), 1e-12)
+            << "frame " << fr["frame"] << " detection " << i << " feature " << ActivePolicy::kFeatureNames[k];
+      EXPECT_NEAR(p.probability(i), fr["probability"][i].get<double>(), 1e-12) << "frame " << fr["frame"];
+      EXPECT_NEAR(p.probability(p.features(i)), p.probability(i), 1e-15);
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 15);
+}
+
+TEST(ActivePolicyParity, QuantileWindowForgetsTheOldestScores) {
+  const nlohmann::json j = read_json(kSrc + "/tests/pipeline/association/golden/active_policy_parity.json");
+  nlohmann::json pol = j["policy"];
+  pol["quantile_window"] = 2;
+  ActivePolicy p = ActivePolicy::load(write_tmp("window.json", pol.dump()));
+  const auto one = [](double s, double x) { return std::vector<Detection>{Detection{Box{x, 0, 10, 20}, s, {}}}; };
+  p.begin_frame(one(1.0, 0), 100, 1);
+  EXPECT_DOUBLE_EQ(p.features(0)[0], 0.5);  // alone in the window
+  p.begin_frame(one(3.0, 50), 100, 2);
+  EXPECT_DOUBLE_EQ(p.features(0)[0], 0.75);  // {1, 3}: one lower, itself
+  p.begin_frame(one(2.0, 100), 100, 3);
+  EXPECT_DOUBLE_EQ(p.features(0)[0], 0.25);  // {3, 2}: 1 was forgotten
+  EXPECT_DOUBLE_EQ(p.features(0)[7], 0.0);   // no overlap with frame 2's box
+  p.begin_frame(one(2.0, 100), 100, 5);
+  EXPECT_DOUBLE_EQ(p.features(0)[7], 0.0);  // frame 4 missing: the previous frame had nothing
+  p.begin_frame(one(2.0, 100), 100, 6);
+  EXPECT_DOUBLE_EQ(p.features(0)[7], 1.0);
+}
+
+TEST(ActivePolicyParity, UnusableDetectionsTakeNoPart) {
+  const nlohmann::json j = read_json(kSrc + "/tests/pipeline/association/golden/active_policy_parity.json");
+  ActivePolicy p = ActivePolicy::load(write_tmp("unusable.json", j["policy"].dump()));
+  std::vector<Detection> dets = {Detection{Box{0, 0, 10, 20}, 1.0, {}}, Detection{Box{0, 0, 0, 20}, 5.0, {}},
+                                 Detection{Box{0, 0, 10, 20}, NAN, {}}};
+  p.begin_frame(dets, 100, 1);
+  EXPECT_DOUBLE_EQ(p.features(0)[0], 0.5);
+  EXPECT_DOUBLE_EQ(p.features(0)[5], 0.0);
+  EXPECT_EQ(p.probability(1), 0.0);
+  EXPECT_EQ(p.probability(2), 0.0);
+}
+
+TEST(ActivePolicyShipped, EveryFamilyLoadsAndRanksScoresUp) {
+  for (const char* fam : {"acf", "dpm", "frcnn", "generic"}) {
+    const std::string path = kSrc + "/models/active/" + std::string(fam) + ".json";
+    ActivePolicy p = ActivePolicy::load(path);
+    EXPECT_EQ(p.family(), fam);
+    EXPECT_GT(p.threshold(), 0.0);
+    EXPECT_LT(p.threshold(), 1.0);
+    ActivePolicy::Features lo{}, hi{};
+    lo[0] = 0.05;
+    hi[0] = 0.95;
+    EXPECT_LT(p.probability(lo), p.probability(hi)) << fam << ": a higher score quantile must not lower p";
+    ActivePolicy::Features dup = hi;
+    dup[5] = dup[6] = 0.8;  // a box lying on a stronger one
+    if (std::string(fam) != "frcnn") {
+      EXPECT_LT(p.probability(dup), p.probability(hi)) << fam;
+    }
+  }
+}
+
+void expect_bad(const std::string& name, const std::function<void(nlohmann::json&)>& edit, const std::string& key) {
+  nlohmann::json j = read_json(kSrc + "/models/active/generic.json");
+  edit(j);
+  const std::string path = write_tmp(name, j.dump());
+  try {
+    ActivePolicy::load(path);
+    ADD_FAILURE() << name << ": no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << m;
+    EXPECT_NE(m.find(key), std::string::npos) << m;
+  }
+}
+
+TEST(ActivePolicyFile, BadFilesNameTheFileAndKey) {
+  expect_bad("no-weights.json", [](nlohmann::json& j) { j.erase("weights"); }, "'weights': missing");
+  expect_bad("short-weights.json", [](nlohmann::json& j) { j["weights"].erase(0); }, "'weights'");
+  expect_bad("nan-mean.json", [](nlohmann::json& j) { j["mean"][1] = "x"; }, "'mean[1]'");
+  expect_bad("zero-scale.json", [](nlohmann::json& j) { j["scale"][0] = 0; }, "'scale[0]'");
+  expect_bad("feature.json", [](nlohmann::json& j) { j["features"][0] = "colour"; }, "unknown feature 'colour'");
+  expect_bad("twice.json", [](nlohmann::json& j) { j["features"][1] = j["features"][0]; }, "given twice");
+  expect_bad("thr.json", [](nlohmann::json& j) { j["threshold"] = 1.5; }, "'threshold'");
+  expect_bad("fmt.json", [](nlohmann::json& j) { j["format"] = "other"; }, "'format'");
+  expect_bad("win.json", [](nlohmann::json& j) { j["quantile_window"] = 0.5; }, "'quantile_window'");
+  expect_bad("bias.json", [](nlohmann::json& j) { j.erase("bias"); }, "'bias'");
+
+  const std::string junk = write_tmp("junk.json", "{\"format\": ");
+  EXPECT_THROW(ActivePolicy::load(junk), InputError);
+  try {
+    ActivePolicy::load(junk);
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not valid JSON"), std::string::npos) << e.what();
+  }
+  try {
+    ActivePolicy::load("/nonexistent/policy.json");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/policy.json"), std::string::npos);
+  }
+  EXPECT_THROW(ActivePolicy::load(write_tmp("list.json", "[1, 2]")), InputError);
+}
+
+}  // namespace
+}  // namespace cuetrack
