@@ -184,7 +184,9 @@ std::vector<Frame> build_frames(const std::vector<MotRow>& gt, const std::vector
     row_new.assign(gs.size(), -1);
     for (std::size_t i = 0; i < gs.size(); ++i) {
       const MotRow& r = gt[gs[i]];
-      if (mot17 && (consider_of(r, gt_name) == 0 || class_of(r, gt_name) != 1)) continue;
+      // Every rule set drops zero-marked rows (TrackEval's zero_marked,
+      // column 7 truncated to int); MOT17/MOT20 also keep only class 1.
+      if (consider_of(r, gt_name) == 0 || (mot17 && class_of(r, gt_name) != 1)) continue;
       row_new[i] = int(kept_g.size());
       kept_g.push_back(gs[i]);
     }

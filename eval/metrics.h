@@ -27,7 +27,9 @@
 namespace cuetrack {
 
 // Which ground-truth rule set applies.
-//   Mot15: every gt row is scored (the conf column is 1), no preprocessing.
+//   Mot15: gt rows whose conf column (7, truncated to int) is 0 are
+//          ignored, every other row is scored; no distractor step, so a
+//          result box on an ignored row is a false positive.
 //   Mot17: gt rows with consider flag (column 7) 0 are ignored and only
 //          class 1 (column 8) is scored; result boxes matched (IoU >= 0.5,
 //          per-frame Hungarian over all gt boxes) to gt of a distractor

@@ -103,7 +103,10 @@ TEST_F(EvalCommand, ForcedRulesOverrideDetection) {
   const auto j = nlohmann::json::parse(out_.str());
   EXPECT_EQ(j["sequences"][0]["rules"], "mot15");
   EXPECT_EQ(j["sequences"][0]["name"], "b");
-  EXPECT_EQ(j["combined"]["GT_boxes"], 2);
+  // MOT15 drops the zero-marked row (column 7 = 0) but has no distractor
+  // step: the result on it is a false positive.
+  EXPECT_EQ(j["combined"]["GT_boxes"], 1);
+  EXPECT_EQ(j["combined"]["FP"], 1);
 }
 
 TEST_F(EvalCommand, MissingResultFileInFolderModeIsNamed) {
@@ -150,11 +153,15 @@ TEST_F(EvalCommand, DuplicateIdIsAnErrorNotACrash) {
 TEST_F(EvalCommand, ReferenceLayoutFolderGivesTheCombinedRow) {
   // py-motmetrics' layout: ROOT/SEQ/gt.txt; results copied to RES/SEQ.txt.
   if (!fs::exists(kTud + "/TUD-Campus/gt.txt")) GTEST_SKIP() << "reference data not found under " << kTud;
+  // The two sequences of the devkit's table, copied (the reference folder
+  // holds other cases too).
   for (const char* seq : {"TUD-Campus", "TUD-Stadtmitte"}) {
     fs::create_directories(dir_ / "res");
+    fs::create_directories(dir_ / "gt" / seq);
+    fs::copy_file(kTud + "/" + seq + "/gt.txt", dir_ / "gt" / seq / "gt.txt");
     fs::copy_file(kTud + "/" + seq + "/test.txt", dir_ / "res" / (std::string(seq) + ".txt"));
   }
-  ASSERT_EQ(run({kTud, (dir_ / "res").string()}), 0) << err_.str();
+  ASSERT_EQ(run({(dir_ / "gt").string(), (dir_ / "res").string()}), 0) << err_.str();
   const std::string t = out_.str();
   EXPECT_LT(t.find("TUD-Campus"), t.find("TUD-Stadtmitte")) << t;
   // COMBINED row: name, HOTA, DetA, AssA, LocA, MOTA, ... (no rules column).
@@ -169,6 +176,19 @@ TEST_F(EvalCommand, ReferenceLayoutFolderGivesTheCombinedRow) {
   EXPECT_EQ(cells[3], "41.245");  // AssA
   EXPECT_EQ(cells[4], "73.248");  // LocA
   EXPECT_EQ(cells[5], "55.512");  // MOTA 0.555116
+}
+
+TEST_F(EvalCommand, ZeroMarkedMot15GtMatchesTrackEval) {
+  const std::string seq = kTud + "/TUD-Campus-zero-marked";
+  if (!fs::exists(seq + "/gt.txt")) GTEST_SKIP() << "reference data not found under " << seq;
+  ASSERT_EQ(run({seq + "/gt.txt", seq + "/test.txt", true}), 0) << err_.str();
+  const auto j = nlohmann::json::parse(out_.str());
+  EXPECT_EQ(j["sequences"][0]["rules"], "mot15");  // --rules auto
+  EXPECT_EQ(j["combined"]["GT_boxes"], 338);
+  EXPECT_EQ(j["combined"]["FP"], 29);
+  EXPECT_EQ(j["combined"]["FN"], 145);
+  EXPECT_NEAR(j["combined"]["MOTA"].get<double>(), 0.47041, 5e-6);
+  EXPECT_NEAR(j["combined"]["HOTA"].get<double>(), 0.39769, 5e-6);
 }
 
 TEST_F(EvalCommand, Mot20FileNameSelectsMot20Rules) {

@@ -117,6 +117,46 @@ TEST(EvalReference, TudBothCombined) {
   expect_hota(m, 39.996, 39.768, 41.245, 73.248);
 }
 
+// MOT15 ground truth with rows marked 0 in the conf column: TrackEval
+// (benchmark MOT15) drops them before matching, with no distractor step.
+TEST(EvalReference, TudCampusZeroMarkedRowsAreNotScored) {
+  REQUIRE_REF(kRef + "/TUD/TUD-Campus-zero-marked/gt.txt");
+  const auto s = tud("TUD-Campus-zero-marked");
+  const EvalMetrics& m = s.metrics;
+  EXPECT_EQ(m.gt_boxes, 338);
+  EXPECT_EQ(m.tp, 193);
+  EXPECT_EQ(m.fp, 29);
+  EXPECT_EQ(m.fn, 145);
+  EXPECT_EQ(m.idsw, 5);
+  EXPECT_EQ(m.frag, 6);
+  EXPECT_EQ(m.mt, 1);
+  EXPECT_EQ(m.pt, 6);
+  EXPECT_EQ(m.ml, 1);
+  EXPECT_TRUE(Rounds(100 * m.mota, 47.041, 3));
+  EXPECT_TRUE(Rounds(100 * m.motp, 72.580, 3));
+  EXPECT_TRUE(Rounds(100 * m.idf1, 57.500, 3));
+  EXPECT_TRUE(Rounds(100 * m.idp, 72.523, 3));
+  EXPECT_TRUE(Rounds(100 * m.idr, 47.633, 3));
+  expect_hota(m, 39.769, 41.485, 38.502, 76.385);
+}
+
+// The MOT15 sequences of the data set are recognised as MOT15 by --rules
+// auto, so their zero-marked rows (if any) are dropped.
+TEST(EvalReference, AutoRulesPickMot15ForMot15Sequences) {
+  const std::string mot = std::string(CUETRACK_SHARED_DIR) + "/data/mot";
+  int seen = 0;
+  for (const char* seq : {"TUD-Campus", "TUD-Stadtmitte", "PETS09-S3MF1"}) {
+    const std::string p = mot + "/" + seq + "/gt/gt.txt";
+    if (!have(p)) continue;
+    EXPECT_EQ(detect_rules(read_mot_file(p), p), EvalRules::Mot15) << p;
+    ++seen;
+  }
+  if (seen == 0) GTEST_SKIP() << "no MOT15 sequence under " << mot;
+  const std::string z = kRef + "/TUD/TUD-Campus-zero-marked/gt.txt";
+  REQUIRE_REF(z);
+  EXPECT_EQ(detect_rules(read_mot_file(z), z), EvalRules::Mot15);
+}
+
 TEST(EvalReference, Mot20_01WithMot20Preprocessing) {
   const std::string gtp = kRef + "/MOT20-01/MOT20-01_gt.csv", resp = kRef + "/MOT20-01/MOT20-01_MPNTrack_hyp.csv";
   REQUIRE_REF(gtp);

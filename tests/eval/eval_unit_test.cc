@@ -192,8 +192,18 @@ TEST(EvalUnit, DistractorMatchedResultIsDroppedBeforeScoring) {
   EXPECT_EQ(m.tp, 1);
   EXPECT_EQ(m.fp, 2);  // on the car and on the consider-0 pedestrian
   EXPECT_EQ(m.gt_ids, 1);
-  // Under MOT15 rules every row is scored.
-  EXPECT_EQ(run(gt, res, EvalRules::Mot15).tp, 4);
+  // Under MOT15 rules the zero-marked rows (column 7 = 0) are dropped too,
+  // but there is no distractor step: the result on the static person stays
+  // and is a false positive, as the other two.
+  const auto m15 = run(gt, res, EvalRules::Mot15);
+  EXPECT_EQ(m15.gt_boxes, 1);
+  EXPECT_EQ(m15.res_dropped, 0);
+  EXPECT_EQ(m15.tp, 1);
+  EXPECT_EQ(m15.fp, 3);
+  // A conf column that truncates to 0 is zero-marked (TrackEval's astype(int)).
+  std::vector<MotRow> g2 = {row(1, 1, 0, 0, 10, 20), row(1, 2, 100, 0, 10, 20)};
+  g2[1].conf = 0.5;
+  EXPECT_EQ(run(g2, res, EvalRules::Mot15).gt_boxes, 1);
 }
 
 TEST(EvalUnit, DistractorMatchUsesTheBestAssignmentNotAnyOverlap) {
