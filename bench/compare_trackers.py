@@ -25,17 +25,20 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import accuracy_report as ar  # noqa: E402
 
+sys.path.insert(0, os.path.join(HERE, "reference_trackers"))
+import common as ref_common  # noqa: E402
+
 REPO = ar.REPO
 SEQS = ar.SEQS_IMG + ar.SEQS_BOX
 CUETRACK_ROWS = ["baseline", "mdp_handcrafted", "full"]
-SHORT = {"sort": "SORT", "bytetrack": "ByteTrack", "ocsort": "OC-SORT", "bytetrack-one": "ByteTrack (thresholds off)",
-         "ocsort-one": "OC-SORT (thresholds off)"}
+SHORT = {"sort": "SORT", "bytetrack": "ByteTrack", "ocsort": "OC-SORT", "bytetrack-cdf": "ByteTrack (score CDF)",
+         "ocsort-cdf": "OC-SORT (score CDF)"}
 REFERENCE = [("sort", "SORT (Bewley et al. 2016)"), ("bytetrack", "ByteTrack (Zhang et al. 2022)"),
              ("ocsort", "OC-SORT (Cao et al. 2023)")]
-# Sensitivity check, not the comparison's rule: every given detection scores 1 (thresholds off). SORT reads
-# no score, so only the two thresholded trackers get this row.
-SENSITIVITY = [("bytetrack-one", "ByteTrack, score thresholds off (sensitivity check)"),
-               ("ocsort-one", "OC-SORT, score thresholds off (sensitivity check)")]
+# Sensitivity check, not the comparison's rule: the scores mapped to their per-sequence CDF
+# (reference_trackers/common.py). SORT reads no score, so only the two thresholded trackers get this row.
+SENSITIVITY = [("bytetrack-cdf", "ByteTrack, scores mapped to their per-sequence CDF (sensitivity check)"),
+               ("ocsort-cdf", "OC-SORT, scores mapped to their per-sequence CDF (sensitivity check)")]
 COLS = ["MOTA", "IDF1", "HOTA", "IDSW", "FP", "FN"]
 MARKER = "<!-- end of generated part: everything below is kept by bench/compare_trackers.py -->"
 
@@ -81,6 +84,7 @@ def main():
     trackers = ([(n, "cuetrack `%s`: %s" % (n, rows[n][1].replace("**", ""))) for n in CUETRACK_ROWS] + REFERENCE
                 + SENSITIVITY)
     filters = {}
+    rules = {}  # the score rule the reference trackers' main rows get per sequence (raw | one)
     for seq in SEQS:
         pixels = seq in ar.SEQS_IMG
         for name in CUETRACK_ROWS:
@@ -102,11 +106,14 @@ def main():
             os.makedirs(os.path.join(work, name), exist_ok=True)
             cmd = ["/usr/bin/python3", os.path.join(HERE, "reference_trackers", "run.py"), name.split("-")[0],
                    "--det", os.path.join(gt_root, seq, "det", "det.txt"), "--out",
-                   os.path.join(work, name, seq + ".txt"), "--frames", str(n), "--frame-rate", str(fps)]
+                   os.path.join(work, name, seq + ".txt"), "--frames", str(n)]
             if filters[seq] is not None:
                 cmd += ["--min-score", repr(filters[seq])]
-            if name.endswith("-one"):
-                cmd += ["--scores", "one"]
+            rules[seq] = ref_common.scores_by_rule(ref_common.read_dets(
+                os.path.join(gt_root, seq, "det", "det.txt"), -float("inf") if filters[seq] is None else filters[seq]),
+                "auto")[1]
+            if name.endswith("-cdf"):
+                cmd += ["--scores", "cdf"]
             ar.run(cmd, log)
         print("%-14s done" % seq, flush=True)
     gt_all = ar.gt_folder(work, gt_root, SEQS)
@@ -118,7 +125,7 @@ def main():
         _, comb_img = ar.evaluate(cuetrack, gt_img, os.path.join(work, name), log)
         _, comb_box = ar.evaluate(cuetrack, gt_box, os.path.join(work, name), log)
         res[name] = (per, comb, comb_img, comb_box)
-    write_report(a, trackers, res, filters, log)
+    write_report(a, trackers, res, filters, rules, log)
     print("wrote %s in %.0f s" % (a.out, time.time() - t0))
 
 
@@ -152,7 +159,7 @@ def seq_losses(trackers, res, c, refs):
     return L
 
 
-def write_report(a, trackers, res, filters, log):
+def write_report(a, trackers, res, filters, rules, log):
     args = os.path.relpath(os.path.abspath(a.build), REPO)
     if os.path.abspath(a.models) != os.path.join(REPO, "models"):
         args += " --models %s" % os.path.relpath(os.path.abspath(a.models), REPO)
@@ -169,9 +176,11 @@ def write_report(a, trackers, res, filters, log):
              " the cuetrack config `bench/accuracy_report.py` writes: %s. cuetrack's rows run exactly as in"
              " accuracy.md (images and optical flow on TUD-Campus and PETS09-S3MF1; none on MOT17); the reference"
              " trackers use boxes and scores only. Their parameters are the published defaults"
-             " (see \"Reference trackers\" below), with one documented score mapping, nothing tuned."
-             % "; ".join("%s %s" % (s, "none (every box)" if v is None else "score >= %g" % v)
-                         for s, v in filters.items()))
+             " of their official MOT evaluations (see \"Reference trackers\" below), nothing tuned. Detection scores given to ByteTrack and OC-SORT: %s."
+             % ("; ".join("%s %s" % (s, "none (every box)" if v is None else "score >= %g" % v)
+                          for s, v in filters.items()),
+                "; ".join("%s %s" % (s, "raw (probabilities)" if r == "raw" else "1 for every box (not probabilities)")
+                          for s, r in rules.items())))
     L.append("")
     L.append("Scores: `cuetrack eval --gt GT --res RES --json` ([evaluator.md](evaluator.md)); combined = the"
              " evaluator's combination (counts summed, HOTA per TrackEval), not a mean. The MOT17 sequences hold"
@@ -192,9 +201,9 @@ def write_report(a, trackers, res, filters, log):
     L += ["## Where cuetrack wins and loses", "",
           "Differences in points (cuetrack row minus reference tracker; written out where cuetrack is behind or"
           " level) of the combined MOTA, IDF1 and HOTA, against the reference trackers under the comparison's rule"
-          " (per-sequence score CDF):", ""]
+          " (raw scores where they are probabilities, else every box scores 1):", ""]
     L += verdict(trackers, res, [n for n, _ in REFERENCE])
-    L += ["", "The same against the sensitivity rows (ByteTrack and OC-SORT with every score threshold off):", ""]
+    L += ["", "The same against the sensitivity rows (ByteTrack and OC-SORT on the per-sequence score CDF):", ""]
     L += verdict(trackers, res, [n for n, _ in SENSITIVITY])
     L += ["", "Per sequence, the full model (`full`) against all five reference rows:", ""]
     L += seq_losses(trackers, res, "full", [n for n, _ in REFERENCE + SENSITIVITY])

@@ -1,21 +1,23 @@
 """ByteTrack (Zhang et al., ECCV 2022), after the official yolox/tracker/byte_tracker.py (github.com/ifzhang/ByteTrack).
 
-Published defaults (tools/track.py): track_thresh 0.5, track_buffer 30, match_thresh 0.8, mot20 False
-(so IoU is fused with the detection score in the first and the unconfirmed association),
-low-score threshold 0.1, second-association IoU-distance limit 0.5, unconfirmed limit 0.7,
-new-track threshold det_thresh = track_thresh + 0.1, max_time_lost = int(frame_rate / 30 * track_buffer),
-duplicate removal at IoU distance < 0.15; output filter min_box_area 10 and aspect_ratio_thresh 1.6
-(boxes with w/h > 1.6 are not written), as tools/track.py writes results.
+Settings of its MOT17 evaluation (tools/track.py with yolox/evaluators/mot_evaluator.py): track_thresh
+0.6, track_buffer 30, match_thresh 0.9, min_box_area 100, mot20 False (so IoU is fused with the detection
+score in the first and the unconfirmed association); the evaluator builds BYTETracker(args) with its
+default frame_rate 30, so max_time_lost = int(30 / 30 * track_buffer) = 30 frames whatever the
+sequence's rate. Inside the tracker: low-score threshold 0.1, second-association IoU-distance limit 0.5,
+unconfirmed limit 0.7, new-track threshold det_thresh = track_thresh + 0.1, duplicate removal at IoU
+distance < 0.15. Output as the evaluator writes it: activated tracks with w * h > min_box_area and not
+w / h > 1.6. The evaluator's per-sequence overrides (track_buffer 14 / 25 on MOT17-05/06 and -13/14,
+track_thresh on MOT17-01/06/12/14 and MOT20-06/08) name none of the sequences compared here.
 Kalman filter: the DeepSORT filter on [cx, cy, a, h] (std_weight_position 1/20, velocity 1/160).
-Deviation: scores are the per-sequence CDF of common.py (thresholds applied to it unchanged);
-lap.lapjv is replaced by an equivalent extended-matrix scipy assignment (common.lapjv_limited).
+Deviation: lap.lapjv is replaced by an equivalent extended-matrix scipy assignment (common.lapjv_limited).
 """
 import numpy as np
 
 from common import iou_batch, lapjv_limited
 
-PARAMS = {"track_thresh": 0.5, "track_buffer": 30, "match_thresh": 0.8, "low_thresh": 0.1,
-          "new_track_thresh": "track_thresh + 0.1", "min_box_area": 10, "aspect_ratio_thresh": 1.6}
+PARAMS = {"track_thresh": 0.6, "track_buffer": 30, "frame_rate": 30, "match_thresh": 0.9, "low_thresh": 0.1,
+          "new_track_thresh": "track_thresh + 0.1", "min_box_area": 100, "aspect_ratio_thresh": 1.6}
 
 
 class KF:
@@ -160,12 +162,14 @@ def remove_duplicates(a, b):
 
 
 class ByteTrack:
-    def __init__(self, frame_rate=30, track_thresh=0.5, track_buffer=30, match_thresh=0.8, low_thresh=0.1, **_):
+    def __init__(self, frame_rate=30, track_thresh=0.6, track_buffer=30, match_thresh=0.9, low_thresh=0.1,
+                 min_box_area=100, **_):
         self.tracked, self.lost, self.removed = [], [], []
         self.frame_id = 0
         self.track_thresh, self.match_thresh, self.low = track_thresh, match_thresh, low_thresh
         self.det_thresh = track_thresh + 0.1
         self.max_time_lost = int(frame_rate / 30.0 * track_buffer)
+        self.min_box_area = min_box_area
         self.kf = KF()
         STrack.count = 0
 
@@ -243,6 +247,6 @@ class ByteTrack:
             if not t.is_activated:
                 continue
             b = t.tlwh
-            if b[2] * b[3] > 10 and not b[2] / b[3] > 1.6:
+            if b[2] * b[3] > self.min_box_area and not b[2] / b[3] > 1.6:
                 ret.append([b[0], b[1], b[0] + b[2], b[1] + b[3], t.track_id, t.score])
         return np.array(ret).reshape(-1, 6)

@@ -1,12 +1,18 @@
-"""Shared parts of the reference trackers: MOTChallenge I/O, the score mapping, IoU, assignment.
+"""Shared parts of the reference trackers: MOTChallenge I/O, the score rule, IoU, assignment.
 
-Score mapping (one rule for every tracker and every sequence): the published thresholds of
-ByteTrack and OC-SORT are on detector scores in [0, 1] (YOLOX). Public detections are on other
-scales (MOT17 DPM: about -0.5..4; TUD-Campus ACF: 0..118), so every score s of a sequence is
-replaced by its empirical CDF over that sequence's detections (the ones the tracker is given),
-u(s) = #{detections with score <= s} / N, in (0, 1]. The published thresholds are then applied to
-u unchanged: "score > 0.5" keeps the upper half of the sequence's detections, "> 0.1" drops its
-lowest tenth. The mapping reads only the detections, never the ground truth.
+Scores (SCORE_RULES; the rule of the comparison is "auto"): ByteTrack's and OC-SORT's published
+thresholds are on detector scores that are probabilities in [0, 1] (YOLOX). Where a det file's scores
+are probabilities (every score of the file, after the --min-score filter, in [0, 1]; PETS09-S3MF1's
+boxes here), the trackers get them raw, as their official evaluations run. Where they are not (MOT15
+ACF about 0..140, MOT17 DPM about -0.5..5), a threshold on them means nothing, so every given box scores
+1: every box the detector published (and the shared filter kept) counts as a confident one, and the
+thresholds are off.
+
+"cdf" (a sensitivity check, labelled so in the report, never the comparison's rule) replaces every
+score of a sequence by its empirical CDF over the sequence's detections (the ones the tracker is given),
+u(s) = #{detections with score <= s} / N, in (0, 1], and applies the published thresholds to u: "score
+> 0.6" keeps the upper 40 % of the sequence's detections. The rules read only the detections, never
+the ground truth.
 """
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -34,6 +40,27 @@ def cdf_scores(rows):
         return raw
     srt = np.sort(raw)
     return np.searchsorted(srt, raw, side="right") / float(len(raw))
+
+
+SCORE_RULES = ["auto", "raw", "one", "cdf"]
+
+
+def are_probabilities(rows):
+    """True when every score of the rows lies in [0, 1] (and there is one)."""
+    return bool(rows) and all(0.0 <= r[5] <= 1.0 for r in rows)
+
+
+def scores_by_rule(rows, rule):
+    """The scores the tracker sees under `rule` (SCORE_RULES; see the module docstring), and the rule applied."""
+    if rule == "auto":
+        rule = "raw" if are_probabilities(rows) else "one"
+    if rule == "raw":
+        return np.array([r[5] for r in rows], dtype=float), rule
+    if rule == "one":
+        return np.ones(len(rows)), rule
+    if rule == "cdf":
+        return cdf_scores(rows), rule
+    raise ValueError("unknown score rule %r (known: %s)" % (rule, ", ".join(SCORE_RULES)))
 
 
 def by_frame(rows, scores):

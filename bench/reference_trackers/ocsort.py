@@ -1,10 +1,10 @@
 """OC-SORT (Cao, Pang, Weng, Khirodkar, Kitani, CVPR 2023), after the official trackers/ocsort_tracker/ocsort.py
 and its KalmanFilterNew (github.com/noahcao/OC_SORT).
 
-Published defaults (tools/run_ocsort.py for MOT17): det_thresh (--track_thresh) 0.6, max_age 30,
-min_hits 3, iou_threshold 0.3, delta_t 3, inertia (vdc_weight) 0.2, asso "iou", use_byte False;
-detections with score <= 0.1 dropped, only those > det_thresh associated; output filter min_box_area 10
-and aspect_ratio_thresh 1.6 as run_ocsort.py writes results.
+Settings of its MOT17 evaluation (tools/run_ocsort.py, utils/args.py): det_thresh (--track_thresh) 0.6,
+max_age 30 (OCSort's default: 30 frames whatever the sequence's rate), min_hits 3, iou_threshold 0.3,
+delta_t 3, inertia (vdc_weight) 0.2, asso "iou", use_byte False; only detections scoring > det_thresh are
+associated; output filter min_box_area 10 and w / h <= 1.6 as run_ocsort.py writes results.
 - ORU: a track's filter freezes its state at the first missed frame; when re-observed it restores that
   state and re-runs predict/update along a virtual trajectory interpolated linearly (x, y, w, h) between
   the last and the new observation (KalmanFilterNew.freeze/unfreeze).
@@ -13,8 +13,8 @@ and aspect_ratio_thresh 1.6 as run_ocsort.py writes results.
   ago to the detection|) / pi rewards consistent motion direction.
 - OCR: detections and tracks left unmatched are matched again on the IoU with the track's last
   observation.
-The box written is the track's last observation (as ocsort.py returns it). Deviation: scores are the
-per-sequence CDF of common.py (thresholds applied to it unchanged); filterpy replaced by common.KalmanFilter.
+The box written is the track's last observation (as ocsort.py returns it). Deviation: filterpy replaced by
+common.KalmanFilter.
 """
 import copy
 

@@ -2,13 +2,15 @@
 """Run one reference tracker on a MOTChallenge det.txt and write a MOTChallenge result file.
 
     bench/reference_trackers/run.py {sort,bytetrack,ocsort} --det DET --out RES [--frames N]
-                                    [--frame-rate FPS] [--min-score S] [--scores cdf|one]
+                                    [--min-score S] [--scores auto|raw|one|cdf]
 
 --min-score drops detections with a raw score below S before anything else (cuetrack's
-detector.min_score); the remaining scores are mapped to their per-sequence CDF (common.py) for
-every tracker. Frames 1..N are run (N: --frames, else the last frame of the det file), frames without
-detections included. --scores one (a sensitivity check, not the comparison's rule) gives every
-detection the score 1, which turns every score threshold off. The parameters are each tracker's published defaults (its module's PARAMS).
+detector.min_score). --scores (common.py): auto (the default, the comparison's rule) gives the
+trackers the raw scores when they are probabilities and 1 for every box otherwise; raw, one and cdf
+force one rule (cdf: the per-sequence score CDF, a sensitivity check). Frames 1..N are run (N:
+--frames, else the last frame of the det file), frames without detections included. The parameters
+are those of each tracker's official MOT evaluation (its module's PARAMS), whatever the sequence's
+frame rate: ByteTrack and OC-SORT keep lost tracks 30 frames, as their evaluators build them.
 """
 import argparse
 import os
@@ -27,12 +29,12 @@ TRACKERS = {"sort": (sort.Sort, sort.PARAMS), "bytetrack": (bytetrack.ByteTrack,
             "ocsort": (ocsort.OCSort, ocsort.PARAMS)}
 
 
-def track(name, det_path, frames=0, frame_rate=30, min_score=-np.inf, scores="cdf"):
+def track(name, det_path, frames=0, min_score=-np.inf, scores="auto"):
     rows = common.read_dets(det_path, min_score)
-    per = common.by_frame(rows, common.cdf_scores(rows) if scores == "cdf" else np.ones(len(rows)))
+    per = common.by_frame(rows, common.scores_by_rule(rows, scores)[0])
     n = frames or max(per.keys(), default=0)
     cls, _ = TRACKERS[name]
-    t = cls(frame_rate=frame_rate)
+    t = cls()
     out = []
     for f in range(1, n + 1):
         for r in t.update(per.get(f, np.empty((0, 5)))):
@@ -46,11 +48,10 @@ def main():
     ap.add_argument("--det", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--frames", type=int, default=0)
-    ap.add_argument("--frame-rate", type=float, default=30)
     ap.add_argument("--min-score", type=float, default=-np.inf)
-    ap.add_argument("--scores", choices=["cdf", "one"], default="cdf")
+    ap.add_argument("--scores", choices=common.SCORE_RULES, default="auto")
     a = ap.parse_args()
-    common.write_results(a.out, track(a.tracker, a.det, a.frames, a.frame_rate, a.min_score, a.scores))
+    common.write_results(a.out, track(a.tracker, a.det, a.frames, a.min_score, a.scores))
 
 
 if __name__ == "__main__":

@@ -6,7 +6,10 @@ clutter boxes a frame at random places below them (so that the walkers are in th
 sequence's scores, above ByteTrack's and OC-SORT's thresholds on the score CDF); every tracker must
 give exactly two ids to the walkers, each following one walker with no switch. A walker that disappears for 5 frames
 keeps its id in ByteTrack (track_buffer 30) and OC-SORT (max_age 30, ORU), and gets a new one in
-SORT (max_age 1). Exit code 0 when every check passes. Needs numpy and scipy only; about a second.
+SORT (max_age 1). The score rule: raw scores where they are probabilities, 1 otherwise, the CDF only
+when asked; with raw probabilities ByteTrack and OC-SORT start no track from a walker scoring below their
+thresholds, and keep lost tracks 30 frames whatever the frame rate. Exit code 0 when every check passes.
+Needs numpy and scipy only; about a second.
 """
 import os
 import sys
@@ -27,16 +30,19 @@ def check(cond, what):
         FAILS.append(what)
 
 
-def write_det(path, frames, gap=()):
+def write_det(path, frames, gap=(), probabilities=False):
+    """probabilities: walker 1 scores about 0.9, walker 2 about 0.3 (below every published threshold),
+    clutter 0.05; else walker 1 about 2, walker 2 about 1, clutter 0.5 (not probabilities)."""
     rng = np.random.RandomState(7)
+    s1, s2, sc = (0.9, 0.3, 0.05) if probabilities else (2.0, 1.0, 0.5)
     with open(path, "w") as f:
         for t in range(1, frames + 1):
             for _ in range(4):
-                f.write("%d,-1,%.1f,%.1f,40,100,0.500,-1,-1,-1\n" % (t, rng.uniform(0, 1000), rng.uniform(600, 900)))
+                f.write("%d,-1,%.1f,%.1f,40,100,%.3f,-1,-1,-1\n" % (t, rng.uniform(0, 1000), rng.uniform(600, 900), sc))
             # Walker 1 goes right along y=100, walker 2 goes left along y=300; scores vary.
-            f.write("%d,-1,%.1f,100,40,100,%.3f,-1,-1,-1\n" % (t, 50 + 8 * t, 2.0 + 0.01 * (t % 7)))
+            f.write("%d,-1,%.1f,100,40,100,%.3f,-1,-1,-1\n" % (t, 50 + 8 * t, s1 + 0.01 * (t % 7)))
             if t not in gap:
-                f.write("%d,-1,%.1f,300,40,100,%.3f,-1,-1,-1\n" % (t, 900 - 8 * t, 1.0 + 0.01 * (t % 5)))
+                f.write("%d,-1,%.1f,300,40,100,%.3f,-1,-1,-1\n" % (t, 900 - 8 * t, s2 + 0.01 * (t % 5)))
 
 
 def walker_of(row):
@@ -62,6 +68,19 @@ def main():
     check(abs(u.max() - 1.0) < 1e-12 and u.min() > 0 and np.all(u[[r[5] >= 1 for r in rows]] > 0.6),
           "score CDF: in (0, 1], both walkers above 0.6")
     check(len(common.read_dets(plain, min_score=1.5)) == 40, "min_score drops boxes scoring below it")
+    prob = os.path.join(d, "prob.txt")
+    write_det(prob, 40, probabilities=True)
+    prows = common.read_dets(prob)
+    sc, rule = common.scores_by_rule(prows, "auto")
+    check(rule == "raw" and np.array_equal(sc, [r[5] for r in prows]), "auto: probabilities are given raw")
+    sc, rule = common.scores_by_rule(rows, "auto")
+    check(rule == "one" and np.all(sc == 1.0), "auto: other scales score 1 (thresholds off)")
+    check(np.array_equal(common.scores_by_rule(rows, "cdf")[0], u), "cdf only when asked")
+    check(run.bytetrack.ByteTrack().max_time_lost == 30, "ByteTrack keeps lost tracks 30 frames (official evaluator)")
+    for name in ["bytetrack", "ocsort"]:
+        ids = ids_per_walker(run.track(name, prob, frames=40))
+        check(len(ids[1]) == 1 and len(ids[2]) == 0,
+              "%s, raw probabilities: the walker scoring 0.3 starts no track: %s" % (name, ids))
 
     for name in ["sort", "bytetrack", "ocsort"]:
         res = [r for r in run.track(name, plain, frames=40) if walker_of(r)]
