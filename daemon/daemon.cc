@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "daemon/app.h"
+#include "daemon/fps_gauge.h"
 #include "daemon/stream_sink.h"
 #include "net/messages.h"
 #include "net/http_server.h"
@@ -41,10 +42,7 @@ struct Daemon::Feed {
   mutable std::mutex mu;  // guards the members below
   std::unique_ptr<Pipeline> pipeline;
   std::string error;
-  // For the fps gauge: frames and time at the last status tick.
-  int fps_frames = 0;
-  std::chrono::steady_clock::time_point fps_time = std::chrono::steady_clock::now();
-  double fps = 0;
+  FpsGauge fps;  // started when the pipeline is built, sampled by the main loop
   std::string published_state;  // last source_state sent to stream clients (main thread only)
 };
 
@@ -107,6 +105,7 @@ void Daemon::start_feeds() {
           auto p = build_pipeline(f->cfg, sinks);
           std::lock_guard lk(f->mu);
           f->pipeline = std::move(p);
+          f->fps.start(std::chrono::steady_clock::now());
         }
         spdlog::info("feed '{}': {} ({})", f->cfg.source.name, f->cfg.source.uri, what);
         f->state = FeedState::Running;
@@ -204,7 +203,8 @@ DaemonStatus Daemon::status() const {
   std::lock_guard lk(feeds_mu_);  // also holds server_ still while a reload rebinds
   st.stream_clients = server_->client_count();
   st.stream = server_->stats();
-  st.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  const auto now = std::chrono::steady_clock::now();
+  st.uptime_s = std::chrono::duration<double>(now - started_).count();
   for (const auto& f : feeds_) {
     FeedStatus fs;
     fs.name = f->cfg.source.name;
@@ -222,12 +222,12 @@ DaemonStatus Daemon::status() const {
       fs.last_frame = snap.last_frame;
       fs.last_frame_unix_ns = snap.last_capture_unix_ns;
       fs.latency = snap.latency;
+      fs.fps = f->fps.rate(now, std::uint64_t(f->pipeline->frames_done()));
     }
     if (f->state.load() == FeedState::Failed) {
       fs.source.state = "failed";
       fs.source.last_error = f->error;
     }
-    fs.fps = f->fps;
     st.feeds.push_back(std::move(fs));
   }
   return st;
@@ -256,6 +256,15 @@ void Daemon::publish_source_states() {
   }
 }
 
+void Daemon::sample_fps() {
+  std::lock_guard lk(feeds_mu_);
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& f : feeds_) {
+    std::lock_guard flk(f->mu);
+    if (f->pipeline) f->fps.sample(now, std::uint64_t(f->pipeline->frames_done()));
+  }
+}
+
 void Daemon::log_status(double dt) {
   std::lock_guard lk(feeds_mu_);
   std::string status;
@@ -264,15 +273,12 @@ void Daemon::log_status(double dt) {
     std::lock_guard flk(f->mu);
     if (!f->pipeline) continue;
     const int n = f->pipeline->frames_done();
-    const double secs = std::chrono::duration<double>(now - f->fps_time).count();
-    f->fps = secs > 0 ? (n - f->fps_frames) / secs : 0;
-    f->fps_frames = n;
-    f->fps_time = now;
+    const double fps = f->fps.rate(now, std::uint64_t(n));
     if (f->state.load() == FeedState::Running && dt > 0)
-      spdlog::info("{}: frame {} at {:.1f} Hz, {} client(s)", f->cfg.source.name, n, f->fps, server_->client_count());
+      spdlog::info("{}: frame {} at {:.1f} Hz, {} client(s)", f->cfg.source.name, n, fps, server_->client_count());
     if (!status.empty()) status += "; ";
     char buf[160];
-    std::snprintf(buf, sizeof buf, "%s: %s %.1f Hz", f->cfg.source.name.c_str(), state_name(f->state.load()), f->fps);
+    std::snprintf(buf, sizeof buf, "%s: %s %.1f Hz", f->cfg.source.name.c_str(), state_name(f->state.load()), fps);
     status += buf;
   }
   sd_notifyf(0, "STATUS=%s; %zu clients", status.c_str(), server_->client_count());
@@ -294,6 +300,7 @@ int Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>& reload) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     sd_notify(0, "WATCHDOG=1");
     publish_source_states();
+    sample_fps();
     if (reload.exchange(false)) {
       sd_notify(0, "RELOADING=1");
       apply_reload();

@@ -49,6 +49,7 @@ class Daemon {
   void stop_feeds();
   bool apply_reload();
   void log_status(double dt);
+  void sample_fps();
   void publish_source_states();
 
   Options opt_;

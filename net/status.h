@@ -23,7 +23,7 @@ struct FeedStatus {
   SourceHealth source;        // connection state and counters from the source
   std::uint64_t frames = 0;   // frames processed
   std::uint64_t dropped = 0;  // live frames dropped because the pipeline was behind
-  double fps = 0;             // frames per second over the last few seconds
+  double fps = 0;             // frames per second over the last 5 s (since start until then)
   int tracks = 0;             // targets reported Tracked in the last frame
   int last_frame = 0;         // frame number of the last processed frame
   std::int64_t last_frame_unix_ns = 0;  // capture time of that frame

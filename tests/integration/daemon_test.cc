@@ -405,6 +405,19 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
   ASSERT_TRUE(j.is_array());
   ASSERT_EQ(j.size(), 1u);
   EXPECT_EQ(j[0]["name"], "mot4");
+  // The fps gauge reads the rate since the feed started while its 5 s window
+  // fills: non-zero from the first frames on (the sequence plays at 30 fps).
+  ASSERT_TRUE(eventually(
+      [&] {
+        if (testing_util::run({"/usr/bin/curl", "-sf", base + "/api/sources"}, &out, &err, 10) != 0) return false;
+        j = nlohmann::json::parse(out);
+        return j[0]["frames"].get<long>() >= 10;
+      },
+      30))
+      << out;
+  EXPECT_LT(j[0]["frames"].get<long>(), 120) << "the first reading came after the window filled: " << out;
+  EXPECT_GT(j[0]["fps"].get<double>(), 0.0) << out;
+  EXPECT_LT(j[0]["fps"].get<double>(), 60.0) << out;
   d.signal(SIGTERM);
   auto rc = d.wait(20);
   ASSERT_TRUE(rc.has_value());
