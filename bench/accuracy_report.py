@@ -2,6 +2,7 @@
 """Accuracy report: every tracker configuration (the ROWS table) on the held-out sequences.
 
     bench/accuracy_report.py [BUILD_DIR] [--out docs/accuracy.md] [--models models] [--rows r1,r2,...]
+                             [--seqs s1,s2,...] [--speed-repeats N] [--speed-frames N] [--keep DIR]
 
 Runs the product path for every row and every held-out sequence:
     BUILD_DIR/bin/cuetrack track SEQ --config ROW-KIND.yaml --out RES/ROW/SEQ.txt --threads 2 --quiet
@@ -19,6 +20,10 @@ detector.min_score 0, as docs/tracker.md). Data: CUETRACK_DATA, else
 Re-runnable: the configs are written from the ROWS table below; the models
 are whatever models/ holds when the command runs (their hashes go into
 the report). Exit code 1 when a run fails.
+
+With --rows, --seqs and --speed-frames the same code runs on a subset (CI
+runs one row on short sequences into a scratch --out, tests/bench/); the
+report's command line then names the subset.
 """
 import argparse
 import hashlib
@@ -79,8 +84,10 @@ def model_file(models, keys, pixels):
     return name
 
 
-def yaml_config(keys, pixels, models):
+def yaml_config(keys, pixels, models, max_frames=0):
     lines = ["# written by bench/accuracy_report.py"]
+    if max_frames > 0:
+        lines += ["source:", "  max_frames: %d" % max_frames]
     if not pixels:
         lines += ["detector:", "  min_score: 0"]
     if keys.get("similarity") == "learned":
@@ -140,16 +147,22 @@ def main():
     ap.add_argument("--models", default=os.path.join(REPO, "models"))
     ap.add_argument("--rows", default="", help="comma-separated subset of rows (default: all; with a subset,"
                     " give --out another file, or the report loses the other rows)")
+    ap.add_argument("--seqs", default="", help="comma-separated subset of the held-out sequences (default: all four)")
     ap.add_argument("--speed-repeats", type=int, default=3, help="runs of the speed line (0: none)")
+    ap.add_argument("--speed-frames", type=int, default=0, help="frames of each speed run (0: the whole video)")
     ap.add_argument("--keep", default="", help="keep configs and results in this folder")
+    ap.add_argument("--cuetrack", default="", help="the cuetrack binary (default BUILD_DIR/bin/cuetrack)")
     a = ap.parse_args()
-    cuetrack = os.path.abspath(os.path.join(a.build, "bin", "cuetrack"))
-    if not os.access(cuetrack, os.X_OK):
-        sys.exit("accuracy_report: %s not found (ninja -C %s cuetrack)" % (cuetrack, a.build))
+    cuetrack = cuetrack_binary(a, "accuracy_report")
     models = os.path.abspath(a.models)
     data = data_dir()
     gt_root = os.path.join(data, "mot")
     rows = [r for r in ROWS if not a.rows or r[0] in a.rows.split(",")]
+    unknown = set(a.rows.split(",")) - {r[0] for r in ROWS} if a.rows else set()
+    if unknown:
+        sys.exit("accuracy_report: --rows: unknown row %s (known: %s)" % (", ".join(sorted(unknown)),
+                                                                        ", ".join(r[0] for r in ROWS)))
+    seqs = chosen_seqs(a.seqs, "accuracy_report")
     work = a.keep or tempfile.mkdtemp(prefix="cuetrack-acc-")
     os.makedirs(work, exist_ok=True)
     t_start = time.time()
@@ -158,7 +171,7 @@ def main():
     for name, label, table, keys in rows:
         seq_ok = []
         missing = []
-        for seq in SEQS_IMG + SEQS_BOX:
+        for seq in seqs:
             pixels = seq in SEQS_IMG
             if keys.get("similarity") == "learned" and model_file(models, keys, pixels) is None:
                 missing.append(seq)
@@ -187,9 +200,9 @@ def main():
         results[name] = (per, comb_all, comb_img, missing)
         print("%-16s %s" % (name, "done" if not missing else "done (no model for %s)" % ", ".join(missing)),
               flush=True)
-    sp = speed(cuetrack, work, data, models, a.speed_repeats, log) if a.speed_repeats > 0 else None
+    sp = speed(cuetrack, work, data, models, a.speed_repeats, a.speed_frames, log) if a.speed_repeats > 0 else None
     elapsed = time.time() - t_start
-    write_report(a, rows, results, models, log, cuetrack, sp)
+    write_report(a, rows, seqs, results, models, log, cuetrack, sp)
     print("wrote %s in %.0f s" % (a.out, elapsed))
 
 
@@ -197,7 +210,27 @@ VTEST = "/usr/share/doc/opencv-doc/examples/data/vtest.avi"
 STAGES = ["capture", "detection", "features", "scoring", "association", "output", "total"]
 
 
-def speed(cuetrack, work, data, models, repeats, log):
+def cuetrack_binary(a, tool):
+    """--cuetrack, else BUILD_DIR/bin/cuetrack; exits naming the file when it is not there."""
+    cuetrack = os.path.abspath(a.cuetrack or os.path.join(a.build, "bin", "cuetrack"))
+    if not os.access(cuetrack, os.X_OK):
+        sys.exit("%s: %s not found (ninja -C %s cuetrack)" % (tool, cuetrack, a.build))
+    return cuetrack
+
+
+def chosen_seqs(arg, tool):
+    """The held-out sequences named by --seqs (in the report's order), or all four."""
+    every = SEQS_IMG + SEQS_BOX
+    if not arg:
+        return every
+    names = arg.split(",")
+    unknown = [n for n in names if n not in every]
+    if unknown:
+        sys.exit("%s: --seqs: unknown sequence %s (known: %s)" % (tool, ", ".join(unknown), ", ".join(every)))
+    return [s for s in every if s in names]
+
+
+def speed(cuetrack, work, data, models, repeats, frames, log):
     """The full model on PETS09-S2L1 (vtest.avi + its public det.txt), 2 threads: best of `repeats` runs."""
     det = os.path.join(data, "mot", "PETS09-S2L1", "det", "det.txt")
     if not os.path.exists(VTEST) or not os.path.exists(det):
@@ -205,7 +238,7 @@ def speed(cuetrack, work, data, models, repeats, log):
     keys = dict(ROWS[[r[0] for r in ROWS].index("full")][3])
     cfg = os.path.join(work, "speed-full.yaml")
     with open(cfg, "w") as f:
-        f.write(yaml_config(keys, True, models))
+        f.write(yaml_config(keys, True, models, frames))
     best = None
     for r in range(repeats):
         js = os.path.join(work, "speed-%d.json" % r)
@@ -231,7 +264,7 @@ def models_line(models):
     return ", ".join(out)
 
 
-def write_report(a, rows, results, models, log, cuetrack, sp):
+def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
     L = []
     build = os.path.relpath(os.path.dirname(os.path.dirname(cuetrack)), REPO)
     default_models = os.path.abspath(models) == os.path.join(REPO, "models")
@@ -241,6 +274,16 @@ def write_report(a, rows, results, models, log, cuetrack, sp):
         args += " --models %s" % os.path.relpath(models, REPO)
     if not default_out:
         args += " --out %s" % os.path.relpath(os.path.abspath(a.out), REPO)
+    if a.rows:
+        args += " --rows %s" % a.rows
+    if a.seqs:
+        args += " --seqs %s" % a.seqs
+    if a.speed_repeats != 3:
+        args += " --speed-repeats %d" % a.speed_repeats
+    if a.speed_frames:
+        args += " --speed-frames %d" % a.speed_frames
+    every = seqs == SEQS_IMG + SEQS_BOX
+    scope = "all four" if every else "all run"
     if default_models:
         L.append("# Accuracy report")
     else:
@@ -276,7 +319,8 @@ def write_report(a, rows, results, models, log, cuetrack, sp):
     L.append("")
     L.append("## Overall")
     L.append("")
-    L.append("| row | paper | with images: MOTA | IDF1 | HOTA | all four: MOTA | IDF1 | HOTA | MT | ML | FP | FN | IDSW | Frag |")
+    L.append("| row | paper | with images: MOTA | IDF1 | HOTA | %s: MOTA | IDF1 | HOTA | MT | ML | FP | FN | IDSW | Frag |"
+             % scope)
     L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, label, table, keys in rows:
         per, ca, ci, missing = results[name]
@@ -292,10 +336,14 @@ def write_report(a, rows, results, models, log, cuetrack, sp):
         bi, fi = results["baseline"][2], results["full"][2]
         if b and f:
             verdict = "beats" if f["MOTA"] > b["MOTA"] and f["IDF1"] > b["IDF1"] else "does NOT beat"
-            L.append("Full model vs baseline, all four sequences: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f: the full model"
-                     " %s the baseline on both. With images only: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f."
-                     % (100 * f["MOTA"], 100 * b["MOTA"], 100 * f["IDF1"], 100 * b["IDF1"], verdict,
-                        100 * fi["MOTA"], 100 * bi["MOTA"], 100 * fi["IDF1"], 100 * bi["IDF1"]))
+            line = ("Full model vs baseline, %s: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f: the full model"
+                    " %s the baseline on both." % ("all four sequences" if every else "the sequences run",
+                                                   100 * f["MOTA"], 100 * b["MOTA"], 100 * f["IDF1"],
+                                                   100 * b["IDF1"], verdict))
+            if bi and fi:
+                line += (" With images only: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f."
+                         % (100 * fi["MOTA"], 100 * bi["MOTA"], 100 * fi["IDF1"], 100 * bi["IDF1"]))
+            L.append(line)
             L.append("")
     if sp:
         L.append("## Speed: the full model on PETS09-S2L1, 2 threads")
@@ -327,7 +375,7 @@ def write_report(a, rows, results, models, log, cuetrack, sp):
         L.append("")
         L.append("| sequence | MOTA | IDF1 | HOTA | MT | ML | FP | FN | IDSW | Frag |")
         L.append("|---|---|---|---|---|---|---|---|---|---|")
-        for seq in SEQS_IMG + SEQS_BOX:
+        for seq in seqs:
             if seq in per:
                 note = ""
                 if keys.get("similarity") == "learned":
@@ -338,7 +386,7 @@ def write_report(a, rows, results, models, log, cuetrack, sp):
         if ci:
             L.append("| overall, with images | %s |" % fmt(ci))
         if ca and not missing:
-            L.append("| **overall, all four** | %s |" % fmt(ca, bold=True))
+            L.append("| **overall, %s** | %s |" % (scope, fmt(ca, bold=True)))
         L.append("")
     # The hand-written part (analysis, tuning protocol, speed) lives after this marker and is kept.
     write_keeping_tail(a.out, L, MARKER)

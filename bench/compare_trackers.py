@@ -2,6 +2,7 @@
 """cuetrack against the trackers people use today (SORT, ByteTrack, OC-SORT) on the same detections.
 
     bench/compare_trackers.py [BUILD_DIR] [--out docs/comparison.md] [--models models] [--keep DIR]
+                              [--seqs s1,s2,...]
 
 On the held-out sequences of bench/accuracy_report.py (TUD-Campus, PETS09-S3MF1, MOT17-02-DPM,
 MOT17-10-DPM) it runs
@@ -13,6 +14,7 @@ MOT17-10-DPM) it runs
 and scores every tracker's folder with `cuetrack eval --gt ... --res ... --json` (per sequence and
 combined as the evaluator combines). Writes the Markdown report (default docs/comparison.md); the
 hand-written part after the report's marker is kept. No figure in the report is typed in by hand.
+--seqs runs a subset (CI runs two short sequences into a scratch --out, tests/bench/).
 """
 import argparse
 import os
@@ -69,10 +71,11 @@ def main():
     ap.add_argument("--out", default=os.path.join(REPO, "docs", "comparison.md"))
     ap.add_argument("--models", default=os.path.join(REPO, "models"))
     ap.add_argument("--keep", default="", help="keep configs, filtered det files and results in this folder")
+    ap.add_argument("--seqs", default="", help="comma-separated subset of the held-out sequences (default: all four)")
+    ap.add_argument("--cuetrack", default="", help="the cuetrack binary (default BUILD_DIR/bin/cuetrack)")
     a = ap.parse_args()
-    cuetrack = os.path.abspath(os.path.join(a.build, "bin", "cuetrack"))
-    if not os.access(cuetrack, os.X_OK):
-        sys.exit("compare_trackers: %s not found (ninja -C %s cuetrack)" % (cuetrack, a.build))
+    cuetrack = a.cuetrack = ar.cuetrack_binary(a, "compare_trackers")
+    seqs = ar.chosen_seqs(a.seqs, "compare_trackers")
     models = os.path.abspath(a.models)
     data = ar.data_dir()
     gt_root = os.path.join(data, "mot")
@@ -85,7 +88,7 @@ def main():
                 + SENSITIVITY)
     filters = {}
     rules = {}  # the score rule the reference trackers' main rows get per sequence (raw | one)
-    for seq in SEQS:
+    for seq in seqs:
         pixels = seq in ar.SEQS_IMG
         for name in CUETRACK_ROWS:
             keys = rows[name][3]
@@ -116,24 +119,32 @@ def main():
                 cmd += ["--scores", "cdf"]
             ar.run(cmd, log)
         print("%-14s done" % seq, flush=True)
-    gt_all = ar.gt_folder(work, gt_root, SEQS)
-    gt_img = ar.gt_folder(work, gt_root, ar.SEQS_IMG)
-    gt_box = ar.gt_folder(work, gt_root, ar.SEQS_BOX)
+    # Combined scopes: every sequence run, those with images, those without (when the run has both kinds).
+    img = [s for s in seqs if s in ar.SEQS_IMG]
+    box = [s for s in seqs if s in ar.SEQS_BOX]
+    scopes = [(1, "all four" if seqs == SEQS else "all run",
+               "Combined, all four sequences" if seqs == SEQS else "Combined, " + " + ".join(seqs), seqs)]
+    if img and box:
+        scopes += [(2, "with images", "Combined, with images (%s)" % " + ".join(img), img),
+                   (3, "MOT17, no images", "Combined, %s (no images)" % " + ".join(box), box)]
     res = {}
     for name, _ in trackers:
-        per, comb = ar.evaluate(cuetrack, gt_all, os.path.join(work, name), log)
-        _, comb_img = ar.evaluate(cuetrack, gt_img, os.path.join(work, name), log)
-        _, comb_box = ar.evaluate(cuetrack, gt_box, os.path.join(work, name), log)
-        res[name] = (per, comb, comb_img, comb_box)
-    write_report(a, trackers, res, filters, rules, log)
+        per, comb = ar.evaluate(cuetrack, ar.gt_folder(work, gt_root, seqs), os.path.join(work, name), log)
+        combs = {1: comb}
+        for idx, _, _, ss in scopes[1:]:
+            # A scope of one sequence combines to that sequence's own figures (counts summed over one).
+            combs[idx] = per[ss[0]] if len(ss) == 1 else ar.evaluate(
+                cuetrack, ar.gt_folder(work, gt_root, ss), os.path.join(work, name), log)[1]
+        res[name] = (per, combs[1], combs.get(2), combs.get(3))
+    write_report(a, seqs, scopes, trackers, res, filters, rules, log)
     print("wrote %s in %.0f s" % (a.out, time.time() - t0))
 
 
-def verdict(trackers, res, refs):
+def verdict(scopes, res, refs):
     """Where each cuetrack row wins and loses against each of `refs`, on the combined MOTA, IDF1, HOTA."""
     L = []
     for c in CUETRACK_ROWS:
-        for scope, idx in [("all four", 1), ("with images", 2), ("MOT17, no images", 3)]:
+        for idx, scope, _, _ in scopes:
             won, lost = [], []
             for r in refs:
                 for k in ["MOTA", "IDF1", "HOTA"]:
@@ -145,10 +156,10 @@ def verdict(trackers, res, refs):
     return L
 
 
-def seq_losses(trackers, res, c, refs):
+def seq_losses(seqs, res, c, refs):
     """Per sequence, the (reference, score) pairs where cuetrack row c is behind or level."""
     L = []
-    for seq in SEQS:
+    for seq in seqs:
         lost = []
         for r in refs:
             for k in ["MOTA", "IDF1", "HOTA"]:
@@ -159,12 +170,14 @@ def seq_losses(trackers, res, c, refs):
     return L
 
 
-def write_report(a, trackers, res, filters, rules, log):
-    args = os.path.relpath(os.path.abspath(a.build), REPO)
+def write_report(a, seqs, scopes, trackers, res, filters, rules, log):
+    args = os.path.relpath(os.path.dirname(os.path.dirname(a.cuetrack)), REPO)
     if os.path.abspath(a.models) != os.path.join(REPO, "models"):
         args += " --models %s" % os.path.relpath(os.path.abspath(a.models), REPO)
     if os.path.abspath(a.out) != os.path.join(REPO, "docs", "comparison.md"):
         args += " --out %s" % os.path.relpath(os.path.abspath(a.out), REPO)
+    if a.seqs:
+        args += " --seqs %s" % a.seqs
     L = ["# cuetrack against SORT, ByteTrack and OC-SORT on the same detections", ""]
     L.append("Generated by one command (%d `cuetrack track` runs, %d reference-tracker runs and %d"
              " `cuetrack eval` runs):" % (sum(1 for c, _, _ in log if c[1] == "track"),
@@ -186,14 +199,13 @@ def write_report(a, trackers, res, filters, rules, log):
              " evaluator's combination (counts summed, HOTA per TrackEval), not a mean. The MOT17 sequences hold"
              " most of the ground truth, so \"all four\" is dominated by them.")
     L.append("")
-    for title, idx in [("Combined, all four sequences", 1), ("Combined, with images (TUD-Campus + PETS09-S3MF1)", 2),
-                       ("Combined, MOT17-02-DPM + MOT17-10-DPM (no images)", 3)]:
+    for idx, _, title, _ in scopes:
         L += ["## " + title, "", "| tracker | " + " | ".join(COLS) + " |", "|---" * (len(COLS) + 1) + "|"]
         for n, label in trackers:
             L.append("| %s | %s |" % (label, " | ".join(cells(res[n][idx]))))
         L.append("")
     L += ["## Per sequence", ""]
-    for seq in SEQS:
+    for seq in seqs:
         L += ["### " + seq, "", "| tracker | " + " | ".join(COLS) + " |", "|---" * (len(COLS) + 1) + "|"]
         for n, label in trackers:
             L.append("| %s | %s |" % (label, " | ".join(cells(res[n][0][seq]))))
@@ -202,15 +214,15 @@ def write_report(a, trackers, res, filters, rules, log):
           "Differences in points (cuetrack row minus reference tracker; written out where cuetrack is behind or"
           " level) of the combined MOTA, IDF1 and HOTA, against the reference trackers under the comparison's rule"
           " (raw scores where they are probabilities, else every box scores 1):", ""]
-    L += verdict(trackers, res, [n for n, _ in REFERENCE])
+    L += verdict(scopes, res, [n for n, _ in REFERENCE])
     L += ["", "The same against the sensitivity rows (ByteTrack and OC-SORT on the per-sequence score CDF):", ""]
-    L += verdict(trackers, res, [n for n, _ in SENSITIVITY])
+    L += verdict(scopes, res, [n for n, _ in SENSITIVITY])
     L += ["", "Per sequence, the full model (`full`) against all five reference rows:", ""]
-    L += seq_losses(trackers, res, "full", [n for n, _ in REFERENCE + SENSITIVITY])
+    L += seq_losses(seqs, res, "full", [n for n, _ in REFERENCE + SENSITIVITY])
     L.append("")
     L.append("Per sequence, the best tracker on each score:")
     L.append("")
-    for seq in SEQS:
+    for seq in seqs:
         best = []
         for k in ["MOTA", "IDF1", "HOTA"]:
             n = max(trackers, key=lambda t: res[t[0]][0][seq][k])[0]

@@ -2,7 +2,9 @@
 """Turns scaling_bench's Google Benchmark JSON into docs/scaling.png.
 
     build/bin/scaling_bench --benchmark_out=/tmp/scaling.json --benchmark_out_format=json
-    /usr/bin/python3 bench/plot_scaling.py /tmp/scaling.json [MORE.json ...] docs/scaling.png
+    /usr/bin/python3 bench/plot_scaling.py /tmp/scaling.json [MORE.json ...] [--out docs/scaling.png]
+
+(A last argument ending in .png is the output too.)
 
 Left: CPU milliseconds per frame (features + tracker, one thread) against
 detections per frame, for people:N/clutter:0 (targets grow with the
@@ -10,7 +12,9 @@ detections, solid) and people:50/clutter:K (50 people, more detections,
 dashed). Right: the same runs against live targets at the end of the run.
 Also prints a Markdown table of the runs.
 """
+import argparse
 import json
+import os
 import re
 import sys
 
@@ -39,11 +43,24 @@ def load(path):
 
 
 def main():
-    args = sys.argv[1:] or ["/tmp/scaling.json"]
-    out = args.pop() if args[-1].endswith(".png") else "docs/scaling.png"
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("json", nargs="*", default=["/tmp/scaling.json"], help="scaling_bench JSON files (they merge)")
+    ap.add_argument("--out", default="", help="the PNG to write (default docs/scaling.png)")
+    a = ap.parse_args()
+    args = list(a.json)
+    out = a.out
+    if args and args[-1].endswith(".png"):
+        out = out or args[-1]
+        args.pop()
+    out = out or os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs", "scaling.png")
+    if not args:
+        sys.exit("plot_scaling: no JSON file given")
+    for src in args:
+        if not os.path.exists(src):
+            sys.exit("plot_scaling: %s: no such file" % src)
     runs = [r for src in args for r in load(src)]  # several runs (e.g. one per --benchmark_filter) merge
     if not runs:
-        sys.exit("no BM_*/people:N/clutter:K runs in " + " ".join(args))
+        sys.exit("plot_scaling: no BM_*/people:N/clutter:K runs in " + " ".join(args))
     colours = {"Baseline": "tab:blue", "FullModel": "tab:red", "FullModelB16": "tab:orange"}
     labels = {"Baseline": "baseline (histogram + SORT-like)", "FullModel": "full model (CNN + MDP + learned AMI)",
               "FullModelB16": "full model, CNN batch 16"}

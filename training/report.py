@@ -1,20 +1,43 @@
 """Markdown tables of the figures in metrics*.json (pasted into docs/training.md).
 
-    /usr/bin/python3 -m training.report models/metrics.json [models/metrics_ablations.json ...]
+    /usr/bin/python3 -m training.report models/metrics.json [models/metrics_ablations.json ...] [--out FILE]
+
+Prints to stdout, or writes FILE with --out.
 """
+import argparse
+import contextlib
 import json
 import sys
 
 
-def main(paths):
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("metrics", nargs="+", help="metrics JSON files written by training.train_all")
+    ap.add_argument("--out", default="", help="write the tables to this file instead of stdout")
+    a = ap.parse_args(argv)
     m = {}
-    for p in paths:
-        d = json.load(open(p))
+    for p in a.metrics:
+        try:
+            d = json.load(open(p))
+        except OSError as e:
+            sys.exit("training.report: %s: %s" % (p, e.strerror))
+        except ValueError as e:
+            sys.exit("training.report: %s: not JSON (%s)" % (p, e))
+        if not isinstance(d, dict):
+            sys.exit("training.report: %s: expected a JSON object" % p)
         for k, v in d.items():
             if k == "pairs":
                 m.setdefault("pairs", {}).update(v)
             elif k not in m:
                 m[k] = v
+    if a.out:
+        with open(a.out, "w") as f, contextlib.redirect_stdout(f):
+            tables(m)
+    else:
+        tables(m)
+
+
+def tables(m):
     pairs = m.get("pairs", {})
     print("| model | TUD-Campus acc | TUD-Campus AUC | PETS09-S3MF1 acc | PETS09-S3MF1 AUC | both acc | both AUC |")
     print("|---|---|---|---|---|---|---|")

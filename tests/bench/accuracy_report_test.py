@@ -1,0 +1,74 @@
+#!/usr/bin/python3
+"""bench/accuracy_report.py end to end on the smallest input that exercises it: the baseline and the full
+model on one short sequence with images (TUD-Campus) and one without (MOT17-10-DPM), a speed line of one
+30-frame run, into a scratch --out whose old hand-written tail must survive.
+
+    accuracy_report_test.py CUETRACK_BINARY SCRATCH_DIR
+"""
+import os
+import re
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
+from report_support import (PYTHON, REPO, check, eval_json, need_executable, need_sequences, run,  # noqa: E402
+                            scratch, table_row, with_tail)
+
+sys.path.insert(0, os.path.join(REPO, "bench"))
+import accuracy_report as ar  # noqa: E402
+
+SEQS = ["TUD-Campus", "MOT17-10-DPM"]
+TAIL = "## Hand-written\n\nThis paragraph is kept.\n"
+
+
+def main():
+    cuetrack, work = os.path.abspath(sys.argv[1]), scratch(sys.argv[2])
+    need_executable(cuetrack)
+    data = need_sequences(SEQS)
+    out = os.path.join(work, "accuracy.md")
+    keep = os.path.join(work, "keep")
+    with_tail(out, ar.MARKER, TAIL)
+    run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack, "--out", out,
+         "--keep", keep, "--rows", "baseline,full", "--seqs", ",".join(SEQS), "--speed-repeats", "1",
+         "--speed-frames", "30"], env={"CUETRACK_DATA": data})
+    text = open(out).read()
+    gen, _, tail = text.partition(ar.MARKER)
+
+    check(gen.startswith("# Accuracy report\n"), "title: %r" % gen[:60])
+    check("STALE" not in text, "the old generated part was not replaced")
+    check(tail.strip() == TAIL.strip(), "the hand-written tail was not kept: %r" % tail)
+    check(text.count(ar.MARKER) == 1, "marker not exactly once")
+    check("--rows baseline,full --seqs TUD-Campus,MOT17-10-DPM --speed-repeats 1 --speed-frames 30" in gen,
+          "the report's command line does not name the subset it ran")
+    check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
+          "the generated part holds an issue number, a load average or a date")
+    check("PETS09-S3MF1" not in gen.split("## Per row")[1], "a sequence that was not run is in the per-row tables")
+
+    # The overall table has both rows with figures in every cell.
+    for name in ["baseline", "full"]:
+        label = [r[1] for r in ar.ROWS if r[0] == name][0]
+        row = table_row(gen, "%s (`%s`)" % (label, name))
+        check(row is not None, "no overall row for %s" % name)
+        check(all(re.fullmatch(r"\**-?\d+(\.\d)?\**", c) for c in row[2:]), "overall row %s: %s" % (name, row))
+
+    # Figures are the evaluator's: the per-row TUD-Campus line equals `cuetrack eval` of the kept result file.
+    m = eval_json(cuetrack, os.path.join(data, "mot", "TUD-Campus", "gt", "gt.txt"),
+                  os.path.join(keep, "baseline", "all", "TUD-Campus.txt"))
+    base = gen.split("### ")[1]
+    row = table_row(base, "TUD-Campus")
+    check(row is not None, "no TUD-Campus line in the baseline's table")
+    want = ["%.1f" % (100 * m["MOTA"]), "%.1f" % (100 * m["IDF1"]), "%.1f" % (100 * m["HOTA"])] + \
+        [str(m[k]) for k in ["MT", "ML", "FP", "FN", "IDSW", "Frag"]]
+    check(row[1:] == want, "baseline TUD-Campus: report %s, cuetrack eval %s" % (row[1:], want))
+    full = [s for s in gen.split("### ") if "(`full`)" in s.split("\n")[0]][0]
+    check("MOT17-10-DPM (`target_MI.ctw`)" in full, "the full model's MOT17 line does not name the pixel-free model")
+
+    # The speed line ran the 30 frames asked for (skipped by the script when vtest.avi or its det.txt is absent).
+    if os.path.exists(ar.VTEST) and os.path.exists(os.path.join(data, "mot", "PETS09-S2L1", "det", "det.txt")):
+        check("(768x576, 30 frames)" in gen, "speed line: not 30 frames")
+        for st in ar.STAGES:
+            check(table_row(gen, st) is not None, "speed table: no %s row" % st)
+    print("ok: %s" % out)
+
+
+if __name__ == "__main__":
+    main()
