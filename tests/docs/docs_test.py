@@ -1,0 +1,90 @@
+#!/usr/bin/python3
+"""docs/ and the README read as reference (docs/config.md is the one page of configuration keys):
+
+- every relative link resolves, to a file and, for a Markdown page, to one of its headings;
+- no issue numbers, dated timestamps or load averages (git keeps the history);
+- no other page repeats a table row of a configuration key (`section.key`) of docs/config.md;
+- and no issue numbers in the code, CMake files and scripts either (comments say what the thing is).
+
+    docs_test.py   (exit 0 = pass, 1 = fail with every finding listed)
+"""
+import glob
+import os
+import re
+import sys
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+FORBIDDEN = [(re.compile(r"\b[Ii]ssues? #?\d"), "an issue number"),
+             (re.compile(r"\b20\d\d-[01]\d-[0-3]\d\b"), "a date"),
+             (re.compile(r"\bload average", re.I), "a load average")]
+
+
+def slug(heading):
+    """GitHub's anchor of a Markdown heading."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def pages():
+    return [os.path.join(REPO, "README.md")] + sorted(glob.glob(os.path.join(REPO, "docs", "*.md")))
+
+
+CODE_DIRS = ["bench", "cmake", "config", "core", "daemon", "eval", "net", "pipeline", "scripts", "systemd", "tests",
+             "training"]
+CODE_EXT = (".cc", ".h", ".py", ".sh", ".cmake", ".txt", ".yaml", ".service", ".conf")
+
+
+def code_files():
+    yield os.path.join(REPO, "CMakeLists.txt")
+    for d in CODE_DIRS:
+        for root, dirs, files in os.walk(os.path.join(REPO, d)):
+            dirs[:] = [x for x in dirs if x not in ("corpus", "__pycache__", "node_modules")]
+            for f in files:
+                if f.endswith(CODE_EXT):
+                    yield os.path.join(root, f)
+
+
+def main():
+    found = []
+    for p in code_files():
+        for n, line in enumerate(open(p, encoding="utf-8", errors="replace"), 1):
+            m = FORBIDDEN[0][0].search(line)
+            if m:
+                found.append("%s:%d: an issue number (%r): say what the thing is" % (os.path.relpath(p, REPO), n,
+                                                                                    m.group(0)))
+    anchors = {}
+    for p in pages():
+        text = open(p, encoding="utf-8").read()
+        code = re.sub(r"```.*?```", "", text, flags=re.S)
+        anchors[p] = {slug(h) for h in re.findall(r"^#+ (.*)$", code, re.M)}
+    keys = set(re.findall(r"^\| `([a-z_]+\.[a-z_.]+)` \|", open(os.path.join(REPO, "docs", "config.md")).read(), re.M))
+    if len(keys) < 50:
+        found.append("docs/config.md: only %d key rows found; the table format changed?" % len(keys))
+    for p in pages():
+        rel = os.path.relpath(p, REPO)
+        for n, line in enumerate(open(p, encoding="utf-8"), 1):
+            for link in re.findall(r"\]\(([^)\s]+)\)", line):
+                if re.match(r"[a-z]+:", link):
+                    continue
+                path, _, anchor = link.partition("#")
+                target = os.path.normpath(os.path.join(os.path.dirname(p), path)) if path else p
+                if not os.path.exists(target):
+                    found.append("%s:%d: link to %s: no such file" % (rel, n, link))
+                elif anchor and target.endswith(".md") and anchor not in anchors.get(target, set()):
+                    found.append("%s:%d: link to %s: no such heading" % (rel, n, link))
+            for rx, what in FORBIDDEN:
+                m = rx.search(line)
+                if m:
+                    found.append("%s:%d: %s (%r): docs say what is true now; git keeps the history" % (rel, n, what,
+                                                                                                      m.group(0)))
+            m = re.match(r"^\| `([a-z_]+\.[a-z_.]+)` \|", line)
+            if m and m.group(1) in keys and not p.endswith(os.path.join("docs", "config.md")):
+                found.append("%s:%d: a table row of the key %s: keys are listed in docs/config.md only (link there)"
+                             % (rel, n, m.group(1)))
+    for f in found:
+        print(f)
+    print("%d finding(s) in %d pages" % (len(found), len(pages())))
+    sys.exit(1 if found else 0)
+
+
+if __name__ == "__main__":
+    main()
