@@ -345,6 +345,19 @@ def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
                          % (100 * fi["MOTA"], 100 * bi["MOTA"], 100 * fi["IDF1"], 100 * bi["IDF1"]))
             L.append(line)
             L.append("")
+    if "mdp_handcrafted" in results and "full" in results:
+        h, f = results["mdp_handcrafted"][1], results["full"][1]
+        hi, fi = results["mdp_handcrafted"][2], results["full"][2]
+        def d(x, y, k):  # the difference of the two figures as the table shows them
+            return float("%.1f" % (100 * x[k])) - float("%.1f" % (100 * y[k]))
+        if h and f:
+            line = ("The learned similarity against the hand-crafted one, both under the MDP (`full` minus"
+                    " `mdp_handcrafted`), %s: MOTA %+.1f, IDF1 %+.1f points." % (
+                        "all four sequences" if every else "the sequences run", d(f, h, "MOTA"), d(f, h, "IDF1")))
+            if hi and fi:
+                line += " With images only: MOTA %+.1f, IDF1 %+.1f." % (d(fi, hi, "MOTA"), d(fi, hi, "IDF1"))
+            L.append(line)
+            L.append("")
     if sp:
         L.append("## Speed: the full model on PETS09-S2L1, 2 threads")
         L.append("")

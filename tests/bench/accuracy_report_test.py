@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""bench/accuracy_report.py end to end on the smallest input that exercises it: the baseline and the full
-model on one short sequence with images (TUD-Campus) and one without (MOT17-10-DPM), a speed line of one
+"""bench/accuracy_report.py end to end on the smallest input that exercises it: the baseline, the MDP with
+the hand-crafted similarity and the full model on one short sequence with images (TUD-Campus) and one without (MOT17-10-DPM), a speed line of one
 30-frame run, into a scratch --out whose old hand-written tail must survive.
 
     accuracy_report_test.py CUETRACK_BINARY SCRATCH_DIR
@@ -28,7 +28,7 @@ def main():
     keep = os.path.join(work, "keep")
     with_tail(out, ar.MARKER, TAIL)
     run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack, "--out", out,
-         "--keep", keep, "--rows", "baseline,full", "--seqs", ",".join(SEQS), "--speed-repeats", "1",
+         "--keep", keep, "--rows", "baseline,mdp_handcrafted,full", "--seqs", ",".join(SEQS), "--speed-repeats", "1",
          "--speed-frames", "30"], env={"CUETRACK_DATA": data})
     text = open(out).read()
     gen, _, tail = text.partition(ar.MARKER)
@@ -37,18 +37,29 @@ def main():
     check("STALE" not in text, "the old generated part was not replaced")
     check(tail.strip() == TAIL.strip(), "the hand-written tail was not kept: %r" % tail)
     check(text.count(ar.MARKER) == 1, "marker not exactly once")
-    check("--rows baseline,full --seqs TUD-Campus,MOT17-10-DPM --speed-repeats 1 --speed-frames 30" in gen,
+    check("--rows baseline,mdp_handcrafted,full --seqs TUD-Campus,MOT17-10-DPM --speed-repeats 1 --speed-frames 30"
+          in gen,
           "the report's command line does not name the subset it ran")
     check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
           "the generated part holds an issue number, a load average or a date")
     check("PETS09-S3MF1" not in gen.split("## Per row")[1], "a sequence that was not run is in the per-row tables")
 
-    # The overall table has both rows with figures in every cell.
-    for name in ["baseline", "full"]:
+    # The overall table has every row with figures in every cell.
+    overall = {}
+    for name in ["baseline", "mdp_handcrafted", "full"]:
         label = [r[1] for r in ar.ROWS if r[0] == name][0]
         row = table_row(gen, "%s (`%s`)" % (label, name))
         check(row is not None, "no overall row for %s" % name)
         check(all(re.fullmatch(r"\**-?\d+(\.\d)?\**", c) for c in row[2:]), "overall row %s: %s" % (name, row))
+        overall[name] = [float(c.strip("*")) for c in row[2:8]]  # with images MOTA, IDF1, HOTA; all run the same
+
+    # The two generated comparisons quote the table.
+    f, b, h = overall["full"], overall["baseline"], overall["mdp_handcrafted"]
+    want = ("Full model vs baseline, the sequences run: MOTA %.1f vs %.1f, IDF1 %.1f vs %.1f" % (f[3], b[3], f[4], b[4]))
+    check(want in gen, "no line %r" % want)
+    want = ("(`full` minus `mdp_handcrafted`), the sequences run: MOTA %+.1f, IDF1 %+.1f points. With images only:"
+            " MOTA %+.1f, IDF1 %+.1f." % (f[3] - h[3], f[4] - h[4], f[0] - h[0], f[1] - h[1]))
+    check(want in gen, "no line %r" % want)
 
     # Figures are the evaluator's: the per-row TUD-Campus line equals `cuetrack eval` of the kept result file.
     m = eval_json(cuetrack, os.path.join(data, "mot", "TUD-Campus", "gt", "gt.txt"),
