@@ -9,6 +9,9 @@ cd "$(dirname "$0")/../.."
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 export CUETRACK_TRAIN_CACHE="$out/cache"
-/usr/bin/python3 -m training.train_all --smoke --out "$out/models"
+# --docs: the training curves (docs/training_curves.png in a full run) go to a scratch folder.
+mkdir -p "$out/docs"
+/usr/bin/python3 -m training.train_all --smoke --out "$out/models" --docs "$out/docs"
+[ -s "$out/docs/training_curves.png" ] || { echo "FAIL: no training_curves.png from --docs"; exit 1; }
 /usr/bin/python3 -m training.reference "$out/models"
 /usr/bin/python3 tests/training/test_training.py
