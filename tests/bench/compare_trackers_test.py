@@ -38,7 +38,8 @@ def main():
     check("--seqs TUD-Campus,MOT17-10-DPM" in gen, "the report's command line does not name the subset it ran")
     check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
           "the generated part holds an issue number, a load average or a date")
-    check("TUD-Campus none (every box); MOT17-10-DPM score >= 0" in gen, "the score filter of each sequence")
+    check("TUD-Campus none (every box)" in gen and "MOT17-10-DPM score >= 0" in gen,
+          "the report does not state the score filter of each sequence")
     for title in ["## Combined, TUD-Campus + MOT17-10-DPM", "## Combined, with images (TUD-Campus)",
                   "## Combined, MOT17-10-DPM (no images)", "### TUD-Campus", "### MOT17-10-DPM",
                   "## Where cuetrack wins and loses"]:
