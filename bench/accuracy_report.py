@@ -310,10 +310,14 @@ def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
              " A row whose cue set has no pixel-free model file (A alone; the fcO / fcall variants, which have"
              " no M+I counterpart in `models/`) is not run there: its \"all four\" cell is then missing.")
     L.append("")
+    # The share of the ground truth in the sequences without images, from the evaluator's own counts.
+    gt = next((per for per, _, _, _ in results.values() if all(q in per for q in seqs)), {})
+    box = sum(gt[q]["GT_boxes"] for q in seqs if q in SEQS_BOX and q in gt)
+    share = 100.0 * box / max(1, sum(gt[q]["GT_boxes"] for q in seqs if q in gt))
     L.append("**Overall** = the evaluator's combination (`cuetrack eval` on the row's folder: counts summed,"
              " scores from the sums, HOTA per TrackEval's `combine_sequences`), never a mean of the per-sequence"
-             " scores. The MOT17 sequences hold %s of the ground-truth boxes, so \"all four\" is dominated by"
-             " the pixel-less case; \"with images\" is TUD-Campus + PETS09-S3MF1 alone." % "about 97 %")
+             " scores. The MOT17 sequences hold about %.0f %% of the ground-truth boxes, so \"%s\" is dominated"
+             " by the pixel-less case; \"with images\" is TUD-Campus + PETS09-S3MF1 alone." % (share, scope))
     L.append("")
     L.append("Models: %s." % models_line(models))
     L.append("")

@@ -44,6 +44,7 @@ def main():
           "the generated part holds an issue number, a load average or a date")
     check("PETS09-S3MF1" not in gen.split("## Per row")[1], "a sequence that was not run is in the per-row tables")
 
+
     # The overall table has every row with figures in every cell.
     overall = {}
     for name in ["baseline", "mdp_handcrafted", "full"]:
@@ -70,6 +71,11 @@ def main():
     want = ["%.1f" % (100 * m["MOTA"]), "%.1f" % (100 * m["IDF1"]), "%.1f" % (100 * m["HOTA"])] + \
         [str(m[k]) for k in ["MT", "ML", "FP", "FN", "IDSW", "Frag"]]
     check(row[1:] == want, "baseline TUD-Campus: report %s, cuetrack eval %s" % (row[1:], want))
+    # The MOT17 share of the ground truth, from the evaluator's box counts.
+    m17 = eval_json(cuetrack, os.path.join(data, "mot", "MOT17-10-DPM", "gt", "gt.txt"),
+                    os.path.join(keep, "baseline", "all", "MOT17-10-DPM.txt"))
+    want = "hold about %.0f %% of the ground-truth boxes" % (100.0 * m17["GT_boxes"] / (m17["GT_boxes"] + m["GT_boxes"]))
+    check(want in gen, "no %r" % want)
     full = [s for s in gen.split("### ") if "(`full`)" in s.split("\n")[0]][0]
     check("MOT17-10-DPM (`target_MI.ctw`)" in full, "the full model's MOT17 line does not name the pixel-free model")
 
