@@ -307,8 +307,10 @@ def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
              " `detector.min_score: 0` (as docs/tracker.md), the MDP's Kalman prediction stands in for the"
              " flow, and **the learned rows use the model of their cues without A** (docs/learned-model.md,"
              " \"Without appearance\": A+M+I -> `target_MI.ctw`, A+M -> `target_M.ctw`, A+I -> `target_I.ctw`)."
-             " A row whose cue set has no pixel-free model file (A alone; the fcO / fcall variants, which have"
-             " no M+I counterpart in `models/`) is not run there: its \"all four\" cell is then missing.")
+             " A row whose cue set has no pixel-free model file in the model set is not run there, and its"
+             " \"%s\" cells are then missing%s." % (scope, ": " + ", ".join(
+                 "`%s`" % n for n, _, _, _ in rows if results[n][3]) if any(results[n][3] for n, _, _, _ in rows)
+                 else " (none here)"))
     L.append("")
     # The share of the ground truth in the sequences without images, from the evaluator's own counts.
     gt = next((per for per, _, _, _ in results.values() if all(q in per for q in seqs)), {})

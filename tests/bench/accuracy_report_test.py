@@ -43,6 +43,7 @@ def main():
     check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
           "the generated part holds an issue number, a load average or a date")
     check("PETS09-S3MF1" not in gen.split("## Per row")[1], "a sequence that was not run is in the per-row tables")
+    check("cells are then missing (none here)." in gen, "rows not run without images: the report names some")
 
 
     # The overall table has every row with figures in every cell.
