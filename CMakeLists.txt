@@ -31,6 +31,14 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# The CNN's inference library (pipeline/features/xnnpack_cnn.h): ONNX's reader and XNNPACK.
+find_package(Protobuf REQUIRED)
+find_package(ONNX REQUIRED)
+find_library(XNNPACK_LIBRARY XNNPACK REQUIRED)
+find_path(XNNPACK_INCLUDE_DIR xnnpack.h REQUIRED)
+add_library(xnnpack::xnnpack INTERFACE IMPORTED)
+target_link_libraries(xnnpack::xnnpack INTERFACE ${XNNPACK_LIBRARY})
+target_include_directories(xnnpack::xnnpack INTERFACE ${XNNPACK_INCLUDE_DIR})
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 include(${CMAKE_SOURCE_DIR}/cmake/Sanitizers.cmake)  # CUETRACK_SANITIZE

@@ -1,5 +1,6 @@
 // Speed of the learned similarity (docs/learned-model.md):
 //   BM_Cnn/<model>/<batch>    ms per crop of the appearance CNN (native engine, or cv::dnn with auto:0)
+//   BM_CnnEngine/...          ms per crop on each engine (cv::dnn, native, XNNPACK), one core, batch 1 and 16
 //   BM_Score/<pairs gated>    LSTM + scoring of a frame of T targets x D detections (A+M+I, H=128, k=100)
 //   BM_Frame                  CNN for 10 detections + A+M+I similarity of 10 x 10, one thread
 // Threads: the last argument (1 or 2) caps oneTBB and cv::dnn.
@@ -16,6 +17,7 @@
 #include <opencv2/core.hpp>
 #include <tbb/global_control.h>
 
+#include "core/error.h"
 #include "pipeline/features/cnn_appearance.h"
 #include "pipeline/scoring/learned_similarity.h"
 #include "tests/pipeline/scoring/learned_fixture.h"
@@ -169,7 +171,7 @@ std::unique_ptr<CnnAppearanceExtractor> make_cnn(const std::string& which, int b
     c.model = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
     c.input_width = 128;
     c.input_height = 256;
-    c.batch = 1;
+    c.batch = batch;
     c.scale = 1.0 / 255;
     c.mean = {0.485, 0.456, 0.406};
     c.stddev = {0.229, 0.224, 0.225};
@@ -199,6 +201,32 @@ BENCHMARK(BM_Cnn)->ArgNames({"osnet", "batch", "crops", "threads", "auto"})
     ->Args({0, 1, 1, 1, 0})->Args({0, 1, 10, 1, 0})->Args({0, 16, 10, 1, 0})->Args({0, 16, 16, 1, 0})
     ->Args({0, 16, 32, 1, 0})->Args({0, 1, 10, 2, 0})->Args({0, 16, 32, 2, 0})->Args({1, 1, 1, 1, 1})
     ->Args({1, 1, 10, 2, 1})
+    ->Unit(benchmark::kMillisecond);
+
+// Each engine on one core: ms per crop for 16 crops at batch 1 (each crop alone) and at batch 16
+// (one batch; the native engine runs crops one by one whatever the batch).
+// args: model (0 project, 1 osnet), batch, engine (0 opencv, 1 native, 2 xnnpack)
+void BM_CnnEngine(benchmark::State& st) {
+  Threads th(1);
+  static const char* names[] = {"opencv", "native", "xnnpack"};
+  std::unique_ptr<CnnAppearanceExtractor> ex;
+  try {
+    ex = make_cnn(st.range(0) == 0 ? "project" : "osnet", int(st.range(1)), st, names[st.range(2)]);
+  } catch (const InputError& e) {
+    st.SkipWithError(e.what());
+    return;
+  }
+  if (!ex) return;
+  st.SetLabel(ex->engine());
+  std::vector<Detection> d(16);
+  for (std::size_t i = 0; i < d.size(); ++i) d[i].box = {50.0 + 100 * double(i), 200, 60, 160};
+  for (auto _ : st) ex->extract(frame_image(), d);
+  st.counters["ms_per_crop"] = benchmark::Counter(double(d.size()) * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
+                                                                                benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_CnnEngine)->ArgNames({"osnet", "batch", "engine"})
+    ->Args({0, 1, 0})->Args({0, 1, 1})->Args({0, 1, 2})->Args({0, 16, 0})->Args({0, 16, 1})->Args({0, 16, 2})
+    ->Args({1, 1, 0})->Args({1, 1, 2})->Args({1, 16, 2})
     ->Unit(benchmark::kMillisecond);
 
 // The target: CNN of 10 detections + the A+M+I similarity of 10 targets x 10 detections, one core.

@@ -19,6 +19,7 @@ PACKAGES=(
   python3-gi gir1.2-gst-rtsp-server-1.0 gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav
   python3-numpy python3-scipy  # bench/reference_trackers (SORT, ByteTrack, OC-SORT) and their test
   python3-prometheus-client  # an independent parser of /metrics in tests/net (http_endpoints_test.cc)
+  libxnnpack-dev libpthreadpool-dev libonnx-dev libprotobuf-dev  # the CNN's inference library and ONNX reader
 )
 
 # Training the models (and its CI smoke test) needs PyTorch.

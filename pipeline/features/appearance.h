@@ -38,7 +38,7 @@ struct FeaturesConfig {
   std::vector<double> mean = {0.0, 0.0, 0.0};
   std::vector<double> stddev = {1.0, 1.0, 1.0};  // config key "std"
   int nets = 2;                    // cv::dnn::Net instances (batches run in parallel, one net per worker)
-  std::string engine = "auto";     // auto | native | opencv (cnn_appearance.h)
+  std::string engine = "auto";     // auto | native | xnnpack | opencv (cnn_appearance.h)
 };
 
 class AppearanceExtractor {

@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/tsan.h"
 #include "pipeline/features/native_cnn.h"
+#include "pipeline/features/xnnpack_cnn.h"
 
 namespace cuetrack {
 
@@ -30,8 +31,10 @@ struct CnnAppearanceExtractor::Impl {
     cv::dnn::Net net;
   };
   std::vector<std::unique_ptr<Slot>> pool;
-  // features.engine: the native engine (native_cnn.h) when it runs the graph, else cv::dnn (the pool).
+  // features.engine: the native engine (native_cnn.h) or XNNPACK (xnnpack_cnn.h) when one runs the
+  // graph (at most one is set), else cv::dnn (the pool).
   std::unique_ptr<NativeCnn> native;
+  std::unique_ptr<XnnpackCnn> xnn;
 
   // One crop through the native engine: chw -> out (dim floats). The scratch is the
   // calling thread's (grown to the largest net it has run, then reused).
@@ -51,6 +54,15 @@ struct CnnAppearanceExtractor::Impl {
       const std::size_t per = std::size_t(3) * cfg.input_height * cfg.input_width, d = native->output_size();
       out.resize(std::size_t(n) * d);
       for (int i = 0; i < n; ++i) run_native(nchw + std::size_t(i) * per, out.data() + std::size_t(i) * d);
+      return;
+    }
+    if (xnn) {
+      out.resize(std::size_t(n) * xnn->output_size());
+      try {
+        xnn->forward(nchw, std::size_t(n), out.data());
+      } catch (const std::runtime_error& e) {
+        fail(e.what());
+      }
       return;
     }
     const int sz[4] = {n, 3, cfg.input_height, cfg.input_width};
@@ -107,16 +119,25 @@ CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl
   std::ifstream f(cfg.model, std::ios::binary);
   if (!f) throw InputError(cfg.model + ": cannot open (features.model)");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (cfg.engine != "auto" && cfg.engine != "native" && cfg.engine != "opencv")
-    bad("engine", "must be auto, native or opencv, got '" + cfg.engine + "'");
+  if (cfg.engine != "auto" && cfg.engine != "native" && cfg.engine != "xnnpack" && cfg.engine != "opencv")
+    bad("engine", "must be auto, native, xnnpack or opencv, got '" + cfg.engine + "'");
   std::string why;
-  if (cfg.engine != "opencv") {
+  if (cfg.engine == "auto" || cfg.engine == "native") {
     s.native = NativeCnn::load(bytes, 3, cfg.input_height, cfg.input_width, &why);
     if (!s.native && cfg.engine == "native")
       throw InputError(cfg.model + ": features.engine: native cannot run this graph (" + why + ")");
   }
-  // cv::dnn nets: the engine of kind opencv, and in auto the reference the native engine is checked against.
-  const int nets = cfg.engine == "native" ? 0 : cfg.engine == "auto" && s.native ? 1 : cfg.nets;
+  // auto: XNNPACK for the graphs the native engine does not run (depthwise and grouped
+  // convolutions, pooling, gates), or when the native engine disagrees with cv::dnn below.
+  auto load_xnnpack = [&] {
+    s.xnn = XnnpackCnn::load(bytes, 3, cfg.input_height, cfg.input_width, &why);
+    if (!s.xnn && cfg.engine == "xnnpack")
+      throw InputError(cfg.model + ": features.engine: xnnpack cannot run this graph (" + why + ")");
+  };
+  if (cfg.engine == "xnnpack" || (cfg.engine == "auto" && !s.native)) load_xnnpack();
+  // cv::dnn nets: the engine of kind opencv, and in auto the reference the fast engine is checked against.
+  const bool fast = s.native || s.xnn;
+  const int nets = cfg.engine == "native" || cfg.engine == "xnnpack" ? 0 : cfg.engine == "auto" && fast ? 1 : cfg.nets;
   for (int k = 0; k < nets; ++k) {
     auto slot = std::make_unique<Impl::Slot>();
     try {
@@ -129,9 +150,10 @@ CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl
     slot->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
     s.pool.push_back(std::move(slot));
   }
-  if (s.native && !s.pool.empty()) {
-    // auto: the native engine must agree with cv::dnn on a fixed pseudo-random batch of
-    // pixels (through the configured normalisation), else cv::dnn runs the model.
+  if (fast && !s.pool.empty()) {
+    // auto: the fast engine must agree with cv::dnn on a fixed pseudo-random batch of
+    // pixels (through the configured normalisation), else the next one (native, XNNPACK,
+    // cv::dnn) runs the model.
     const std::size_t plane = std::size_t(cfg.input_height) * cfg.input_width;
     std::vector<float> in(std::size_t(cfg.batch) * 3 * plane), ref, got;
     std::mt19937 rng(12345);
@@ -141,19 +163,26 @@ CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl
       in[i] = float((pix(rng) * cfg.scale - cfg.mean[ch]) / cfg.stddev[ch]);
     }
     std::unique_ptr<NativeCnn> native = std::move(s.native);
+    std::unique_ptr<XnnpackCnn> xnn = std::move(s.xnn);
     s.run(in.data(), ref, 0);  // cv::dnn
-    s.native = std::move(native);
-    bool same = false;
-    if (ref.size() == std::size_t(cfg.batch) * s.native->output_size()) {
+    s.native = std::move(native), s.xnn = std::move(xnn);
+    auto agrees = [&] {
       s.run(in.data(), got, 0);
+      if (got.size() != ref.size()) return false;
       double scale = 0;
       for (float v : ref) scale = std::max(scale, double(std::abs(v)));
-      same = true;
-      for (std::size_t i = 0; i < ref.size() && same; ++i)
-        same = std::abs(double(got[i]) - ref[i]) <= 1e-4 * (1.0 + scale);
+      for (std::size_t i = 0; i < ref.size(); ++i)
+        if (!(std::abs(double(got[i]) - ref[i]) <= 1e-4 * (1.0 + scale))) return false;
+      return true;
+    };
+    bool same = agrees();
+    if (!same && s.native) {  // then XNNPACK
+      s.native.reset();
+      load_xnnpack();
+      same = s.xnn && agrees();
     }
     if (!same) {  // fall back: the full cv::dnn pool
-      s.native.reset();
+      s.xnn.reset();
       for (int k = 1; k < cfg.nets; ++k) {
         auto slot = std::make_unique<Impl::Slot>();
         slot->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
@@ -189,7 +218,9 @@ std::size_t CnnAppearanceExtractor::dimension() const { return impl_->dim; }
 
 bool CnnAppearanceExtractor::runs_any_batch() const { return impl_->any_batch; }
 
-std::string CnnAppearanceExtractor::engine() const { return impl_->native ? "native" : "opencv"; }
+std::string CnnAppearanceExtractor::engine() const {
+  return impl_->native ? "native" : impl_->xnn ? "xnnpack" : "opencv";
+}
 
 void CnnAppearanceExtractor::preprocess(const cv::Mat& bgr, const Box& box, float* chw) const {
   const FeaturesConfig& c = impl_->cfg;
@@ -248,6 +279,17 @@ void CnnAppearanceExtractor::embed(const float* nchw, std::size_t n, std::vector
     return;
   }
   const std::size_t nb = (n + B - 1) / B;
+  if (s.xnn) {  // batches of up to B crops, any size: never padded
+    tsan_release(&out);
+    tbb::parallel_for(std::size_t(0), nb, tsan_task(&out, [&](std::size_t k) {
+      const std::size_t first = k * B, count = std::min(B, n - first);
+      std::vector<float> y;
+      s.run(nchw + first * per, y, k, int(count));
+      for (std::size_t i = 0; i < count; ++i) normalise(y.data() + i * s.dim, out[first + i]);
+    }));
+    tsan_acquire(&out);
+    return;
+  }
   tsan_release(&out);  // oneTBB's handoffs are invisible to TSan (core/tsan.h)
   tbb::parallel_for(std::size_t(0), nb, tsan_task(&out, [&](std::size_t k) {
     const std::size_t first = k * B, count = std::min(B, n - first);

@@ -9,9 +9,12 @@
 //   -> feature = output row / ||output row||_2
 //
 // Engines (features.engine): "native" runs plain convolutional graphs (the
-// project's CNNs) with native_cnn.h, one crop per task; "opencv" runs any
-// model through cv::dnn; "auto" (default) takes the native engine when it
-// supports the graph and agrees with cv::dnn on a fixed test batch at load.
+// project's CNNs) with native_cnn.h, one crop per task; "xnnpack" runs
+// convolutional graphs with depthwise / grouped convolutions, pooling and
+// gates too (XNNPACK, xnnpack_cnn.h), batches of up to `batch` crops per
+// task; "opencv" runs any model through cv::dnn; "auto" (default) takes the
+// first of native, xnnpack that supports the graph and agrees with cv::dnn
+// on a fixed test batch at load, else cv::dnn.
 // cv::dnn batches run in parallel (oneTBB), each on its own cv::dnn::Net from
 // a pool of `nets` instances: a Net is never used by two threads at once.
 #pragma once
@@ -41,7 +44,7 @@ class CnnAppearanceExtractor final : public AppearanceExtractor {
   // True when the net also runs batches smaller than `batch` (checked at
   // construction): the last batch of a frame is then not padded.
   bool runs_any_batch() const;
-  // The engine that runs the model: "native" (native_cnn.h) or "opencv" (cv::dnn); features.engine.
+  // The engine that runs the model: "native" (native_cnn.h), "xnnpack" (xnnpack_cnn.h) or "opencv" (cv::dnn).
   std::string engine() const;
   // The raw (not normalised) output rows of one batch of `batch` inputs (tests: parity with PyTorch).
   void forward_raw(const float* nchw, std::vector<float>& out) const;

@@ -4,9 +4,12 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <climits>
 #include <cstring>
 #include <map>
 #include <stdexcept>
+
+#include <onnx/onnx_pb.h>
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define CUETRACK_NATIVE_CNN_X86 1
@@ -16,9 +19,7 @@
 namespace cuetrack {
 namespace {
 
-// ---------------------------------------------------------------- protobuf
-// Only what an ONNX graph of float tensors needs; any malformed length or
-// field throws Unsupported (caught by load()).
+// Any graph the engine does not run throws Unsupported (caught by load()).
 // Names in the messages come from the file: control bytes (a NUL would cut
 // the message short, even to nothing) are written as \xNN.
 std::string printable(const std::string& s) {
@@ -38,79 +39,6 @@ std::string printable(const std::string& s) {
 
 struct Unsupported : std::runtime_error {
   explicit Unsupported(const std::string& why) : std::runtime_error(printable(why)) {}
-};
-
-struct Pb {
-  const std::uint8_t* p;
-  const std::uint8_t* end;
-
-  bool more() const { return p < end; }
-  std::uint64_t varint() {
-    std::uint64_t v = 0;
-    for (int shift = 0; shift < 64; shift += 7) {
-      if (p >= end) throw Unsupported("truncated varint");
-      const std::uint8_t b = *p++;
-      v |= std::uint64_t(b & 0x7f) << shift;
-      if (!(b & 0x80)) return v;
-    }
-    throw Unsupported("varint too long");
-  }
-  std::uint32_t fixed32() {
-    if (end - p < 4) throw Unsupported("truncated fixed32");
-    std::uint32_t v;
-    std::memcpy(&v, p, 4);
-    p += 4;
-    return v;
-  }
-  Pb sub() {
-    const std::uint64_t n = varint();
-    if (n > std::uint64_t(end - p)) throw Unsupported("truncated field");
-    Pb r{p, p + n};
-    p += n;
-    return r;
-  }
-  std::string str() {
-    Pb s = sub();
-    return std::string(reinterpret_cast<const char*>(s.p), std::size_t(s.end - s.p));
-  }
-  void skip(std::uint32_t wt) {
-    switch (wt) {
-      case 0: varint(); break;
-      case 1:
-        if (end - p < 8) throw Unsupported("truncated fixed64");
-        p += 8;
-        break;
-      case 2: sub(); break;
-      case 5: fixed32(); break;
-      default: throw Unsupported("bad wire type " + std::to_string(wt));
-    }
-  }
-  // Repeated scalar, packed or not.
-  void ints(std::uint32_t wt, std::vector<std::int64_t>& v) {
-    if (wt == 2) {
-      Pb s = sub();
-      while (s.more()) v.push_back(std::int64_t(s.varint()));
-    } else if (wt == 0) {
-      v.push_back(std::int64_t(varint()));
-    } else {
-      throw Unsupported("bad wire type for an integer list");
-    }
-  }
-  void floats(std::uint32_t wt, std::vector<float>& v) {
-    auto f = [](std::uint32_t u) {
-      float x;
-      std::memcpy(&x, &u, 4);
-      return x;
-    };
-    if (wt == 2) {
-      Pb s = sub();
-      while (s.more()) v.push_back(f(s.fixed32()));
-    } else if (wt == 5) {
-      v.push_back(f(fixed32()));
-    } else {
-      throw Unsupported("bad wire type for a float list");
-    }
-  }
 };
 
 struct Tensor {
@@ -146,82 +74,52 @@ struct Node {
   }
 };
 
-Tensor parse_tensor(Pb pb) {
+
+// ---------------------------------------------------------------- ONNX
+// The file is read with ONNX's own library (onnx::ModelProto, libonnx-dev);
+// these copy what the engine uses out of its messages.
+Tensor from_proto(const onnx::TensorProto& p) {
   Tensor t;
-  std::string raw;
-  bool has_raw = false;
-  while (pb.more()) {
-    const std::uint64_t key = pb.varint();
-    const std::uint32_t f = std::uint32_t(key >> 3), wt = std::uint32_t(key & 7);
-    if (f == 1) pb.ints(wt, t.dims);
-    else if (f == 2 && wt == 0) t.dtype = std::int64_t(pb.varint());
-    else if (f == 4) pb.floats(wt, t.data);
-    else if (f == 8 && wt == 2) t.name = pb.str();
-    else if (f == 9 && wt == 2) raw = pb.str(), has_raw = true;
-    else if (f == 14 && wt == 0) {
-      if (pb.varint() != 0) throw Unsupported("tensor with external data");
-    } else pb.skip(wt);
-  }
-  for (auto d : t.dims)
+  t.name = p.name();
+  t.dtype = p.data_type();
+  if (p.data_location() == onnx::TensorProto::EXTERNAL) throw Unsupported("tensor '" + t.name + "' with external data");
+  std::size_t n = 1;
+  for (const auto d : p.dims()) {
     if (d < 0 || d > (1 << 24)) throw Unsupported("tensor '" + t.name + "' has a bad dimension");
-  if (t.dtype != 1) {  // not float: kept without data (an op that needs it is unsupported)
-    t.data.clear();
-    return t;
+    t.dims.push_back(d);
+    n *= std::size_t(d);
+    if (n > (std::size_t(1) << 28)) throw Unsupported("tensor '" + t.name + "' is too large");
   }
-  if (has_raw) {
-    if (raw.size() != t.count() * 4) throw Unsupported("tensor '" + t.name + "': raw_data size does not match");
-    t.data.resize(t.count());
-    if (!raw.empty()) std::memcpy(t.data.data(), raw.data(), raw.size());  // an empty tensor has no buffer
+  if (t.dtype != 1) return t;  // not float: kept without data (an op that needs it is unsupported)
+  if (!p.raw_data().empty() || p.float_data_size() == 0) {
+    if (p.raw_data().size() != n * 4) throw Unsupported("tensor '" + t.name + "': raw_data size does not match");
+    t.data.resize(n);
+    if (n) std::memcpy(t.data.data(), p.raw_data().data(), n * 4);
+  } else {
+    if (std::size_t(p.float_data_size()) != n) throw Unsupported("tensor '" + t.name + "': data size does not match its shape");
+    t.data.assign(p.float_data().begin(), p.float_data().end());
   }
-  if (t.data.size() != t.count()) throw Unsupported("tensor '" + t.name + "': data size does not match its shape");
   return t;
 }
 
-Attr parse_attr(Pb pb) {
-  Attr a;
-  while (pb.more()) {
-    const std::uint64_t key = pb.varint();
-    const std::uint32_t f = std::uint32_t(key >> 3), wt = std::uint32_t(key & 7);
-    if (f == 1 && wt == 2) a.name = pb.str();
-    else if (f == 2 && wt == 5) {
-      const std::uint32_t u = pb.fixed32();
-      std::memcpy(&a.f, &u, 4);
-    } else if (f == 3 && wt == 0) a.i = std::int64_t(pb.varint());
-    else if (f == 4 && wt == 2) a.s = pb.str();
-    else if (f == 5 && wt == 2) pb.sub(), a.has_tensor = true;
-    else if (f == 7) pb.floats(wt, a.floats);
-    else if (f == 8) pb.ints(wt, a.ints);
-    else pb.skip(wt);
-  }
-  return a;
-}
-
-Node parse_node(Pb pb) {
+Node from_proto(const onnx::NodeProto& p) {
+  if (!p.domain().empty() && p.domain() != "ai.onnx") throw Unsupported("op domain '" + p.domain() + "'");
   Node n;
-  while (pb.more()) {
-    const std::uint64_t key = pb.varint();
-    const std::uint32_t f = std::uint32_t(key >> 3), wt = std::uint32_t(key & 7);
-    if (f == 1 && wt == 2) n.in.push_back(pb.str());
-    else if (f == 2 && wt == 2) n.out.push_back(pb.str());
-    else if (f == 4 && wt == 2) n.op = pb.str();
-    else if (f == 5 && wt == 2) n.attrs.push_back(parse_attr(pb.sub()));
-    else if (f == 7 && wt == 2) {
-      const std::string d = pb.str();
-      if (!d.empty() && d != "ai.onnx") throw Unsupported("op domain '" + d + "'");
-    } else pb.skip(wt);
+  n.op = p.op_type();
+  n.in.assign(p.input().begin(), p.input().end());
+  n.out.assign(p.output().begin(), p.output().end());
+  for (const auto& a : p.attribute()) {
+    Attr x;
+    x.name = a.name();
+    x.i = a.i();
+    x.f = a.f();
+    x.s = a.s();
+    x.ints.assign(a.ints().begin(), a.ints().end());
+    x.floats.assign(a.floats().begin(), a.floats().end());
+    x.has_tensor = a.has_t();
+    n.attrs.push_back(std::move(x));
   }
   return n;
-}
-
-std::string value_info_name(Pb pb) {
-  std::string name;
-  while (pb.more()) {
-    const std::uint64_t key = pb.varint();
-    const std::uint32_t f = std::uint32_t(key >> 3), wt = std::uint32_t(key & 7);
-    if (f == 1 && wt == 2) name = pb.str();
-    else pb.skip(wt);
-  }
-  return name;
 }
 
 // ---------------------------------------------------------------- kernels
@@ -450,34 +348,21 @@ void NativeCnn::limit_isa(int level) { g_max_isa = level; }
 std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int channels, int height, int width,
                                            std::string* why) {
   try {
-    Pb model{reinterpret_cast<const std::uint8_t*>(bytes.data()),
-             reinterpret_cast<const std::uint8_t*>(bytes.data()) + bytes.size()};
-    bool has_graph = false;
+    if (bytes.size() > std::size_t(INT_MAX)) throw Unsupported("the file is larger than 2 GB");
+    onnx::ModelProto model;
+    if (!model.ParseFromArray(bytes.data(), int(bytes.size()))) throw Unsupported("not an ONNX model (protobuf parse failed)");
+    const bool has_graph = model.has_graph();
     std::vector<Node> nodes;
     std::map<std::string, Tensor> inits;
     std::vector<std::string> inputs, outputs;
-    while (model.more()) {
-      const std::uint64_t key = model.varint();
-      const std::uint32_t f = std::uint32_t(key >> 3), wt = std::uint32_t(key & 7);
-      if (f == 7 && wt == 2) {
-        has_graph = true;
-        Pb g = model.sub();
-        while (g.more()) {
-          const std::uint64_t k2 = g.varint();
-          const std::uint32_t f2 = std::uint32_t(k2 >> 3), w2 = std::uint32_t(k2 & 7);
-          if (f2 == 1 && w2 == 2) nodes.push_back(parse_node(g.sub()));
-          else if (f2 == 5 && w2 == 2) {
-            Tensor t = parse_tensor(g.sub());
-            std::string n = t.name;
-            inits[n] = std::move(t);
-          } else if (f2 == 11 && w2 == 2) inputs.push_back(value_info_name(g.sub()));
-          else if (f2 == 12 && w2 == 2) outputs.push_back(value_info_name(g.sub()));
-          else g.skip(w2);
-        }
-      } else {
-        model.skip(wt);
-      }
+    for (const auto& n : model.graph().node()) nodes.push_back(from_proto(n));
+    for (const auto& t : model.graph().initializer()) {
+      Tensor x = from_proto(t);
+      std::string name = x.name;
+      inits[name] = std::move(x);
     }
+    for (const auto& i : model.graph().input()) inputs.push_back(i.name());
+    for (const auto& o : model.graph().output()) outputs.push_back(o.name());
     if (!has_graph || nodes.empty()) throw Unsupported("no graph");
 
     auto g = std::make_unique<Graph>();
@@ -706,7 +591,7 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
     if (why) *why = "out of memory while reading the graph";
     return nullptr;
   } catch (const std::exception& e) {  // e.g. a length_error from a size no check above caught
-    if (why) *why = std::string("cannot read the graph: ") + e.what();
+    if (why) *why = printable(std::string("cannot read the graph: ") + e.what());
     return nullptr;
   }
 }

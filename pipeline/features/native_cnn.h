@@ -2,9 +2,9 @@
 // project's CNNs, cuenet-s and cuenet-s2): the faster path of
 // features.engine (docs/learned-model.md, "CNN engines").
 //
-// It reads the ONNX file itself (a minimal protobuf decoder: the graph's
-// nodes, attributes and float initializers) and runs the graph node by node,
-// in order, on one crop at a time. Supported: BatchNormalization (inference),
+// It reads the ONNX file with ONNX's own library (onnx::ModelProto,
+// libonnx-dev: the graph's nodes, attributes and float initializers) and
+// runs the graph node by node, in order, on one crop at a time. Supported: BatchNormalization (inference),
 // Conv (2-D, group 1, dilation 1, any kernel / stride / padding, with or
 // without bias), Relu, Add (same shapes), GlobalAveragePool, Flatten and Gemm
 // (a fully connected layer), float32 only. Activations are kept channel-last
@@ -13,7 +13,7 @@
 // has them, checked at run time; a portable loop otherwise). Anything else
 // in the file (another op, an attribute value it does not implement, a
 // shape it cannot infer) makes load() fail with the reason, and the
-// extractor then uses cv::dnn.
+// extractor then tries XNNPACK (xnnpack_cnn.h), then cv::dnn.
 #pragma once
 
 #include <memory>

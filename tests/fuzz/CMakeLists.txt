@@ -32,6 +32,7 @@ cuetrack_add_fuzzer(http_fuzz SOURCES http_fuzz.cc LIBS cuetrack_http)
 # The daemon's stream as `cuetrack watch` reads it: a fake daemon sends the
 # input, run_watch reads, validates and summarises it (net/watch).
 cuetrack_add_fuzzer(watch_fuzz SOURCES watch_fuzz.cc LIBS cuetrack_net)
-# The native CNN engine's ONNX reader and graph checks (a model file named in
-# the config): pipeline/features/native_cnn.cc alone, without OpenCV.
-cuetrack_add_fuzzer(native_cnn_fuzz SOURCES native_cnn_fuzz.cc ${CMAKE_SOURCE_DIR}/pipeline/features/native_cnn.cc)
+# The CNN loaders (a model file named in the config): ONNX's reader and the
+# graph checks of the native engine and of the XNNPACK path, without OpenCV.
+cuetrack_add_fuzzer(native_cnn_fuzz SOURCES native_cnn_fuzz.cc ${CMAKE_SOURCE_DIR}/pipeline/features/native_cnn.cc
+  ${CMAKE_SOURCE_DIR}/pipeline/features/xnnpack_cnn.cc LIBS onnx_proto xnnpack::xnnpack)

@@ -1,11 +1,14 @@
-// Fuzzes the native CNN engine's ONNX reader (pipeline/features/native_cnn.h):
-// a model file named in the config (features.model) is outside input.
+// Fuzzes the CNN loaders (a model file named in the config, features.model,
+// is outside input): ONNX's reader (libonnx) and the graph checks of the
+// native engine (pipeline/features/native_cnn.h) and of the XNNPACK path
+// (pipeline/features/xnnpack_cnn.h), on the same bytes.
 //
-// Contract: NativeCnn::load never throws and never crashes on any bytes: it
-// returns a model, or null with the reason in *why (printable: names from the
-// file have their control bytes written out). A model it returns runs
-// forward() on a small crop within the scratch it asked for (ASan checks the
-// bounds) and gives as many outputs as it says.
+// Contract: NativeCnn::load and XnnpackCnn::load never throw and never crash
+// on any bytes: they return a model, or null with the reason in *why
+// (printable: names from the file have their control bytes written out). A
+// native model runs forward() on a small crop within the scratch it asked for
+// (ASan checks the bounds) and gives as many outputs as it says; an XNNPACK
+// model runs a batch of 2 crops into exactly 2 x output_size() floats.
 #include <cstddef>
 #include <cstdint>
 #include <exception>
@@ -13,6 +16,7 @@
 #include <vector>
 
 #include "pipeline/features/native_cnn.h"
+#include "pipeline/features/xnnpack_cnn.h"
 #include "tests/fuzz/fuzz_check.h"
 
 using namespace cuetrack;
@@ -28,17 +32,35 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const std::exception& e) {
     FUZZ_CHECK(false, "load threw: %s", e.what());
   }
-  if (!net) {
+  auto check_reason = [&] {
     FUZZ_CHECK(!why.empty(), "a refused model with no reason");
     for (const unsigned char c : why) FUZZ_CHECK(c >= 0x20 && c != 0x7f, "a control byte in the reason: %s", why.c_str());
+  };
+  // Exactly the sizes asked for, so ASan sees any access past them.
+  std::vector<float> in(std::size_t(2) * kC * kH * kW);
+  for (std::size_t i = 0; i < in.size(); ++i) in[i] = float(i % 17) - 8.0f;
+  if (!net) {
+    check_reason();
+  } else {
+    const std::size_t n_out = net->output_size();
+    FUZZ_CHECK(n_out > 0, "a model with no output");
+    std::vector<float> scratch(net->scratch_size()), out(n_out);
+    net->forward(in.data(), out.data(), scratch.data());
+  }
+  why.clear();
+  std::unique_ptr<XnnpackCnn> xnn;
+  try {
+    xnn = XnnpackCnn::load(bytes, kC, kH, kW, &why);
+  } catch (const std::exception& e) {
+    FUZZ_CHECK(false, "XNNPACK load threw: %s", e.what());
+  }
+  if (!xnn) {
+    check_reason();
     return 0;
   }
-  const std::size_t n_out = net->output_size();
-  FUZZ_CHECK(n_out > 0, "a model with no output");
-  // Exactly the sizes it asked for, so ASan sees any access past them.
-  std::vector<float> in(std::size_t(kC) * kH * kW);
-  for (std::size_t i = 0; i < in.size(); ++i) in[i] = float(i % 17) - 8.0f;
-  std::vector<float> scratch(net->scratch_size()), out(n_out);
-  net->forward(in.data(), out.data(), scratch.data());
+  const std::size_t n_out = xnn->output_size();
+  FUZZ_CHECK(n_out > 0, "an XNNPACK model with no output");
+  std::vector<float> out(2 * n_out);
+  xnn->forward(in.data(), 2, out.data());
   return 0;
 }

@@ -2,16 +2,19 @@
 // equal to cv::dnn on the project's two committed CNNs, and to torch on a
 // fixture with every op form it implements (data/native_ops.onnx and its
 // expected output data/native_ops_io.ctw, make_native_fixture.py; OpenCV
-// cannot import it), with every kernel (AVX-512, AVX2, portable); auto picks cv::dnn for a graph
+// cannot import it), with every kernel (AVX-512, AVX2, portable); auto picks XNNPACK for a graph
 // it does not run (OSNet); cut or corrupted files are refused, never crash.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <iterator>
 #include <random>
+
+#include <onnx/onnx_pb.h>
 
 #include "core/error.h"
 #include "pipeline/features/cnn_appearance.h"
@@ -100,7 +103,7 @@ TEST(NativeCnn, EveryOpFormMatchesTorchWithEveryKernel) {
 
 TEST(NativeCnn, BothProjectCnnsMatchCvDnnWithEveryKernel) {
   int found = 0;
-  for (const std::string dir : {kModels, kModels + "/cuenet-s2"})
+  for (const std::string& dir : {kModels, kModels + "/cuenet-s2"})
     for (int batch : {1, 16}) {
       const std::string model = dir + "/appearance_cnn_b" + std::to_string(batch) + ".onnx";
       if (!std::filesystem::exists(model)) continue;
@@ -110,7 +113,7 @@ TEST(NativeCnn, BothProjectCnnsMatchCvDnnWithEveryKernel) {
   if (!found) GTEST_SKIP() << "no project CNN under " << kModels;
 }
 
-TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndCvDnnForOtherGraphs) {
+TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndXnnpackForOtherGraphs) {
   const std::string model = kModels + "/appearance_cnn_b1.onnx";
   if (std::filesystem::exists(model)) {
     EXPECT_EQ(CnnAppearanceExtractor(cfg_for(model, 64, 128, 1, "auto")).engine(), "native");
@@ -121,7 +124,7 @@ TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndCvDnnForOtherGraphs) {
   c.scale = 1.0 / 255;
   c.mean = {0.485, 0.456, 0.406};
   c.stddev = {0.229, 0.224, 0.225};
-  EXPECT_EQ(CnnAppearanceExtractor(c).engine(), "opencv");
+  EXPECT_EQ(CnnAppearanceExtractor(c).engine(), "xnnpack");  // depthwise convolutions, pooling, gates
   c.engine = "native";
   std::string msg;
   try {
@@ -137,7 +140,7 @@ TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndCvDnnForOtherGraphs) {
   } catch (const InputError& e) {
     msg = e.what();
   }
-  EXPECT_NE(msg.find("features.engine: must be auto, native or opencv"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("features.engine: must be auto, native, xnnpack or opencv"), std::string::npos) << msg;
 }
 
 TEST(NativeCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
@@ -176,25 +179,59 @@ TEST(NativeCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
   EXPECT_FALSE(NativeCnn::load(std::vector<char>{'x', 'y'}, 3, 17, 9, &why));
 }
 
+// A one-node model (Relu) built with ONNX's messages, edited by the test.
+std::vector<char> model_with(const std::function<void(onnx::GraphProto&)>& edit) {
+  onnx::ModelProto m;
+  m.set_ir_version(6);
+  m.add_opset_import()->set_version(11);
+  onnx::GraphProto& g = *m.mutable_graph();
+  g.add_input()->set_name("input");
+  g.add_output()->set_name("out");
+  onnx::NodeProto& n = *g.add_node();
+  n.set_op_type("Relu");
+  n.add_input("input");
+  n.add_output("out");
+  edit(g);
+  const std::string s = m.SerializeAsString();
+  return std::vector<char>(s.begin(), s.end());
+}
+
 // Found by native_cnn_fuzz (tests/fuzz/corpus/native_cnn_fuzz/found_nul_op_name.onnx):
 // a node whose op name is NUL bytes gave an empty reason, because the name
-// cut the message short. Control bytes from the file are now written out.
+// cut the message short. Control bytes from the file are written out.
 TEST(NativeCnn, ControlBytesInNamesAreWrittenOutInTheReason) {
-  const auto bytes = bytes_of(std::string(CUETRACK_SOURCE_DIR) + "/tests/fuzz/corpus/native_cnn_fuzz/found_nul_op_name.onnx");
-  ASSERT_FALSE(bytes.empty());
   std::string why;
-  EXPECT_EQ(NativeCnn::load(bytes, 3, 16, 8, &why), nullptr);
-  EXPECT_EQ(why, "\\x00\\x00\\x00\\x00\\x00\\x00\\x00 with 0 outputs");
+  EXPECT_TRUE(NativeCnn::load(model_with([](onnx::GraphProto&) {}), 3, 16, 8, &why)) << why;
+  EXPECT_EQ(NativeCnn::load(model_with([](onnx::GraphProto& g) { g.mutable_node(0)->set_op_type(std::string(3, '\0')); }),
+                            3, 16, 8, &why),
+            nullptr);
+  EXPECT_EQ(why, "op \\x00\\x00\\x00");
+  EXPECT_EQ(NativeCnn::load(model_with([](onnx::GraphProto& g) { g.mutable_node(0)->clear_output(); }), 3, 16, 8, &why),
+            nullptr);
+  EXPECT_EQ(why, "Relu with 0 outputs");
 }
 
 // Found by native_cnn_fuzz (corpus/native_cnn_fuzz/found_empty_raw_tensor.onnx):
 // an initializer with a zero dimension and empty raw_data passed a null
 // buffer to memcpy (undefined behaviour, fatal under the UBSan suite).
 TEST(NativeCnn, AnEmptyRawTensorIsReadWithoutUndefinedBehaviour) {
-  const auto bytes =
-      bytes_of(std::string(CUETRACK_SOURCE_DIR) + "/tests/fuzz/corpus/native_cnn_fuzz/found_empty_raw_tensor.onnx");
-  ASSERT_FALSE(bytes.empty());
   std::string why;
-  EXPECT_EQ(NativeCnn::load(bytes, 3, 16, 8, &why), nullptr);
-  EXPECT_EQ(why, "bad wire type 6");
+  EXPECT_EQ(NativeCnn::load(model_with([](onnx::GraphProto& g) {
+                              onnx::TensorProto& t = *g.add_initializer();
+                              t.set_name("w");
+                              t.set_data_type(onnx::TensorProto::FLOAT);
+                              for (int d : {0, 3, 1, 1}) t.add_dims(d);
+                              g.mutable_node(0)->set_op_type("Conv");
+                              g.mutable_node(0)->add_input("w");
+                            }),
+                            3, 16, 8, &why),
+            nullptr);
+  EXPECT_EQ(why, "Conv geometry");
+  // Both fuzz finds are refused by ONNX's reader itself.
+  for (const char* f : {"found_nul_op_name.onnx", "found_empty_raw_tensor.onnx"}) {
+    const auto bytes = bytes_of(std::string(CUETRACK_SOURCE_DIR) + "/tests/fuzz/corpus/native_cnn_fuzz/" + f);
+    ASSERT_FALSE(bytes.empty()) << f;
+    EXPECT_EQ(NativeCnn::load(bytes, 3, 16, 8, &why), nullptr);
+    EXPECT_FALSE(why.empty());
+  }
 }
