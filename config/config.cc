@@ -221,6 +221,13 @@ void read_tracker(Section s, TrackerConfig& c) {
   s.get("mdp_max_unsupported", c.mdp_max_unsupported);
   s.get("mdp_max_unsupported_no_pixels", c.mdp_max_unsupported_no_pixels);
   s.get("mdp_max_lost", c.mdp_max_lost);
+  s.get("mdp_max_lost_fps", c.mdp_max_lost_fps);
+  s.get("mdp_exit_min_inside", c.mdp_exit_min_inside);
+  s.get("mdp_search_widths", c.mdp_search_widths);
+  s.get("mdp_search_growth", c.mdp_search_growth);
+  s.get("mdp_search_min_height_ratio", c.mdp_search_min_height_ratio);
+  s.get("mdp_ambiguity_min_iou", c.mdp_ambiguity_min_iou);
+  s.get("mdp_ambiguity_weight", c.mdp_ambiguity_weight);
   s.get("mdp_birth_max_iou", c.mdp_birth_max_iou);
   s.get("mdp_flow_grid", c.mdp_flow_grid);
   s.get("mdp_flow_window", c.mdp_flow_window);

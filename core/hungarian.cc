@@ -88,6 +88,23 @@ const std::vector<int>& AssignmentSolver::solve(const CostMatrix& m) {
   return row_to_col_;
 }
 
+const std::vector<int>& AssignmentSolver::solve(const CostMatrix& m, double unmatched_cost) {
+  // Row r may take its own extra column at unmatched_cost: every row is then
+  // assignable, the maximum matching has all rows, and its minimum cost is
+  // the minimum of (sum of the real pairs' costs + unmatched_cost per row left).
+  padded_.rows = m.rows;
+  padded_.cols = m.cols + m.rows;
+  padded_.cost.assign(padded_.rows * padded_.cols, CostMatrix::kForbidden);
+  for (std::size_t r = 0; r < m.rows; ++r) {
+    for (std::size_t c = 0; c < m.cols; ++c) padded_.at(r, c) = m.at(r, c);
+    padded_.at(r, m.cols + r) = unmatched_cost;
+  }
+  solve(padded_);  // row_to_col_ has m.rows entries
+  for (int& c : row_to_col_)
+    if (c >= int(m.cols)) c = -1;
+  return row_to_col_;
+}
+
 std::vector<int> solve_assignment(const CostMatrix& m) {
   AssignmentSolver s;
   return s.solve(m);

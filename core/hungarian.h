@@ -37,9 +37,15 @@ class AssignmentSolver {
  public:
   // Result for row r in rows_to_cols()[r] (-1: unassigned). Valid until the next call.
   const std::vector<int>& solve(const CostMatrix& m);
+  // Minimum total cost where a row left unassigned costs `unmatched_cost`
+  // (finite): the number of matches is not maximised first, so one sure
+  // pair beats two weak ones, and a pair costing more than `unmatched_cost`
+  // is never assigned. Same result layout as solve().
+  const std::vector<int>& solve(const CostMatrix& m, double unmatched_cost);
   const std::vector<int>& rows_to_cols() const { return row_to_col_; }
 
  private:
+  CostMatrix padded_;         // m plus one "unassigned" column per row (solve with unmatched_cost)
   std::vector<double> work_;  // square-or-wide, finite cost matrix
   std::vector<double> u_, v_, minv_;
   std::vector<int> p_, way_, row_to_col_;

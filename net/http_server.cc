@@ -247,6 +247,7 @@ void ViewerFeed::update_trails(const FramePacket& p) {
   if (len <= 0) return;
   if (p.frame < last_frame_) trails_.clear();  // the source restarted (loop)
   for (const TrackOutput& t : p.tracks) {
+    if (t.id <= 0) continue;  // tentative: no identity to draw a trail for
     Trail& tr = trails_[t.id];
     tr.points.emplace_back(float(t.box.cx()), float(t.box.bottom()));
     while (tr.points.size() > std::size_t(len)) tr.points.pop_front();

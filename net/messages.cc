@@ -173,7 +173,7 @@ std::optional<std::string> validate_frame(const json& m) {
     std::string where = "tracks[" + std::to_string(i) + "]";
     if (!t.is_object()) return where + ": expected an object";
     where += ".";
-    CUETRACK_CHECK(need_int(t, where, "id", 1));
+    CUETRACK_CHECK(need_int(t, where, "id", 0));  // 0: a tentative track, no identity yet
     auto box = t.find("box");
     if (box == t.end()) return where + "box: missing";
     bool box_ok = box->is_array() && box->size() == 4;
@@ -187,6 +187,8 @@ std::optional<std::string> validate_frame(const json& m) {
     if (st != track_state_name(TrackState::Tentative) && st != track_state_name(TrackState::Tracked) &&
         st != track_state_name(TrackState::Lost))
       return where + "state: unknown state \"" + st + "\"";
+    if (t["id"].get<std::uint64_t>() == 0 && st != track_state_name(TrackState::Tentative))
+      return where + "id: 0 (no identity) is only for state \"tentative\"";
   }
   return std::nullopt;
 }

@@ -35,7 +35,7 @@ enum class TrackState : int { Tentative = 0, Tracked, Lost };
 const char* track_state_name(TrackState s);
 
 struct TrackOutput {
-  int id = 0;  // >= 1, unique within one tracker instance
+  int id = 0;  // >= 1, unique within one tracker instance; 0 for a Tentative track (no public id yet)
   Box box;
   double score = 0;  // confidence of the box: the matched detection's score, decaying when predicted
   TrackState state = TrackState::Tracked;

@@ -86,7 +86,7 @@ function draw(p, msg, bitmap) {
     ctx.setLineDash(t.state === 'tracked' ? [] : [6, 4]);
     ctx.strokeRect(x, y, bw, bh);
     if (t.state === 'tracked') tracked++;
-    const label = String(t.id);
+    const label = t.id > 0 ? String(t.id) : '?';  // id 0: tentative, no identity yet
     const tw = ctx.measureText(label).width + 6;
     ctx.setLineDash([]);
     ctx.fillStyle = c;

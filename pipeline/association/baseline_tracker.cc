@@ -177,7 +177,6 @@ void BaselineTracker::update(FramePacket& p) {
     Target& t = *live_[i];
     if (dead_[i]) continue;
     TrackOutput out;
-    out.id = t.id;
     if (t.time_since_update == 0) {
       const Detection& d = dets[std::size_t(det_of_target_[i])];
       // As SORT: in the first min_hits frames of a stream targets are
@@ -191,6 +190,7 @@ void BaselineTracker::update(FramePacket& p) {
       out.box = t.predicted;
       out.score = t.score * std::pow(cfg_.lost_score_decay, t.time_since_update);
     }
+    out.id = report_id(t, out.state, next_public_id_);
     if (out.state == TrackState::Tracked) {
       if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
       t.last_tracked_frame = p.frame;
@@ -218,11 +218,11 @@ void BaselineTracker::update(FramePacket& p) {
     Target& t = spawn(dets[j], p.frame);
     sim_->on_target_created(t, dets[j]);
     TrackOutput out;
-    out.id = t.id;
     out.box = dets[j].box;
     out.score = dets[j].score;
     const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.min_hits;
     out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
+    out.id = report_id(t, out.state, next_public_id_);
     if (tracked) {
       t.first_tracked_frame = t.last_tracked_frame = p.frame;
       t.tracked_frames = 1;

@@ -30,6 +30,8 @@ class BaselineTracker final : public Tracker {
   std::size_t live_targets() const { return live_.size(); }
   std::size_t pooled_targets() const { return spare_.size(); }
   int next_id() const { return next_id_; }
+  // Public ids given so far (the reported ids are 1..ids_issued()).
+  int ids_issued() const { return next_public_id_ - 1; }
 
  private:
   // Solves cost_ (group_ x detections) with already matched detections
@@ -46,6 +48,7 @@ class BaselineTracker final : public Tracker {
   std::vector<std::unique_ptr<Target>> live_;   // creation order: deterministic output order
   std::vector<std::unique_ptr<Target>> spare_;  // dead targets, reused (bounded by the peak live count)
   int next_id_ = 1;
+  int next_public_id_ = 1;
   FrameClock clock_;
 
   // Per-frame buffers, reused so a warm tracker does not allocate.

@@ -27,6 +27,7 @@ void push_observation(Target& t, const Detection& d, int frame, double feature_m
 
 void init_target(Target& t, int id, const Detection& d, int frame, const KalmanBoxFilter& kf, double feature_momentum) {
   t.id = id;
+  t.public_id = 0;
   t.kalman = kf.initiate(d.box);
   t.predicted = d.box;
   t.history.clear();
@@ -41,8 +42,13 @@ void init_target(Target& t, int id, const Detection& d, int frame, const KalmanB
   t.score = d.score;
 }
 
+int report_id(Target& t, TrackState s, int& next_public_id) {
+  if (t.public_id == 0 && s != TrackState::Tentative) t.public_id = next_public_id++;
+  return t.public_id;
+}
+
 void end_target(const Target& t, Similarity& sim, FramePacket& p) {
-  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
+  if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.public_id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
   sim.on_target_removed(t.id);
 }
 

@@ -38,6 +38,12 @@ void init_target(Target& t, int id, const Detection& d, int frame, const KalmanB
 // into the running mean (no Kalman update, no counters).
 void push_observation(Target& t, const Detection& d, int frame, double feature_momentum);
 
+// The id a target is reported under in state `s`: its public id, given at
+// its first Tracked report from `next_public_id` (so ids count from 1 per
+// tracker without gaps, and a tentative target that never gets there spends
+// none); 0 (no id yet) for a tentative target.
+int report_id(Target& t, TrackState s, int& next_public_id);
+
 // The target's end: a TrackEnd in p.ended when it was ever reported Tracked
 // (a target that never got there ends silently), and the similarity forgets it.
 void end_target(const Target& t, Similarity& sim, FramePacket& p);

@@ -23,6 +23,19 @@ FlowParams flow_params(const TrackerConfig& c) {
   return p;
 }
 
+// The fraction of b's area inside a W x H image (1 when the size is unknown).
+double inside_fraction(const Box& b, int W, int H) {
+  if (W <= 0 || H <= 0 || !(b.w > 0 && b.h > 0)) return 1.0;
+  const double w = std::max(0.0, std::min(b.x + b.w, double(W)) - std::max(b.x, 0.0));
+  const double h = std::max(0.0, std::min(b.y + b.h, double(H)) - std::max(b.y, 0.0));
+  return w * h / (b.w * b.h);
+}
+
+int scaled_max_lost(const TrackerConfig& c) {
+  if (!(c.mdp_max_lost_fps > 0 && c.learned_fps > 0)) return c.mdp_max_lost;
+  return std::max(1, int(std::lround(c.mdp_max_lost * c.learned_fps / c.mdp_max_lost_fps)));
+}
+
 }  // namespace
 
 const char* mdp_state_name(MdpState s) {
@@ -39,14 +52,120 @@ MdpTracker::MdpTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> sim
     : cfg_(cfg),
       kf_(KalmanParams{cfg.kalman_std_position, cfg.kalman_std_velocity}),
       sim_(std::move(similarity)),
-      flow_(flow_params(cfg)) {}
+      flow_(flow_params(cfg)),
+      max_lost_(scaled_max_lost(cfg)) {}
 
 MdpTracker::~MdpTracker() = default;
 
 MdpState MdpTracker::state_of(int id) const {
   for (const Slot& s : live_)
-    if (s.t->id == id) return s.state;
+    if (id > 0 && s.t->public_id == id) return s.state;
   return MdpState::Inactive;
+}
+
+std::size_t MdpTracker::active_targets() const {
+  return std::size_t(std::count_if(live_.begin(), live_.end(), [](const Slot& s) { return s.state == MdpState::Active; }));
+}
+
+MdpTracker::ActiveDecision MdpTracker::decide_active(const Target& t, int hits) const {
+  if (hits < cfg_.mdp_active_frames) return ActiveDecision::Wait;
+  const std::size_t n = std::min(std::size_t(hits), t.history.size());
+  double sum = 0;
+  for (std::size_t k = t.history.size() - n; k < t.history.size(); ++k) sum += t.history[k].score;
+  return n > 0 && sum / double(n) >= cfg_.mdp_accept_min_score ? ActiveDecision::Accept : ActiveDecision::Reject;
+}
+
+void MdpTracker::tracked_cost(const std::vector<Detection>& dets) {
+  const std::size_t nr = group_idx_.size(), nd = dets.size();
+  cost_.rows = nr;
+  cost_.cols = nd;
+  cost_.cost.resize(nr * nd);
+  iou_.resize(nr * nd);
+  for (std::size_t i = 0; i < nr; ++i) {
+    const Box& b = live_[std::size_t(group_idx_[i])].pred;
+    for (std::size_t j = 0; j < nd; ++j) {
+      const double o = slot_of_det_[j] < 0 && usable_box(dets[j].box) ? iou(b, dets[j].box) : 0.0;
+      iou_[i * nd + j] = o;
+      cost_.at(i, j) = o >= cfg_.mdp_track_min_iou ? 1.0 - o : CostMatrix::kForbidden;
+    }
+  }
+  const double w = cfg_.mdp_ambiguity_weight, amb = cfg_.mdp_ambiguity_min_iou;
+  if (!(w > 0)) return;
+  // Groups linked by pairs with IoU >= amb (union-find over rows [0, nr) and columns [nr, nr + nd)).
+  parent_.resize(nr + nd);
+  for (std::size_t k = 0; k < parent_.size(); ++k) parent_[k] = int(k);
+  auto root = [&](int k) {
+    while (parent_[std::size_t(k)] != k) k = parent_[std::size_t(k)] = parent_[std::size_t(parent_[std::size_t(k)])];
+    return k;
+  };
+  bool any_link = false;
+  for (std::size_t i = 0; i < nr; ++i)
+    for (std::size_t j = 0; j < nd; ++j)
+      if (iou_[i * nd + j] >= amb) {
+        const int a = root(int(i)), b = root(int(nr + j));
+        if (a != b) parent_[std::size_t(std::max(a, b))] = std::min(a, b);
+        any_link = true;
+      }
+  if (!any_link) return;
+  rows_in_.assign(nr + nd, 0);
+  cols_in_.assign(nr + nd, 0);
+  for (std::size_t i = 0; i < nr; ++i) ++rows_in_[std::size_t(root(int(i)))];
+  for (std::size_t j = 0; j < nd; ++j) ++cols_in_[std::size_t(root(int(nr + j)))];
+  sub_rows_.clear();
+  sub_group_.clear();
+  for (std::size_t i = 0; i < nr; ++i) {
+    const std::size_t r = std::size_t(root(int(i)));
+    if (cols_in_[r] >= 1 && (rows_in_[r] > 1 || cols_in_[r] > 1)) {
+      sub_rows_.push_back(int(i));
+      sub_group_.push_back(group_[i]);
+    }
+  }
+  if (sub_rows_.empty()) return;
+  sub_cost_.rows = sub_rows_.size();
+  sub_cost_.cols = nd;
+  sub_cost_.cost.resize(sub_cost_.rows * nd);
+  for (std::size_t a = 0; a < sub_cost_.rows; ++a)
+    for (std::size_t j = 0; j < nd; ++j)
+      sub_cost_.at(a, j) = iou_[std::size_t(sub_rows_[a]) * nd + j] >= amb ? 0.0 : CostMatrix::kForbidden;
+  sim_->score_candidates(sub_group_, dets, sub_cost_);
+  for (std::size_t a = 0; a < sub_cost_.rows; ++a) {
+    const std::size_t i = std::size_t(sub_rows_[a]);
+    for (std::size_t j = 0; j < nd; ++j) {
+      // A pair the similarity rejects costs its worst (1) and stays allowed only on overlap alone.
+      const double o = iou_[i * nd + j], sc = sub_cost_.at(a, j);
+      const bool ok = o >= amb && (std::isfinite(sc) || o >= cfg_.mdp_track_min_iou);
+      cost_.at(i, j) = ok ? (1 - w) * (1 - o) + w * (std::isfinite(sc) ? std::clamp(sc, 0.0, 1.0) : 1.0)
+                          : CostMatrix::kForbidden;
+    }
+  }
+}
+
+void MdpTracker::lost_cost(const std::vector<Detection>& dets) {
+  const std::size_t nr = group_idx_.size(), nd = dets.size();
+  cost_.rows = nr;
+  cost_.cols = nd;
+  cost_.cost.resize(nr * nd);
+  bool any = false;
+  for (std::size_t i = 0; i < nr; ++i) {
+    const Slot& s = live_[std::size_t(group_idx_[i])];
+    const TargetObservation* last = s.t->last_observation();
+    const Box& seen = last ? last->box : s.box;
+    const double radius =
+        seen.w * (cfg_.mdp_search_widths + cfg_.mdp_search_growth * std::max(0, s.lost_frames - 1));
+    const double cx = s.pred.cx(), cy = s.pred.cy();
+    for (std::size_t j = 0; j < nd; ++j) {
+      const Box& d = dets[j].box;
+      bool ok = slot_of_det_[j] < 0 && usable_box(d);
+      if (ok) {
+        const double dx = d.cx() - cx, dy = d.cy() - cy;
+        const double ratio = std::min(d.h, seen.h) / std::max(d.h, seen.h);
+        ok = dx * dx + dy * dy <= radius * radius && ratio >= cfg_.mdp_search_min_height_ratio;
+      }
+      cost_.at(i, j) = ok ? 0.0 : CostMatrix::kForbidden;
+      any = any || ok;
+    }
+  }
+  if (any) sim_->score_candidates(group_, dets, cost_);
 }
 
 void MdpTracker::iou_cost(const std::vector<Detection>& dets) {
@@ -62,11 +181,11 @@ void MdpTracker::iou_cost(const std::vector<Detection>& dets) {
   }
 }
 
-void MdpTracker::solve_group() {
+void MdpTracker::solve_group(double unmatched_cost) {
   for (std::size_t j = 0; j < cost_.cols; ++j)
     if (slot_of_det_[j] >= 0)
       for (std::size_t i = 0; i < cost_.rows; ++i) cost_.at(i, j) = CostMatrix::kForbidden;
-  const std::vector<int>& r2c = solver_.solve(cost_);
+  const std::vector<int>& r2c = unmatched_cost >= 0 ? solver_.solve(cost_, unmatched_cost) : solver_.solve(cost_);
   for (std::size_t a = 0; a < r2c.size(); ++a) {
     if (r2c[a] < 0) continue;
     const int s = group_idx_[a];
@@ -84,7 +203,6 @@ Target& MdpTracker::spawn(const Detection& d, int frame) {
   s.state = MdpState::Active;
   s.box = s.pred = d.box;
   s.active_hits = 1;
-  s.score_sum = d.score;
   live_.push_back(std::move(s));
   return *live_.back().t;
 }
@@ -125,7 +243,7 @@ void MdpTracker::update(FramePacket& p) {
   const int max_unsupported = p.has_pixels() ? cfg_.mdp_max_unsupported : cfg_.mdp_max_unsupported_no_pixels;
 
   // 1. Predict every target (Kalman; bounded: a target that long unseen ends anyway).
-  const int predict_steps = std::min(steps, cfg_.mdp_max_lost + cfg_.mdp_max_unsupported + 2);
+  const int predict_steps = std::min(steps, max_lost_ + cfg_.mdp_max_unsupported + 2);
   for (Slot& s : live_) {
     Target& t = *s.t;
     for (int k = 0; k < predict_steps; ++k) kf_.predict(t.kalman);
@@ -139,12 +257,15 @@ void MdpTracker::update(FramePacket& p) {
   const std::size_t n = live_.size();
   det_of_slot_.assign(n, -1);
   slot_of_det_.assign(dets.size(), -1);
+  lost_claims_.assign(dets.size(), 0);
 
   // 2. Match in the MDP's order: (0) Tracked targets take the detection that
-  //    overlaps their motion-predicted box best; (1) a Tracked target no
-  //    detection overlaps is followed by the optical flow, and the flow box
-  //    may still find its detection; (2) Lost targets compete for what is
-  //    left by the similarity (Hungarian); (3) Active targets last, by overlap.
+  //    overlaps their motion-predicted box best, the similarity deciding
+  //    where that is ambiguous; (1) a Tracked target no detection overlaps
+  //    is followed by the optical flow, and the flow box may still find its
+  //    detection; (2) Lost targets compete for what is left in their search
+  //    regions by the similarity (min-cost Hungarian with a reject cost);
+  //    (3) Active targets last, by overlap.
   for (int pass = 0; pass < 4; ++pass) {
     const MdpState want = pass <= 1 ? MdpState::Tracked : pass == 2 ? MdpState::Lost : MdpState::Active;
     if (pass == 1 && !have_flow) continue;
@@ -169,10 +290,17 @@ void MdpTracker::update(FramePacket& p) {
     }
     if (group_.empty() || dets.empty()) continue;
     const auto t0 = Clock::now();
-    if (pass == 2) sim_->score(group_, dets, cost_);
+    if (pass == 0) tracked_cost(dets);
+    else if (pass == 2) lost_cost(dets);
     else iou_cost(dets);
     scoring_ms += ms_since(t0);
-    solve_group();
+    if (pass == 2) {
+      for (std::size_t j = 0; j < cost_.cols; ++j)
+        for (std::size_t i = 0; i < cost_.rows && !lost_claims_[j]; ++i) lost_claims_[j] = std::isfinite(cost_.at(i, j));
+      solve_group(sim_->accept_cost());
+    } else {
+      solve_group(pass == 0 ? 1.0 : -1.0);
+    }
   }
 
   // 3. Transitions.
@@ -192,9 +320,11 @@ void MdpTracker::update(FramePacket& p) {
         }
         s.box = corrected;
         ++s.active_hits;
-        s.score_sum += d->score;
-        if (s.active_hits >= cfg_.mdp_active_frames)
-          s.state = s.score_sum / s.active_hits >= cfg_.mdp_accept_min_score ? MdpState::Tracked : MdpState::Inactive;
+        switch (decide_active(t, s.active_hits)) {
+          case ActiveDecision::Accept: s.state = MdpState::Tracked; break;
+          case ActiveDecision::Reject: s.state = MdpState::Inactive; break;
+          case ActiveDecision::Wait: break;
+        }
         break;
       case MdpState::Tracked:
         if (d) {
@@ -225,11 +355,15 @@ void MdpTracker::update(FramePacket& p) {
         } else {
           ++s.lost_frames;
           s.box = t.predicted;
-          if (s.lost_frames > cfg_.mdp_max_lost) s.state = MdpState::Inactive;
+          if (s.lost_frames > max_lost_) s.state = MdpState::Inactive;
         }
         break;
       case MdpState::Inactive: break;
     }
+    // MDP's exit rule: a target no detection supports leaves when its box is mostly outside the image.
+    if (!d && s.state != MdpState::Inactive && s.state != MdpState::Active &&
+        inside_fraction(s.box, p.width, p.height) < cfg_.mdp_exit_min_inside)
+      s.state = MdpState::Inactive;
     if (s.state != MdpState::Inactive && cfg_.kill_outside_frame && outside_frame(s.box, p.width, p.height))
       s.state = MdpState::Inactive;
     if (!usable_box(s.box)) s.state = MdpState::Inactive;
@@ -241,7 +375,6 @@ void MdpTracker::update(FramePacket& p) {
     if (s.state == MdpState::Lost) t.hit_streak = 0;
 
     TrackOutput out;
-    out.id = t.id;
     out.box = s.box;
     switch (s.state) {
       case MdpState::Active: out.state = TrackState::Tentative, out.score = d->score; break;
@@ -251,6 +384,7 @@ void MdpTracker::update(FramePacket& p) {
         break;
       default: out.state = TrackState::Lost, out.score = t.score * std::pow(cfg_.lost_score_decay, t.time_since_update);
     }
+    out.id = report_id(t, out.state, next_public_id_);
     if (out.state == TrackState::Tracked) {
       if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
       t.last_tracked_frame = p.frame;
@@ -273,10 +407,11 @@ void MdpTracker::update(FramePacket& p) {
   }
   live_.resize(w);
 
-  // 5. Births: an unexplained detection that no Tracked target covers starts an Active target.
+  // 5. Births: an unexplained detection that no Lost target accepted and no Tracked target covers
+  //    starts an Active target.
   const std::size_t survivors = live_.size();
   for (std::size_t j = 0; j < dets.size(); ++j) {
-    if (slot_of_det_[j] >= 0 || !usable_box(dets[j].box)) continue;
+    if (slot_of_det_[j] >= 0 || lost_claims_[j] || !usable_box(dets[j].box)) continue;
     bool covered = false;
     for (std::size_t i = 0; i < survivors && !covered; ++i)
       covered = live_[i].state == MdpState::Tracked && iou(live_[i].box, dets[j].box) > cfg_.mdp_birth_max_iou;
@@ -284,19 +419,20 @@ void MdpTracker::update(FramePacket& p) {
     Target& t = spawn(dets[j], p.frame);
     Slot& s = live_.back();
     sim_->on_target_created(t, dets[j]);
-    if (s.active_hits >= cfg_.mdp_active_frames && !(dets[j].score >= cfg_.mdp_accept_min_score)) {
+    const ActiveDecision at_birth = decide_active(t, s.active_hits);
+    if (at_birth == ActiveDecision::Reject) {
       // Rejected at once (mdp_active_frames 1 and a low score): never reported.
       end_target(t, *sim_, p);
       spare_.push_back(std::move(s.t));
       live_.pop_back();
       continue;
     }
-    if (s.active_hits >= cfg_.mdp_active_frames) s.state = MdpState::Tracked, t.status = TargetStatus::Confirmed;
+    if (at_birth == ActiveDecision::Accept) s.state = MdpState::Tracked, t.status = TargetStatus::Confirmed;
     TrackOutput out;
-    out.id = t.id;
     out.box = dets[j].box;
     out.score = dets[j].score;
     out.state = s.state == MdpState::Tracked ? TrackState::Tracked : TrackState::Tentative;
+    out.id = report_id(t, out.state, next_public_id_);
     if (out.state == TrackState::Tracked) {
       t.first_tracked_frame = t.last_tracked_frame = p.frame;
       t.tracked_frames = 1;

@@ -3,25 +3,34 @@
 // similarity: every target is a small Markov decision process with the
 // states Active, Tracked, Lost and Inactive.
 //
-//   Active   a detection no target explains. Accepted (-> Tracked) once it
-//            was matched mdp_active_frames frames in a row with a mean score
-//            >= mdp_accept_min_score; rejected (-> Inactive) when it misses
-//            a frame before that, or its score is too low.
+//   Active   a detection no target explains. decide_active() accepts it
+//            (-> Tracked) once it was matched mdp_active_frames frames in a
+//            row with a mean score >= mdp_accept_min_score, and rejects it
+//            (-> Inactive) when it misses a frame before that, or its score
+//            is too low.
 //   Tracked  corrected by the detection that overlaps its predicted box
-//            best (Kalman first; when none overlaps, the median-flow
-//            single-object tracker follows it from its last box, and the
-//            flow box may still find its detection); -> Lost when the flow
-//            fails or no detection supports it for more than
-//            mdp_max_unsupported frames (no pixels: Kalman stands in for
-//            the flow, mdp_max_unsupported_no_pixels).
-//   Lost     matched to the frame's unexplained detections with the
-//            Hungarian algorithm on Similarity::score (the hand-crafted or
-//            the learned phi(t, d)); a match -> Tracked with its old id;
-//            more than mdp_max_lost frames Lost -> Inactive.
+//            best (Kalman first; where geometry is ambiguous, two
+//            detections on one box or one on two, the similarity weighs in;
+//            when none overlaps, the median-flow single-object tracker
+//            follows it from its last box, and the flow box may still find
+//            its detection); -> Lost when the flow fails or no detection
+//            supports it for more than mdp_max_unsupported frames (no
+//            pixels: Kalman stands in for the flow,
+//            mdp_max_unsupported_no_pixels).
+//   Lost     every unclaimed detection in MDP's search region (a few target
+//            widths around the predicted centre, similar height) is scored
+//            by Similarity::score_candidates (the hand-crafted or the
+//            learned phi(t, d)); the Hungarian minimises the total cost, an
+//            unmatched target costing the similarity's acceptance threshold;
+//            a match -> Tracked with its old id; more than mdp_max_lost
+//            frames (scaled by the frame rate) Lost, or leaving the image
+//            -> Inactive. A detection a Lost target accepts starts nothing.
 //   Inactive ended: a TrackEnd once (when it was ever reported Tracked).
 //
-// Streamed as Active -> Tentative, Tracked -> Tracked, Lost -> Lost. See
-// docs/mdp.md for the per-frame order, the keys and the measured figures.
+// Streamed as Active -> Tentative (id 0: no public id yet), Tracked ->
+// Tracked, Lost -> Lost; a target gets its public id (1, 2, ... per tracker)
+// at its first Tracked frame. See docs/mdp.md for the per-frame order, the
+// keys and the measured figures.
 #pragma once
 
 #include <memory>
@@ -50,13 +59,21 @@ class MdpTracker final : public Tracker {
   void finish(FramePacket& last) override;
 
   // Introspection for tests and diagnostics.
-  // The state of a target id; Inactive for ended or unknown ids.
+  // The state of a reported (public) id; Inactive for ended or unknown ids.
   MdpState state_of(int id) const;
   std::size_t live_targets() const { return live_.size(); }
+  std::size_t active_targets() const;  // live targets in state Active (no public id)
   std::size_t pooled_targets() const { return spare_.size(); }
-  int next_id() const { return next_id_; }
+  int next_id() const { return next_id_; }  // internal keys (every Active target takes one)
+  int ids_issued() const { return next_public_id_ - 1; }  // public ids given: 1..ids_issued()
+  int max_lost_frames() const { return max_lost_; }  // mdp_max_lost scaled by the frame rate
   // Frames in which a Tracked target was moved by the optical flow (not Kalman).
   long flow_tracked() const { return flow_tracked_; }
+
+  // The Active -> Tracked | Inactive decision from the target's detections so far
+  // (t.history, newest last; the last `hits` of them in consecutive frames, birth included).
+  enum class ActiveDecision { Wait, Accept, Reject };
+  ActiveDecision decide_active(const Target& t, int hits) const;
 
  private:
   struct Slot {
@@ -66,15 +83,20 @@ class MdpTracker final : public Tracker {
     Box pred;          // this frame's prediction (flow or Kalman)
     bool flow_ok = false;
     int active_hits = 0;
-    double score_sum = 0;
     int unsupported = 0;  // Tracked frames without a supporting detection, in a row
     int lost_frames = 0;  // frames Lost, in a row
   };
 
   // Hungarian match of the slots in group_idx_ to the unclaimed detections,
   // on cost_ (filled by the caller, group_idx_.size() x dets).
-  void solve_group();
+  // unmatched_cost >= 0: minimum total cost with that charge per unmatched slot
+  // (AssignmentSolver::solve(m, u)); < 0: the most pairs, then the least cost.
+  void solve_group(double unmatched_cost);
   void iou_cost(const std::vector<Detection>& dets);
+  // Pass 0's cost: IoU with the Kalman box, the similarity blended in where geometry is ambiguous.
+  void tracked_cost(const std::vector<Detection>& dets);
+  // The Lost pass: candidates in the search region, scored by the similarity.
+  void lost_cost(const std::vector<Detection>& dets);
   Target& spawn(const Detection& d, int frame);
   void absorb(Target& t, const Detection& d, int frame);
 
@@ -89,6 +111,8 @@ class MdpTracker final : public Tracker {
   std::vector<Slot> live_;                      // creation order: deterministic output order
   std::vector<std::unique_ptr<Target>> spare_;  // ended targets, reused
   int next_id_ = 1;
+  int next_public_id_ = 1;
+  int max_lost_ = 0;  // mdp_max_lost at this source's frame rate
   FrameClock clock_;
   long flow_tracked_ = 0;
 
@@ -98,7 +122,12 @@ class MdpTracker final : public Tracker {
   std::vector<int> det_of_slot_;
   std::vector<int> slot_of_det_;
   std::vector<char> ended_;
-  CostMatrix cost_;
+  std::vector<char> lost_claims_;  // per detection: a Lost target accepted it (no birth)
+  CostMatrix cost_, sub_cost_;
+  std::vector<double> iou_;
+  std::vector<int> parent_, rows_in_, cols_in_;
+  std::vector<const Target*> sub_group_;
+  std::vector<int> sub_rows_;
 };
 
 }  // namespace cuetrack

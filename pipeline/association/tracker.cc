@@ -74,6 +74,16 @@ void validate_mdp(const TrackerConfig& c) {
   int_range("mdp_max_unsupported", c.mdp_max_unsupported, 0, 1000);
   int_range("mdp_max_unsupported_no_pixels", c.mdp_max_unsupported_no_pixels, 0, 1000);
   int_range("mdp_max_lost", c.mdp_max_lost, 1, 100000);
+  non_negative("mdp_max_lost_fps", c.mdp_max_lost_fps);
+  in_range("mdp_exit_min_inside", c.mdp_exit_min_inside, 0.0, 1.0);
+  positive("mdp_search_widths", c.mdp_search_widths);
+  non_negative("mdp_search_growth", c.mdp_search_growth);
+  in_range("mdp_search_min_height_ratio", c.mdp_search_min_height_ratio, 0.0, 1.0);
+  if (!(c.mdp_search_min_height_ratio > 0))
+    bad("mdp_search_min_height_ratio", "must be > 0, got " + str(c.mdp_search_min_height_ratio));
+  in_range("mdp_ambiguity_min_iou", c.mdp_ambiguity_min_iou, 0.0, 1.0);
+  if (!(c.mdp_ambiguity_min_iou > 0)) bad("mdp_ambiguity_min_iou", "must be > 0, got " + str(c.mdp_ambiguity_min_iou));
+  in_range("mdp_ambiguity_weight", c.mdp_ambiguity_weight, 0.0, 1.0);
   in_range("mdp_birth_max_iou", c.mdp_birth_max_iou, 0.0, 1.0);
   if (!(c.mdp_birth_max_iou > 0)) bad("mdp_birth_max_iou", "must be > 0, got " + str(c.mdp_birth_max_iou));
   int_range("mdp_flow_grid", c.mdp_flow_grid, 2, 50);

@@ -88,7 +88,25 @@ struct TrackerConfig {
   double mdp_track_min_iou = 0.5;   // IoU(flow- or Kalman-predicted box, detection) that supports a Tracked/Active target, (0, 1]
   int mdp_max_unsupported = 1;      // frames a Tracked target follows the optical flow alone before it is Lost, [0, 1000]
   int mdp_max_unsupported_no_pixels = 1;  // the same when Kalman prediction stands in for the flow (no pixels), [0, 1000]
-  int mdp_max_lost = 30;            // frames a target may stay Lost before it becomes Inactive, [1, 100000]
+  int mdp_max_lost = 50;            // frames a target may stay Lost before it becomes Inactive (at mdp_max_lost_fps), [1, 100000]
+  // mdp_max_lost counts frames at this rate; a source of another rate (learned_fps, set from the
+  // source) scales it: round(mdp_max_lost * fps / mdp_max_lost_fps), >= 1. 0: not scaled. >= 0.
+  double mdp_max_lost_fps = 30;
+  double mdp_exit_min_inside = 0.95;  // a target without a detection whose box is less than this fraction inside the image exits (Inactive), [0, 1]; 0: off
+  // Lost association in MDP's search region: every unclaimed detection whose centre lies within
+  // (mdp_search_widths + mdp_search_growth * (frames Lost - 1)) target widths of the target's
+  // predicted centre, with min(h_det, h_target) / max(...) >= mdp_search_min_height_ratio, is
+  // scored by the similarity; the Hungarian minimises total cost, an unmatched target costing
+  // the similarity's acceptance threshold (learned: 1 - learned_min_prob).
+  double mdp_search_widths = 3.0;            // > 0
+  double mdp_search_growth = 0.0;            // >= 0, widths per extra frame Lost
+  double mdp_search_min_height_ratio = 0.6;  // (0, 1]
+  // Tracked targets where geometry is ambiguous: pairs with IoU(Kalman box, detection) >=
+  // mdp_ambiguity_min_iou link targets and detections; in a group of more than one target or
+  // detection the cost is (1 - w)(1 - IoU) + w * similarity cost (the similarity may forbid a
+  // pair), w = mdp_ambiguity_weight. 0: IoU alone everywhere (pairs >= mdp_track_min_iou).
+  double mdp_ambiguity_min_iou = 0.3;  // (0, 1]
+  double mdp_ambiguity_weight = 0.5;   // [0, 1]
   double mdp_birth_max_iou = 0.5;   // an unexplained detection overlapping a Tracked target more than this starts nothing, (0, 1]
   int mdp_flow_grid = 10;           // optical flow: grid points per box side, [2, 50]
   int mdp_flow_window = 15;         // Lucas-Kanade window side (pixels), [3, 101]

@@ -455,6 +455,8 @@ void LearnedSimilarity::on_target_removed(int id) {
   s.by_id.erase(it);
 }
 
+double LearnedSimilarity::accept_cost() const { return 1.0 - impl_->p.min_prob; }
+
 void LearnedSimilarity::score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
                               CostMatrix& cost) {
   Impl& s = *impl_;
@@ -466,6 +468,15 @@ void LearnedSimilarity::score(const std::vector<const Target*>& targets, const s
     cost.cols = nd;
     cost.cost.assign(nt * nd, 0.0);
   }
+  score_candidates(targets, dets, cost);
+}
+
+void LearnedSimilarity::score_candidates(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                                         CostMatrix& cost) {
+  Impl& s = *impl_;
+  const std::size_t nt = targets.size(), nd = dets.size();
+  if (cost.rows != nt || cost.cols != nd || cost.cost.size() != nt * nd)
+    throw InputError("learned similarity: the candidate matrix must be targets x detections");
   s.probs.assign(nt * nd, kNaN);
   if (nt == 0 || nd == 0) return;
   const LearnedModel& main = s.models[0];

@@ -47,6 +47,11 @@ class LearnedSimilarity final : public Similarity {
 
   void begin_frame(const FramePacket& p) override;
   void score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets, CostMatrix& cost) override;
+  // Every candidate is run through the networks (no pre-filter gate): the caller's region decides what is scored.
+  void score_candidates(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                        CostMatrix& cost) override;
+  // 1 - min_prob.
+  double accept_cost() const override;
   void on_target_created(const Target& t, const Detection& det) override;
   void on_target_updated(const Target& t, const Detection* det) override;
   void on_target_removed(int id) override;

@@ -11,6 +11,15 @@ namespace cuetrack {
 
 Similarity::~Similarity() = default;
 
+void Similarity::score_candidates(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                                  CostMatrix& cost) {
+  candidate_.resize(cost.cost.size());
+  for (std::size_t k = 0; k < cost.cost.size(); ++k) candidate_[k] = std::isfinite(cost.cost[k]);
+  score(targets, dets, cost);
+  for (std::size_t k = 0; k < cost.cost.size(); ++k)
+    if (!candidate_[k]) cost.cost[k] = CostMatrix::kForbidden;
+}
+
 bool usable_box(const Box& b) {
   return std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.w) && std::isfinite(b.h) && b.w > 0 &&
          b.h > 0;

@@ -34,12 +34,27 @@ class Similarity {
   virtual void score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
                      CostMatrix& cost) = 0;
 
+  // Scores the caller's candidate pairs only: on entry `cost` is
+  // targets.size() x dets.size(), finite where the caller wants the pair
+  // scored (its search region), +inf elsewhere; on return a candidate holds
+  // its cost, or +inf when the similarity rejects it, and the rest stay +inf.
+  // Default: score(), then the non-candidates forbidden (so a similarity's
+  // own gates still apply); the learned similarity scores every candidate.
+  virtual void score_candidates(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
+                                CostMatrix& cost);
+  // The highest cost at which a pair is accepted (the acceptance threshold a
+  // tracker charges for leaving a target unmatched). Default 1.
+  virtual double accept_cost() const { return 1.0; }
+
   // A target was born from `det` (its history holds that one observation).
   virtual void on_target_created(const Target& t, const Detection& det) {}
   // End of the frame for a live target: matched to `det`, or missed (nullptr).
   virtual void on_target_updated(const Target& t, const Detection* det) {}
   // The target died; its id is never used again.
   virtual void on_target_removed(int id) {}
+
+ private:
+  std::vector<char> candidate_;  // score_candidates' mask, reused
 };
 
 // Appearance similarity of two L2-normalised features: their dot product,

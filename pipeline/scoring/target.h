@@ -59,7 +59,8 @@ enum class TargetStatus : int { Tentative = 0, Confirmed };
 struct Target {
   explicit Target(std::size_t history_length = 30) : history(history_length) {}
 
-  int id = 0;  // >= 1, unique within one tracker
+  int id = 0;         // >= 1, unique within one tracker (the similarity's key; tentative targets use one too)
+  int public_id = 0;  // the id users see: given when first reported Tracked, 1, 2, ... without gaps; 0 before
   TargetStatus status = TargetStatus::Tentative;
 
   // Motion: the Kalman state, predicted to the current frame before scoring

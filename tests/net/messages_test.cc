@@ -176,6 +176,16 @@ TEST(Messages, ValidateRejectsBadMessages) {
   }
 }
 
+TEST(Messages, ATentativeTrackMayHaveNoIdentity) {
+  const std::string lat =
+      R"("latency_ms":{"capture":0,"detection":0,"features":0,"scoring":0,"association":0,"output":0,"total":0})";
+  const std::string f = R"({"seq":0,"type":"frame","source":"v","frame":1,"capture_ts":1.5,)" + lat;
+  EXPECT_FALSE(validate_message(f + R"(,"tracks":[{"id":0,"box":[1,2,3,4],"score":1,"state":"tentative"}]})"));
+  const auto lost = validate_message(f + R"(,"tracks":[{"id":0,"box":[1,2,3,4],"score":1,"state":"lost"}]})");
+  ASSERT_TRUE(lost.has_value());
+  EXPECT_NE(lost->find("tracks[0].id: 0"), std::string::npos) << *lost;
+}
+
 TEST(Messages, SourceStateRoundTrip) {
   json m = json::parse(encode_source_state("cam1", "reconnecting", 3, "connection refused"));
   EXPECT_EQ(m, json::parse(R"({"type":"source_state","source":"cam1","state":"reconnecting",)"

@@ -91,15 +91,32 @@ TEST(LifecycleCommon, EndTargetReportsOnlyTargetsThatWereTracked) {
   Target never(2), tracked(2);
   never.id = 3;
   tracked.id = 4;
+  tracked.public_id = 2;  // the id users saw
   tracked.first_tracked_frame = 8, tracked.last_tracked_frame = 19, tracked.tracked_frames = 10;
   end_target(never, sim, p);
   end_target(tracked, sim, p);
   ASSERT_EQ(p.ended.size(), 1u);
-  EXPECT_EQ(p.ended[0].id, 4);
+  EXPECT_EQ(p.ended[0].id, 2);
   EXPECT_EQ(p.ended[0].first_frame, 8);
   EXPECT_EQ(p.ended[0].last_frame, 19);
   EXPECT_EQ(p.ended[0].length, 10);
-  EXPECT_EQ(sim.removed, (std::vector<int>{3, 4}));  // the similarity forgets both
+  EXPECT_EQ(sim.removed, (std::vector<int>{3, 4}));  // the similarity forgets both (by internal id)
+}
+
+TEST(LifecycleCommon, PublicIdsAreGivenAtTheFirstTrackedReportWithoutGaps) {
+  Target a(2), b(2), c(2);
+  int next = 1;
+  EXPECT_EQ(report_id(a, TrackState::Tentative, next), 0);
+  EXPECT_EQ(report_id(b, TrackState::Tracked, next), 1);
+  EXPECT_EQ(report_id(a, TrackState::Tentative, next), 0);
+  EXPECT_EQ(report_id(a, TrackState::Tracked, next), 2);
+  EXPECT_EQ(report_id(b, TrackState::Lost, next), 1);
+  EXPECT_EQ(report_id(a, TrackState::Tentative, next), 2) << "an id once given stays";
+  EXPECT_EQ(next, 3);
+  // init_target (a recycled target) forgets it.
+  init_target(a, 9, Detection{Box{0, 0, 10, 20}, 1.0, {}}, 1, KalmanBoxFilter(KalmanParams{0.05, 0.00625}), 0.9);
+  EXPECT_EQ(a.public_id, 0);
+  EXPECT_EQ(c.public_id, 0);
 }
 
 }  // namespace

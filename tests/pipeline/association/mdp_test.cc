@@ -96,11 +96,13 @@ TEST(MdpTransitions, ActiveToTrackedAfterConsistentFrames) {
   for (int f = 1; f <= 3; ++f) {
     FramePacket p = step(*tr, f, {det(100 + 2 * f, 200)});
     ASSERT_EQ(p.tracks.size(), 1u);
-    EXPECT_EQ(p.tracks[0].id, 1);
     if (f < 3) {
+      EXPECT_EQ(p.tracks[0].id, 0) << "a tentative target has no public id yet";
       EXPECT_EQ(p.tracks[0].state, TrackState::Tentative) << f;
-      EXPECT_EQ(tr->state_of(1), MdpState::Active);
+      EXPECT_EQ(tr->active_targets(), 1u);
+      EXPECT_EQ(tr->ids_issued(), 0);
     } else {
+      EXPECT_EQ(p.tracks[0].id, 1);
       EXPECT_EQ(p.tracks[0].state, TrackState::Tracked);
       EXPECT_EQ(tr->state_of(1), MdpState::Tracked);
     }
@@ -111,9 +113,10 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
   {
     auto tr = make_mdp(mdp_cfg());  // mdp_active_frames 3
     FramePacket p = step(*tr, 1, {det(100, 200)});
-    EXPECT_EQ(tr->state_of(1), MdpState::Active);
+    EXPECT_EQ(tr->active_targets(), 1u);
     p = step(*tr, 2, {});
-    EXPECT_EQ(tr->state_of(1), MdpState::Inactive);
+    EXPECT_EQ(tr->active_targets(), 0u);
+    EXPECT_EQ(tr->ids_issued(), 0);
     EXPECT_TRUE(p.tracks.empty());
     EXPECT_TRUE(p.ended.empty());  // never Tracked: no track to end
     EXPECT_EQ(tr->live_targets(), 0u);
@@ -126,10 +129,11 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
     auto tr = make_mdp(c);
     step(*tr, 1, {det(100, 200, 40, 100, 0.4), det(400, 200, 40, 100, 3.0)});
     FramePacket p = step(*tr, 2, {det(101, 200, 40, 100, 0.8), det(401, 200, 40, 100, 2.0)});
-    EXPECT_EQ(tr->state_of(1), MdpState::Inactive);
-    EXPECT_EQ(tr->state_of(2), MdpState::Tracked);
+    EXPECT_EQ(tr->state_of(1), MdpState::Tracked);  // the accepted one is the first confirmed: id 1
+    EXPECT_EQ(tr->live_targets(), 1u);
     ASSERT_EQ(p.tracks.size(), 1u);
-    EXPECT_EQ(p.tracks[0].id, 2);
+    EXPECT_EQ(p.tracks[0].id, 1);
+    EXPECT_NEAR(p.tracks[0].box.cx(), 401, 1);  // the right-hand one (Kalman-filtered)
   }
   {
     // mdp_active_frames 1: decided on the score of the birth frame alone.
@@ -139,9 +143,9 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
     auto tr = make_mdp(c);
     FramePacket p = step(*tr, 1, {det(100, 200, 40, 100, 0.2), det(400, 200, 40, 100, 0.9)});
     ASSERT_EQ(p.tracks.size(), 1u);
-    EXPECT_EQ(p.tracks[0].id, 2);
+    EXPECT_EQ(p.tracks[0].id, 1);  // the rejected one spent no public id
     EXPECT_EQ(p.tracks[0].state, TrackState::Tracked);
-    EXPECT_EQ(tr->next_id(), 3);  // the rejected one still used id 1
+    EXPECT_EQ(tr->ids_issued(), 1);
   }
 }
 
@@ -190,12 +194,28 @@ TEST(MdpTransitions, TrackedLostTrackedLostInactive) {
   EXPECT_EQ(tr->live_targets(), 0u);
 }
 
-// Tracked / Lost -> Inactive when the target leaves the image (kill_outside_frame),
-// long before mdp_max_lost; without the rule it stays Lost for mdp_max_lost frames.
+// Tracked / Lost -> Inactive when the target leaves the image: at once by MDP's exit rule
+// (less than mdp_exit_min_inside of an unsupported box inside), or by kill_outside_frame
+// (the box wholly outside), long before mdp_max_lost; without either rule it stays Lost for
+// mdp_max_lost frames.
 TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
+  {
+    TrackerConfig c = mdp_cfg();  // mdp_exit_min_inside 0.95
+    c.mdp_max_lost = 40;
+    auto tr = make_mdp(c);
+    int f = 1;
+    for (; f <= 21; ++f) step(*tr, f, {det(450 + 8 * (f - 1), 200)});  // right edge 630 of 640 at frame 21
+    const FramePacket p = step(*tr, f, {});  // predicted right edge 638: still inside
+    EXPECT_TRUE(p.ended.empty());
+    const FramePacket q = step(*tr, f + 1, {});  // 646: 85 % inside
+    ASSERT_EQ(q.ended.size(), 1u);
+    EXPECT_EQ(q.ended[0].id, 1);
+    EXPECT_TRUE(q.tracks.empty());
+  }
   for (bool kill : {true, false}) {
     TrackerConfig c = mdp_cfg();
     c.kill_outside_frame = kill;
+    c.mdp_exit_min_inside = 0;
     c.mdp_max_lost = 40;
     auto tr = make_mdp(c);
     int f = 1;

@@ -67,14 +67,18 @@ TEST(Tracker, FirstFramesAreReportedAsSortDoesThenTentativeUntilMinHits) {
     EXPECT_EQ(a->state, TrackState::Tracked) << f;
   }
   // The late target: Tentative for its first min_hits - 1 frames, then Tracked.
-  const auto* b10 = nearest(ps[9], 400, 200);
-  ASSERT_NE(b10, nullptr);
-  const int bid = b10->id;
-  EXPECT_EQ(bid, 2);
-  EXPECT_EQ(b10->state, TrackState::Tentative);
-  EXPECT_EQ(find_id(ps[10], bid)->state, TrackState::Tentative);
-  EXPECT_EQ(find_id(ps[11], bid)->state, TrackState::Tracked);
-  EXPECT_EQ(find_id(ps[13], bid)->state, TrackState::Tracked);
+  // A tentative target has no public id (0); it gets the next one, 2, when confirmed.
+  for (int f : {10, 11}) {
+    const auto* b = nearest(ps[f - 1], 400, 200);
+    ASSERT_NE(b, nullptr) << f;
+    EXPECT_EQ(b->id, 0) << f;
+    EXPECT_EQ(b->state, TrackState::Tentative) << f;
+  }
+  const auto* b12 = nearest(ps[11], 400, 200);
+  ASSERT_NE(b12, nullptr);
+  EXPECT_EQ(b12->id, 2);
+  EXPECT_EQ(b12->state, TrackState::Tracked);
+  EXPECT_EQ(find_id(ps[13], 2)->state, TrackState::Tracked);
   EXPECT_GE(ps[0].stage_ms[int(Stage::Scoring)], 0.0);
   EXPECT_GE(ps[13].stage_ms[int(Stage::Association)], 0.0);
 }
@@ -163,14 +167,16 @@ TEST(Tracker, TentativeTargetsDieOnTheirFirstMissAndIdsAreNeverReused) {
   });
   const auto* fp1 = nearest(ps[9], 500, 200);
   ASSERT_EQ(fp1->state, TrackState::Tentative);
-  EXPECT_EQ(fp1->id, 2);
+  EXPECT_EQ(fp1->id, 0) << "tentative: no public id";
   EXPECT_EQ(ps[10].tracks.size(), 1u);
   const auto* fp2 = nearest(ps[19], 500, 200);
-  EXPECT_EQ(fp2->id, 3) << "a new id, not 2 again";
+  EXPECT_EQ(fp2->id, 0);
   for (const auto& p : ps) EXPECT_TRUE(p.ended.empty()) << "never-Tracked targets end silently";
   auto* bt = dynamic_cast<BaselineTracker*>(tr.get());
   ASSERT_NE(bt, nullptr);
   EXPECT_EQ(bt->live_targets(), 1u);
+  EXPECT_EQ(bt->ids_issued(), 1) << "the false positives spent no id";
+  EXPECT_EQ(bt->next_id(), 4) << "internal keys are never reused";
 }
 
 TEST(Tracker, FinishEndsEveryRemainingTrack) {
@@ -283,6 +289,7 @@ TEST(Tracker, IdsAreUniquePerFrameAndNeverComeBackAfterTheirEnd) {
       tr->update(p);
       std::set<int> seen;
       for (const auto& t : p.tracks) {
+        if (t.state == TrackState::Tentative && t.id == 0) continue;  // no public id yet
         EXPECT_GE(t.id, 1);
         EXPECT_TRUE(seen.insert(t.id).second) << "duplicate id " << t.id << " in frame " << f;
         EXPECT_EQ(ended_ids.count(t.id), 0u) << "id " << t.id << " reported after its end";
@@ -302,6 +309,12 @@ TEST(Tracker, IdsAreUniquePerFrameAndNeverComeBackAfterTheirEnd) {
     // Every track that was ever Tracked ended exactly once, with its span.
     EXPECT_EQ(ended_ids.size(), tracked_count.size());
     for (const auto& [id, n] : tracked_count) EXPECT_EQ(ended_ids.count(id), 1u) << id;
+    // Public ids count from 1 without gaps, in the order the tracks were confirmed.
+    ASSERT_FALSE(tracked_count.empty());
+    EXPECT_EQ(tracked_count.begin()->first, 1);
+    EXPECT_EQ(tracked_count.rbegin()->first, int(tracked_count.size()));
+    for (const auto& [id, f] : first_tracked)
+      if (first_tracked.count(id + 1)) EXPECT_LE(f, first_tracked[id + 1]) << id;
     auto* bt = dynamic_cast<BaselineTracker*>(tr.get());
     EXPECT_EQ(bt->live_targets(), 0u);
     EXPECT_LE(bt->pooled_targets(), 60u) << "the pool is bounded by the peak live count";
