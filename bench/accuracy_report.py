@@ -132,6 +132,20 @@ def evaluate(cuetrack, gt_root, res_dir, log):
     return {s["name"]: s["metrics"] for s in j["sequences"]}, j["combined"]
 
 
+IDS = {}  # row -> seq -> (distinct ids, highest id) of its result file
+
+
+def result_ids(path):
+    """Distinct track ids in a MOTChallenge result file, and the highest one."""
+    ids = set()
+    with open(path) as f:
+        for line in f:
+            parts = line.split(",")
+            if len(parts) > 1:
+                ids.add(int(float(parts[1])))
+    return len(ids), max(ids) if ids else 0
+
+
 def fmt(m, bold=False):
     cells = ["%.1f" % (100 * m["MOTA"]), "%.1f" % (100 * m["IDF1"]), "%.1f" % (100 * m["HOTA"])]
     cells += [str(m[k]) for k in ["MT", "ML", "FP", "FN", "IDSW", "Frag"]]
@@ -190,6 +204,7 @@ def main():
                     os.remove(link)
                 os.symlink(out, link)
             seq_ok.append(seq)
+            IDS.setdefault(name, {})[seq] = result_ids(out)
         # The evaluator scores every sequence of a gt root: one root per set of sequences run.
         per, comb_all = evaluate(cuetrack, gt_folder(work, gt_root, seq_ok), os.path.join(work, name, "all"),
                                  log) if seq_ok else ({}, None)
@@ -407,6 +422,11 @@ def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
         if ca and not missing:
             L.append("| **overall, %s** | %s |" % (scope, fmt(ca, bold=True)))
         L.append("")
+        cells = ["%s %d / %d / %d" % (seq, IDS[name][seq][0], IDS[name][seq][1], per[seq]["GT_IDs"])
+                 for seq in seqs if seq in per and seq in IDS.get(name, {}) and "GT_IDs" in per[seq]]
+        if cells:
+            L.append("Ids (distinct in the result file / highest / ground-truth people): %s." % ", ".join(cells))
+            L.append("")
     # The hand-written part (analysis, tuning protocol, speed) lives after this marker and is kept.
     write_keeping_tail(a.out, L, MARKER)
 

@@ -380,6 +380,11 @@ std::vector<FeedConfig> Config::all_feeds() const {
   return feeds.empty() ? std::vector<FeedConfig>{top_feed()} : feeds;
 }
 
+Config default_product_config() {
+  return parse_config("features:\n  kind: cnn\ntracker:\n  lifecycle: mdp\n  similarity: learned\n",
+                      "built-in defaults");
+}
+
 Config parse_config(const std::string& yaml, const std::string& name) {
   YAML::Node root;
   try {

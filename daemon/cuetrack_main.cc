@@ -58,7 +58,7 @@ class Progress {
 int run_track(const std::string& input, const std::string& det, const std::string& out, const std::string& config,
               int threads, const std::string& summary_file, bool quiet) {
   using namespace cuetrack;
-  const Config file_cfg = config.empty() ? Config{} : load_config(config);
+  const Config file_cfg = config.empty() ? default_product_config() : load_config(config);
   // With a `feeds:` list, the first feed's settings apply to INPUT.
   FeedConfig cfg = file_cfg.all_feeds().front();
   cfg.source.uri = input;

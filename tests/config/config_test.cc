@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -32,6 +33,17 @@ TEST(Config, ShippedDefaultConfigLoads) {
   Config c = load_config(std::string(CUETRACK_SOURCE_DIR) + "/config/cuetrackd.yaml");
   EXPECT_EQ(c.source.name, "vtest");
   EXPECT_EQ(c.server.port, 7878);
+}
+
+TEST(Config, WithoutAFileTheProductRunsTheFullModel) {
+  const Config c = default_product_config();
+  EXPECT_EQ(c.features.kind, "cnn");
+  EXPECT_EQ(c.tracker.lifecycle, "mdp");
+  EXPECT_EQ(c.tracker.similarity, "learned");
+  EXPECT_EQ(c.tracker.learned_cues, "AMI");
+  // Model paths are resolved as for a file (working directory first, then the installed or source tree).
+  EXPECT_TRUE(std::filesystem::exists(c.features.model)) << c.features.model;
+  EXPECT_TRUE(std::filesystem::exists(learned_model_path(c.tracker))) << learned_model_path(c.tracker);
 }
 
 TEST(Config, ReadsNestedValues) {

@@ -9,3 +9,7 @@ cuetrack_add_test(mdp_test
 cuetrack_add_test(active_policy_test
   SOURCES active_policy_test.cc
   LIBS cuetrack_association nlohmann_json::nlohmann_json)
+# The learned cue decides: rendered scenes through the CNN and the committed models (docs/mdp.md).
+cuetrack_add_test(mdp_cue_test
+  SOURCES mdp_cue_test.cc
+  LIBS cuetrack_association cuetrack_scoring cuetrack_features opencv_imgproc)
