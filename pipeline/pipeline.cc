@@ -6,6 +6,7 @@
 #include <deque>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <tbb/parallel_pipeline.h>
@@ -28,6 +29,15 @@ double ms_since(Clock::time_point t0) {
 
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+// Runs a stage's work so that a thread waiting inside it for its own parallel
+// loops (the CNN's crops, OpenCV's optical flow) runs only their tasks, never
+// another frame's stage: a serial stage then takes its own time, not that
+// plus a features stage it stole, and a frame's latency is its own work.
+template <class F>
+void isolated(F&& f) {
+  tbb::this_task_arena::isolate(std::forward<F>(f));
 }
 
 // Releases `key` however the stage returns (core/tsan.h).
@@ -226,7 +236,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     const StageScope scope;
     tsan_acquire(k_detect), tsan_acquire(p);
     const auto t = Clock::now();
-    p->detections = st_.detector->detect(p->image, p->frame);
+    isolated([&] { p->detections = st_.detector->detect(p->image, p->frame); });
     p->stage_ms[int(Stage::Detection)] = ms_since(t);
     tsan_release(k_detect), tsan_release(p);
     return p;
@@ -235,7 +245,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     const StageScope scope;
     tsan_acquire(k_features), tsan_acquire(p);
     const auto t = Clock::now();
-    if (st_.features && p->has_pixels()) st_.features->extract(p->image, p->detections);
+    if (st_.features && p->has_pixels()) isolated([&] { st_.features->extract(p->image, p->detections); });
     p->stage_ms[int(Stage::Features)] = ms_since(t);
     tsan_release(p);
     return p;
@@ -243,7 +253,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   auto track = [&](FramePacket* p) -> FramePacket* {
     const StageScope scope;
     tsan_acquire(k_track), tsan_acquire(p);
-    st_.tracker->update(*p);  // records scoring and association times itself
+    isolated([&] { st_.tracker->update(*p); });  // records scoring and association times itself
     tsan_release(k_track), tsan_release(p);
     return p;
   };

@@ -710,6 +710,11 @@ std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int
     std::size_t total = 0;
     for (const auto& v : g->values) total += v.size();
     if (total > kMaxTotal) throw Unsupported("the activations of one crop exceed 2^27 values");
+    // XNNPACK's kernels may read up to XNN_EXTRA_BYTES past a tensor, constants included.
+    for (G::Op& o : g->ops) {
+      o.w.resize(o.w.size() + XNN_EXTRA_BYTES / sizeof(float), 0.f);
+      o.b.resize(o.b.size() + XNN_EXTRA_BYTES / sizeof(float), 0.f);
+    }
     // XNNPACK checks the shapes of every node here; a runtime for one crop is kept.
     auto first = g->make(1);
     g->idle[1].push_back(std::move(first));
