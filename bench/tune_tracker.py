@@ -2,6 +2,7 @@
 """Chooses the MDP tracker's association thresholds on the training sequences.
 
     bench/tune_tracker.py [BUILD_DIR] [--out docs/tracker-tuning.md] [--models models]
+                          [--seqs s1,s2,...] [--key KEY=V1,V2,...]... [--cuetrack FILE] [--keep DIR]
 
 Runs the product path (as bench/accuracy_report.py does) for the full model
 (lifecycle mdp, similarity learned, cues A+M+I; without images the model of
@@ -20,6 +21,10 @@ vtest.avi but no ground truth), so the thresholds are chosen with the
 pixel-free model; docs/tracker-tuning.md says so. Re-run after new models
 land: the chosen values go into TrackerConfig's defaults
 (pipeline/association/tracker.h) and config/cuetrackd.yaml by hand.
+
+--seqs (a subset of the training sequences) and --key (the keys and values searched,
+instead of KEYS) run the same search on less; CI runs one key with two values on one
+sequence into a scratch --out (tests/bench/). The report's command line names them.
 """
 import argparse
 import json
@@ -47,16 +52,16 @@ KEYS = [
 ]
 
 
-def run_config(cuetrack, work, gt_root, models, name, keys, log):
+def run_config(cuetrack, work, gt_root, models, name, keys, log, train=TRAIN):
     cfg = os.path.join(work, name + ".yaml")
     with open(cfg, "w") as f:
         f.write(ar.yaml_config(keys, False, models))
     res = os.path.join(work, name)
     os.makedirs(res, exist_ok=True)
-    for seq in TRAIN:
+    for seq in train:
         ar.run([cuetrack, "track", os.path.join(gt_root, seq), "--config", cfg, "--out", os.path.join(res, seq + ".txt"),
                 "--threads", "2", "--quiet"], log)
-    per, comb = ar.evaluate(cuetrack, ar.gt_folder(work, gt_root, TRAIN), res, log)
+    per, comb = ar.evaluate(cuetrack, ar.gt_folder(work, gt_root, train), res, log)
     return per, comb
 
 
@@ -70,30 +75,45 @@ def main():
     ap.add_argument("--out", default=os.path.join(REPO, "docs", "tracker-tuning.md"))
     ap.add_argument("--models", default=os.path.join(REPO, "models"))
     ap.add_argument("--keep", default="", help="keep configs and results in this folder")
+    ap.add_argument("--seqs", default="", help="comma-separated subset of the training sequences (default: all)")
+    ap.add_argument("--key", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="a key and the values to try, the first the reference (repeatable; default: KEYS)")
+    ap.add_argument("--cuetrack", default="", help="the cuetrack binary (default BUILD_DIR/bin/cuetrack)")
     a = ap.parse_args()
-    cuetrack = os.path.abspath(os.path.join(a.build, "bin", "cuetrack"))
-    if not os.access(cuetrack, os.X_OK):
-        sys.exit("tune_tracker: %s not found (ninja -C %s cuetrack)" % (cuetrack, a.build))
+    cuetrack = ar.cuetrack_binary(a, "tune_tracker")
+    train = a.seqs.split(",") if a.seqs else TRAIN
+    unknown = [q for q in train if q not in TRAIN]
+    if unknown:
+        sys.exit("tune_tracker: --seqs: %s is not a training sequence (%s)" % (", ".join(unknown), ", ".join(TRAIN)))
+    keys = KEYS
+    if a.key:
+        keys = []
+        for k in a.key:
+            name, _, vals = k.partition("=")
+            try:
+                keys.append((name, [int(v) if v.lstrip("-").isdigit() else float(v) for v in vals.split(",")]))
+            except ValueError:
+                sys.exit("tune_tracker: --key %s: expected KEY=V1,V2,... with numbers" % k)
     models = os.path.abspath(a.models)
     gt_root = os.path.join(ar.data_dir(), "mot")
     work = a.keep or tempfile.mkdtemp(prefix="cuetrack-tune-")
     os.makedirs(work, exist_ok=True)
     t0 = time.time()
     log = []
-    best = {k: v[0] for k, v in KEYS}
+    best = {k: v[0] for k, v in keys}
     tried = []  # (key, value, combined metrics, per-seq)
     cache = {}
 
     def evaluate(values):
         sig = tuple(sorted(values.items()))
         if sig not in cache:
-            keys = dict(BASE)
-            keys.update(values)
+            cfg_keys = dict(BASE)
+            cfg_keys.update(values)
             name = "c%02d" % len(cache)
-            cache[sig] = run_config(cuetrack, work, gt_root, models, name, keys, log)
+            cache[sig] = run_config(cuetrack, work, gt_root, models, name, cfg_keys, log, train)
         return cache[sig]
 
-    for key, values in KEYS:
+    for key, values in keys:
         scores = []
         for v in values:
             trial = dict(best)
@@ -106,16 +126,22 @@ def main():
         print("  -> %s = %s" % (key, best[key]), flush=True)
     final_per, final = evaluate(best)
     elapsed = time.time() - t0
-    write(a, models, best, tried, final_per, final, elapsed, log, cuetrack)
+    write(a, models, best, tried, final_per, final, elapsed, log, cuetrack, train)
     print("chosen: %s" % json.dumps(best))
     print("wrote %s in %.0f s" % (a.out, elapsed))
 
 
-def write(a, models, best, tried, per, final, elapsed, log, cuetrack):
+def write(a, models, best, tried, per, final, elapsed, log, cuetrack, train):
     build = os.path.relpath(os.path.dirname(os.path.dirname(cuetrack)), REPO)
     args = build
     if os.path.abspath(models) != os.path.join(REPO, "models"):
         args += " --models %s" % os.path.relpath(models, REPO)
+    if os.path.abspath(a.out) != os.path.join(REPO, "docs", "tracker-tuning.md"):
+        args += " --out %s" % os.path.relpath(os.path.abspath(a.out), REPO)
+    if a.seqs:
+        args += " --seqs %s" % a.seqs
+    for k in a.key:
+        args += " --key %s" % k
     L = ["# Tracker thresholds chosen on the training sequences", ""]
     L.append("Generated by one command in %.0f s (%d `cuetrack track` runs, %d `cuetrack eval` runs, niced):"
              % (elapsed, sum(1 for c, _, _ in log if c[1] == "track"), sum(1 for c, _, _ in log if c[1] == "eval")))
@@ -128,11 +154,11 @@ def write(a, models, best, tried, per, final, elapsed, log, cuetrack):
     L.append("")
     L.append("**Sequences that chose every value below: %s** (training side of docs/training.md's split, the ones"
              " with ground truth). No validation sequence (TUD-Campus, PETS09-S3MF1, MOT17-02, MOT17-10) is run."
-             % ", ".join(TRAIN))
+             % ", ".join(train))
     L.append("")
     L.append("Search: coordinate descent, one sweep, in the order of the table; each key's values are tried with"
              " the others at their best so far; kept: the highest combined IDF1 + MOTA (the evaluator's"
-             " combination of the four sequences); ties keep the first value listed (the reference value).")
+             " combination of the sequences); ties keep the first value listed (the reference value).")
     L.append("")
     L.append("| key | value | IDF1 | MOTA | HOTA | IDSW | FP | FN |")
     L.append("|---|---|---|---|---|---|---|---|")
@@ -145,7 +171,7 @@ def write(a, models, best, tried, per, final, elapsed, log, cuetrack):
     L.append("")
     L.append("| training sequence | MOTA | IDF1 | HOTA | MT | ML | FP | FN | IDSW | Frag |")
     L.append("|---|---|---|---|---|---|---|---|---|---|")
-    for seq in TRAIN:
+    for seq in train:
         if seq in per:
             L.append("| %s | %s |" % (seq, ar.fmt(per[seq])))
     L.append("| **combined** | %s |" % ar.fmt(final, bold=True))
