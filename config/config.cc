@@ -133,6 +133,7 @@ void read_detector(Section s, DetectorConfig& c) {
   s.get("kind", c.kind);
   s.get("det_file", c.det_file);
   s.get("min_score", c.min_score);
+  s.get("family", c.family);
   {
     Section b = s.child("builtin");
     BuiltinDetectorConfig& d = c.builtin;
@@ -347,6 +348,9 @@ void resolve_model_paths(FeedConfig& cfg) {
   cfg.tracker.learned_model = resolve_model_path(cfg.tracker.learned_model);
   cfg.tracker.learned_model_dir = resolve_model_path(cfg.tracker.learned_model_dir);
   cfg.tracker.learned_model_no_appearance = resolve_model_path(cfg.tracker.learned_model_no_appearance);
+  cfg.detector.policy_dir = resolve_model_path(cfg.detector.policy_dir);
+  if (cfg.detector.family.find('/') != std::string::npos || cfg.detector.family.ends_with(".json"))
+    cfg.detector.family = resolve_model_path(cfg.detector.family);
 }
 
 void validate_feed(const FeedConfig& cfg) {
@@ -412,6 +416,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
     resolve_model_paths(top_feed);
     cfg.features = top_feed.features;
     cfg.tracker = top_feed.tracker;
+    cfg.detector = top_feed.detector;
     for (auto& f : cfg.feeds) resolve_model_paths(f);
   }
   try {

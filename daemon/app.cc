@@ -1,11 +1,13 @@
 #include "daemon/app.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "pipeline/association/active_policy.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/detection/detector.h"
 #include "pipeline/features/appearance.h"
@@ -13,7 +15,15 @@
 namespace cuetrack {
 namespace fs = std::filesystem;
 
-std::string resolve_detections(FeedConfig& cfg) {
+namespace {
+
+// The MDP reads the learned Active policy of detector.family unless mdp_accept_min_score overrides it.
+bool uses_active_policy(const FeedConfig& cfg) {
+  return cfg.tracker.lifecycle == "mdp" && cfg.tracker.mdp_active_policy.empty() &&
+         cfg.tracker.mdp_accept_min_score == -INFINITY;
+}
+
+std::string detections_of(FeedConfig& cfg) {
   if (cfg.source.name.empty()) {
     fs::path p(cfg.source.uri);
     if (p.filename().empty()) p = p.parent_path();
@@ -33,6 +43,19 @@ std::string resolve_detections(FeedConfig& cfg) {
   return "detections from the " + cfg.detector.kind + " detector";
 }
 
+}  // namespace
+
+std::string resolve_detections(FeedConfig& cfg) {
+  std::string what = detections_of(cfg);
+  if (uses_active_policy(cfg)) {
+    const ActivePolicyChoice c =
+        choose_active_policy(cfg.detector.family, cfg.detector.kind, cfg.detector.det_file, cfg.detector.policy_dir);
+    what += c.path.empty() ? "; no Active policy (" + c.why + ")"
+                           : "; Active policy " + c.family + " (" + c.why + "): " + c.path;
+  }
+  return what;
+}
+
 std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<FrameSink*> sinks) {
   FeedConfig cfg = in;
   resolve_model_paths(cfg);  // callers may have changed paths after loading
@@ -46,6 +69,10 @@ std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<Frame
   if (cfg.tracker.learned_fps == 0 && st.source->fps() > 0) cfg.tracker.learned_fps = st.source->fps();
   st.detector = make_detector(cfg.detector);
   st.features = make_appearance_extractor(cfg.features);
+  if (uses_active_policy(cfg))
+    cfg.tracker.mdp_active_policy =
+        choose_active_policy(cfg.detector.family, cfg.detector.kind, cfg.detector.det_file, cfg.detector.policy_dir)
+            .path;
   st.tracker = make_tracker(cfg.tracker);
   st.sinks = std::move(sinks);
   return std::make_unique<Pipeline>(cfg.pipeline, std::move(st));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -176,6 +177,68 @@ void ActivePolicy::begin_frame(const std::vector<Detection>& dets, int height, i
     cur_.push_back(d.box);
   }
   prev_.swap(cur_);
+}
+
+namespace {
+
+bool is_file(const std::string& p) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(p, ec);
+}
+
+// The family of a det file's MOTChallenge folder (SEQ/det/det.txt beside SEQ/seqinfo.ini), "" if it is not in one.
+std::string family_of_det_file(const std::string& det_file, std::string* seq) {
+  namespace fs = std::filesystem;
+  const fs::path det(det_file);
+  const fs::path folder = det.parent_path().parent_path();
+  std::error_code ec;
+  if (det.parent_path().filename() != "det" || !fs::is_regular_file(folder / "seqinfo.ini", ec)) return "";
+  const std::string name = fs::absolute(folder, ec).filename().string();
+  *seq = name;
+  for (const auto& [tag, fam] : {std::pair{"-DPM", "dpm"}, {"-FRCNN", "frcnn"}, {"-SDP", "sdp"}})
+    if (name.find(tag) != std::string::npos) return fam;
+  for (const char* p : {"MOT16-", "MOT17-", "MOT20-"})
+    if (name.rfind(p, 0) == 0) return "generic";
+  return "acf";  // a MOTChallenge folder of another benchmark: MOT15's public detections are ACF
+}
+
+}  // namespace
+
+ActivePolicyChoice choose_active_policy(const std::string& family, const std::string& detector_kind,
+                                        const std::string& det_file, const std::string& dir) {
+  ActivePolicyChoice c;
+  const auto file_of = [&](const std::string& name) { return (std::filesystem::path(dir) / (name + ".json")).string(); };
+  if (family.empty()) throw InputError("detector.family: must not be empty (auto, none, a family name or a file)");
+  if (family == "none") return {"", "none", "detector.family none: scores are not read"};
+  const bool is_path = family.find('/') != std::string::npos ||
+                       (family.size() > 5 && family.compare(family.size() - 5, 5, ".json") == 0);
+  if (is_path) {
+    if (!is_file(family)) throw InputError("detector.family: no Active policy file " + family);
+    return {family, family, "detector.family names the file"};
+  }
+  if (family != "auto") {
+    const std::string f = file_of(family);
+    if (!is_file(f))
+      throw InputError("detector.family: no Active policy file " + f + " for family '" + family +
+                       "' (train one: training/active_policy.py --family " + family + " --seq SEQ_DIR ...)");
+    return {f, family, "detector.family " + family};
+  }
+  std::string seq;
+  if (detector_kind == "builtin") {
+    c.family = "builtin", c.why = "the built-in detector";
+  } else if (detector_kind == "file" && !(c.family = family_of_det_file(det_file, &seq)).empty()) {
+    c.why = "the MOTChallenge folder " + seq;
+  } else {
+    c.family = "generic", c.why = "a " + detector_kind + " detector of unknown family";
+  }
+  c.path = file_of(c.family);
+  if (!is_file(c.path) && c.family != "generic") {
+    c.why += " (no " + c.family + " policy: the generic one)";
+    c.family = "generic";
+    c.path = file_of("generic");
+  }
+  if (!is_file(c.path)) throw InputError("detector.family: auto: no Active policy file " + c.path);
+  return c;
 }
 
 }  // namespace cuetrack

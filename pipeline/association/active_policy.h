@@ -79,4 +79,22 @@ class ActivePolicy {
   std::vector<double> prob_;
 };
 
+// detector.family -> the Active policy file (docs/mdp.md, "The learned Active
+// policy"). `family`: auto | none | a family name (acf, dpm, frcnn, builtin,
+// generic, or any <name> with <dir>/<name>.json) | a path to a policy file
+// (contains '/' or ends in .json). auto picks the name from the detector
+// (builtin -> builtin, darknet -> generic) or, for a det file in a
+// MOTChallenge folder, from the folder's name (-DPM -> dpm, -FRCNN ->
+// frcnn, -SDP -> sdp, other MOT16/17/20 -> generic, MOT15 names -> acf),
+// else generic; a name auto picked without a file falls back to generic
+// (the built-in detector has no trained policy). Throws InputError naming
+// detector.family for an explicit name or path without a file.
+struct ActivePolicyChoice {
+  std::string path;    // "" = none
+  std::string family;  // the family named or picked
+  std::string why;     // how it was picked, for the log
+};
+ActivePolicyChoice choose_active_policy(const std::string& family, const std::string& detector_kind,
+                                        const std::string& det_file, const std::string& dir);
+
 }  // namespace cuetrack

@@ -53,7 +53,9 @@ MdpTracker::MdpTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> sim
       kf_(KalmanParams{cfg.kalman_std_position, cfg.kalman_std_velocity}),
       sim_(std::move(similarity)),
       flow_(flow_params(cfg)),
-      max_lost_(scaled_max_lost(cfg)) {}
+      max_lost_(scaled_max_lost(cfg)) {
+  if (!cfg.mdp_active_policy.empty()) policy_ = ActivePolicy::load(cfg.mdp_active_policy);
+}
 
 MdpTracker::~MdpTracker() = default;
 
@@ -67,11 +69,12 @@ std::size_t MdpTracker::active_targets() const {
   return std::size_t(std::count_if(live_.begin(), live_.end(), [](const Slot& s) { return s.state == MdpState::Active; }));
 }
 
-MdpTracker::ActiveDecision MdpTracker::decide_active(const Target& t, int hits) const {
+MdpTracker::ActiveDecision MdpTracker::decide_active(const Target& t, int hits, double policy_prob) const {
   if (hits < cfg_.mdp_active_frames) return ActiveDecision::Wait;
   const std::size_t n = std::min(std::size_t(hits), t.history.size());
   double sum = 0;
   for (std::size_t k = t.history.size() - n; k < t.history.size(); ++k) sum += t.history[k].score;
+  if (policy_ && !policy_->accept(policy_prob)) return ActiveDecision::Reject;
   return n > 0 && sum / double(n) >= cfg_.mdp_accept_min_score ? ActiveDecision::Accept : ActiveDecision::Reject;
 }
 
@@ -224,6 +227,7 @@ void MdpTracker::update(FramePacket& p) {
   p.tracks.clear();
   p.ended.clear();
   const std::vector<Detection>& dets = p.detections;
+  if (policy_) policy_->begin_frame(dets, p.height, p.frame);
 
   {
     const auto t0 = Clock::now();
@@ -320,7 +324,8 @@ void MdpTracker::update(FramePacket& p) {
         }
         s.box = corrected;
         ++s.active_hits;
-        switch (decide_active(t, s.active_hits)) {
+        if (policy_) s.prob_sum += policy_->probability(std::size_t(di));
+        switch (decide_active(t, s.active_hits, s.prob_sum / s.active_hits)) {
           case ActiveDecision::Accept: s.state = MdpState::Tracked; break;
           case ActiveDecision::Reject: s.state = MdpState::Inactive; break;
           case ActiveDecision::Wait: break;
@@ -419,7 +424,8 @@ void MdpTracker::update(FramePacket& p) {
     Target& t = spawn(dets[j], p.frame);
     Slot& s = live_.back();
     sim_->on_target_created(t, dets[j]);
-    const ActiveDecision at_birth = decide_active(t, s.active_hits);
+    if (policy_) s.prob_sum = policy_->probability(j);
+    const ActiveDecision at_birth = decide_active(t, s.active_hits, s.prob_sum / s.active_hits);
     if (at_birth == ActiveDecision::Reject) {
       // Rejected at once (mdp_active_frames 1 and a low score): never reported.
       end_target(t, *sim_, p);

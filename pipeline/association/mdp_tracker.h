@@ -5,9 +5,11 @@
 //
 //   Active   a detection no target explains. decide_active() accepts it
 //            (-> Tracked) once it was matched mdp_active_frames frames in a
-//            row with a mean score >= mdp_accept_min_score, and rejects it
-//            (-> Inactive) when it misses a frame before that, or its score
-//            is too low.
+//            row and the learned Active policy's mean probability over
+//            those frames reaches its threshold (active_policy.h; or their
+//            mean score >= a finite mdp_accept_min_score), and rejects it
+//            (-> Inactive) when it misses a frame before that, or the policy
+//            (the score floor) says no.
 //   Tracked  corrected by the detection that overlaps its predicted box
 //            best (Kalman first; where geometry is ambiguous, two
 //            detections on one box or one on two, the similarity weighs in;
@@ -34,9 +36,11 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "core/hungarian.h"
+#include "pipeline/association/active_policy.h"
 #include "pipeline/association/lifecycle_common.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/scoring/kalman.h"
@@ -71,9 +75,10 @@ class MdpTracker final : public Tracker {
   long flow_tracked() const { return flow_tracked_; }
 
   // The Active -> Tracked | Inactive decision from the target's detections so far
-  // (t.history, newest last; the last `hits` of them in consecutive frames, birth included).
+  // (t.history, newest last; the last `hits` of them in consecutive frames, birth included)
+  // and, with an Active policy (cfg.mdp_active_policy), the mean policy probability of those frames.
   enum class ActiveDecision { Wait, Accept, Reject };
-  ActiveDecision decide_active(const Target& t, int hits) const;
+  ActiveDecision decide_active(const Target& t, int hits, double policy_prob = 1.0) const;
 
  private:
   struct Slot {
@@ -83,6 +88,7 @@ class MdpTracker final : public Tracker {
     Box pred;          // this frame's prediction (flow or Kalman)
     bool flow_ok = false;
     int active_hits = 0;
+    double prob_sum = 0;  // Active policy probabilities of the Active frames
     int unsupported = 0;  // Tracked frames without a supporting detection, in a row
     int lost_frames = 0;  // frames Lost, in a row
   };
@@ -103,6 +109,7 @@ class MdpTracker final : public Tracker {
   TrackerConfig cfg_;
   KalmanBoxFilter kf_;
   std::unique_ptr<Similarity> sim_;
+  std::optional<ActivePolicy> policy_;  // cfg.mdp_active_policy ("" = none)
   AssignmentSolver solver_;
   MedianFlowTracker flow_;
   FlowFrame prev_, cur_;

@@ -85,6 +85,11 @@ struct TrackerConfig {
   // in the detector's own units (MOT15 ACF ~ -0.5..140, DPM -0.5..5, modern
   // 0..1). -inf (the default): scores are not read, only consistency counts.
   double mdp_accept_min_score = -std::numeric_limits<double>::infinity();
+  // The learned Active policy (pipeline/association/active_policy.h): accept
+  // only when the mean policy probability of those frames reaches its
+  // threshold. Not a key: build_pipeline sets it from detector.family when
+  // mdp_accept_min_score is -inf (a finite one overrides the policy). "" = none.
+  std::string mdp_active_policy;
   double mdp_track_min_iou = 0.5;   // IoU(flow- or Kalman-predicted box, detection) that supports a Tracked/Active target, (0, 1]
   int mdp_max_unsupported = 1;      // frames a Tracked target follows the optical flow alone before it is Lost, [0, 1000]
   int mdp_max_unsupported_no_pixels = 1;  // the same when Kalman prediction stands in for the flow (no pixels), [0, 1000]

@@ -19,6 +19,7 @@ void validate(const DetectorConfig& cfg) {
   if (cfg.kind != "file" && cfg.kind != "builtin" && cfg.kind != "darknet")
     bad("kind", "unknown value '" + cfg.kind + "' (expected file|builtin|darknet)");
   if (std::isnan(cfg.min_score)) bad("min_score", "must be a number (use -inf to keep every box)");
+  if (cfg.family.empty()) bad("family", "must not be empty (auto, none, a family name or a policy file)");
   if (cfg.kind == "file" && cfg.det_file.empty()) bad("det_file", "required when detector.kind is 'file'");
   if (cfg.kind == "builtin") validate(cfg.builtin);
   if (cfg.kind == "darknet") {

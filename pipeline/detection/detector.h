@@ -87,6 +87,12 @@ struct DetectorConfig {
   // Detections scoring below this are dropped. Default: keep all, since
   // scales differ between detectors (see top of file).
   double min_score = -std::numeric_limits<double>::infinity();
+  // The detector's family, which picks the MDP's learned Active policy
+  // (pipeline/association/active_policy.h, choose_active_policy): auto |
+  // none | a family name | a policy file. policy_dir (not a key) is where the
+  // family names' files are, resolved like the other model paths.
+  std::string family = "auto";
+  std::string policy_dir = "models/active";
   BuiltinDetectorConfig builtin;
   // kind=darknet: a person detector in Darknet format (e.g. a YOLO body
   // detector). Class `darknet_class` of its output is taken as "person".

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "pipeline/association/mdp_tracker.h"
 
 namespace cuetrack {
 namespace {
@@ -148,6 +149,102 @@ TEST(ActivePolicyFile, BadFilesNameTheFileAndKey) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/policy.json"), std::string::npos);
   }
   EXPECT_THROW(ActivePolicy::load(write_tmp("list.json", "[1, 2]")), InputError);
+}
+
+// A policy on the score quantile alone: p > 0.5 exactly when the quantile is above 0.5.
+std::string quantile_policy() {
+  return write_tmp("quantile.json", R"({"format": "cuetrack active policy 1", "family": "q", "features": ["quantile"],
+    "mean": [0.5], "scale": [0.1], "weights": [3.0], "bias": 0.0, "threshold": 0.5, "quantile_window": 1000})");
+}
+
+// Two still clutter boxes scoring 0.1 and a walker scoring 0.9, 20 frames: how many frames each is Tracked.
+std::pair<int, int> tracked_frames(const std::string& policy) {
+  TrackerConfig c;
+  c.lifecycle = "mdp";
+  c.mdp_active_policy = policy;
+  validate(c);
+  MdpTracker tr(c, make_similarity(c));
+  int clutter = 0, walker = 0;
+  for (int f = 1; f <= 20; ++f) {
+    FramePacket p;
+    p.frame = f;
+    p.width = 640;
+    p.height = 480;
+    p.detections = {Detection{Box{50, 300, 40, 100}, 0.1, {}}, Detection{Box{500, 300, 40, 100}, 0.1, {}},
+                    Detection{Box{200.0 + 2 * f, 100, 40, 100}, 0.9, {}}};
+    tr.update(p);
+    for (const TrackOutput& t : p.tracks)
+      if (t.state == TrackState::Tracked) ++(t.box.y > 200 ? clutter : walker);
+  }
+  return {clutter, walker};
+}
+
+TEST(ActivePolicyInTheMdp, DecidesActiveToTracked) {
+  const auto [clutter0, walker0] = tracked_frames("");
+  EXPECT_GE(clutter0, 30);  // without a policy consistency alone accepts the clutter
+  EXPECT_GE(walker0, 15);
+  const auto [clutter, walker] = tracked_frames(quantile_policy());
+  EXPECT_EQ(clutter, 0);  // the policy rejects the low-ranked boxes however consistent
+  EXPECT_EQ(walker, walker0);
+}
+
+TEST(ActivePolicyInTheMdp, ABadPolicyFileFailsAtConstruction) {
+  TrackerConfig c;
+  c.lifecycle = "mdp";
+  c.mdp_active_policy = write_tmp("bad.json", "{}");
+  EXPECT_THROW(MdpTracker(c, make_similarity(c)), InputError);
+}
+
+// A MOTChallenge-like folder NAME with seqinfo.ini and det/det.txt; returns the det file.
+std::string mot_folder(const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / "cuetrack-active-policy-test" / "mot" / name;
+  std::filesystem::create_directories(d / "det");
+  std::ofstream(d / "seqinfo.ini") << "[Sequence]\nname=" << name << "\n";
+  std::ofstream(d / "det" / "det.txt") << "1,-1,1,1,10,20,0.5\n";
+  return (d / "det" / "det.txt").string();
+}
+
+TEST(ChooseActivePolicy, AutoPicksTheFamilyFromTheDetector) {
+  const std::string dir = kSrc + "/models/active";
+  const auto pick = [&](const std::string& kind, const std::string& det) {
+    return choose_active_policy("auto", kind, det, dir);
+  };
+  EXPECT_EQ(pick("file", mot_folder("MOT17-09-DPM")).family, "dpm");
+  EXPECT_EQ(pick("file", mot_folder("MOT17-09-DPM")).path, dir + "/dpm.json");
+  EXPECT_EQ(pick("file", mot_folder("MOT17-09-FRCNN")).family, "frcnn");
+  EXPECT_EQ(pick("file", mot_folder("TUD-Crossing")).family, "acf");  // MOT15
+  EXPECT_EQ(pick("file", mot_folder("MOT17-09-SDP")).family, "generic");  // no SDP policy: the fallback
+  EXPECT_NE(pick("file", mot_folder("MOT17-09-SDP")).why.find("no sdp policy"), std::string::npos);
+  EXPECT_EQ(pick("file", mot_folder("MOT20-01")).family, "generic");
+  EXPECT_EQ(pick("file", write_tmp("det.txt", "1,-1,1,1,10,20,0.5\n")).family, "generic");  // not in a folder
+  const ActivePolicyChoice b = pick("builtin", "");
+  EXPECT_EQ(b.family, "generic");
+  EXPECT_NE(b.why.find("built-in detector"), std::string::npos) << b.why;
+  EXPECT_EQ(pick("darknet", "").family, "generic");
+  // Every choice names a file that loads.
+  EXPECT_NO_THROW(ActivePolicy::load(pick("file", mot_folder("MOT17-09-DPM")).path));
+}
+
+TEST(ChooseActivePolicy, ExplicitFamiliesFilesAndNone) {
+  const std::string dir = kSrc + "/models/active";
+  EXPECT_EQ(choose_active_policy("acf", "file", mot_folder("MOT17-09-DPM"), dir).path, dir + "/acf.json");
+  EXPECT_EQ(choose_active_policy("none", "builtin", "", dir).path, "");
+  const std::string own = dir + "/frcnn.json";
+  EXPECT_EQ(choose_active_policy(own, "builtin", "", dir).path, own);
+  for (const std::string& bad : {std::string("mydetector"), dir + "/nope.json", std::string("")}) {
+    try {
+      choose_active_policy(bad, "builtin", "", dir);
+      ADD_FAILURE() << bad;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("detector.family"), std::string::npos) << e.what();
+    }
+  }
+  try {
+    choose_active_policy("mydetector", "builtin", "", dir);
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("training/active_policy.py --family mydetector"), std::string::npos);
+  }
+  EXPECT_THROW(choose_active_policy("auto", "builtin", "", "/nonexistent"), InputError);
 }
 
 }  // namespace
