@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "pipeline/association/mdp_tracker.h"
+#include "tests/support/alloc_counter.h"
 
 namespace cuetrack {
 namespace {
@@ -88,6 +89,20 @@ TEST(ActivePolicyParity, UnusableDetectionsTakeNoPart) {
   EXPECT_DOUBLE_EQ(p.features(0)[5], 0.0);
   EXPECT_EQ(p.probability(1), 0.0);
   EXPECT_EQ(p.probability(2), 0.0);
+}
+
+TEST(ActivePolicyParity, WarmFramesAllocateNothing) {
+  ActivePolicy p = ActivePolicy::load(kSrc + "/models/active/generic.json");
+  std::vector<std::vector<Detection>> frames(200);
+  for (std::size_t f = 0; f < frames.size(); ++f)
+    for (int k = 0; k < 50; ++k)
+      frames[f].push_back(Detection{Box{20.0 * k + double(f % 7), 100, 40, 100}, double((k * 37 + f * 11) % 101), {}});
+  for (int f = 0; f < 20; ++f) p.begin_frame(frames[std::size_t(f)], 480, f + 1);
+  g_allocs = 0;
+  g_counting = true;
+  for (int f = 20; f < 200; ++f) p.begin_frame(frames[std::size_t(f)], 480, f + 1);  // the window fills at 82
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
 }
 
 TEST(ActivePolicyShipped, EveryFamilyLoadsAndRanksScoresUp) {
