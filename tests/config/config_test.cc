@@ -46,6 +46,17 @@ TEST(Config, WithoutAFileTheProductRunsTheFullModel) {
   EXPECT_TRUE(std::filesystem::exists(learned_model_path(c.tracker))) << learned_model_path(c.tracker);
 }
 
+TEST(Config, DetectorFamilyNamesTheActivePolicy) {
+  Config c = parse_config("", "t");
+  EXPECT_EQ(c.detector.family, "auto");
+  // The policies' folder is resolved like the model paths.
+  EXPECT_TRUE(std::filesystem::exists(c.detector.policy_dir + "/generic.json")) << c.detector.policy_dir;
+  EXPECT_EQ(parse_config("detector: {family: dpm}\n", "t").detector.family, "dpm");
+  const std::string file = parse_config("detector: {family: models/active/acf.json}\n", "t").detector.family;
+  EXPECT_TRUE(std::filesystem::exists(file)) << file;
+  EXPECT_NE(error_of("detector: {family: ''}\n").find("detector.family"), std::string::npos);
+}
+
 TEST(Config, ReadsNestedValues) {
   Config c = parse_config(
       "source: {uri: /x.avi, max_frames: 10}\n"
