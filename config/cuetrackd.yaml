@@ -10,11 +10,17 @@ source:
 detector:
   kind: builtin
 
+# The paper's full model (docs/accuracy.md): CNN appearance features, the MDP
+# lifecycle and the learned similarity A+M+I; on a source without images the
+# pixel-free model (target_MI.ctw) is picked automatically.
 features:
-  kind: histogram
+  kind: cnn
+  model: models/appearance_cnn_b1.onnx
 
 tracker:
-  similarity: handcrafted
+  lifecycle: mdp
+  similarity: learned
+  learned_model_dir: models
 
 pipeline:
   max_in_flight: 4

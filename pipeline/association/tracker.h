@@ -71,7 +71,9 @@ struct TrackerConfig {
   // sequences under the MDP (docs/accuracy.md, "Tuning protocol"): the
   // models' p(match) is close to 1 for most pairs inside a wide gate, so
   // the gate, not the threshold, decides how far a Lost target may jump.
-  double learned_min_prob = 0.6;    // pairs with p(match) below are forbidden, [0, 1]
+  // learned_min_prob, mdp_search_widths / _growth and mdp_ambiguity_weight: chosen by
+  // bench/tune_tracker.py on the training sequences (docs/tracker-tuning.md).
+  double learned_min_prob = 0.8;    // pairs with p(match) below are forbidden, [0, 1]
   bool learned_prefilter = true;    // never score pairs outside the hand-crafted position / height gates
   double learned_gate_min_iou = 0.3;          // pre-filter: IoU that passes the position gate, [0, 1]
   double learned_gate_max_center_dist = 0.2;  // ... or centre distance in predicted heights, >= 0
@@ -103,7 +105,7 @@ struct TrackerConfig {
   // predicted centre, with min(h_det, h_target) / max(...) >= mdp_search_min_height_ratio, is
   // scored by the similarity; the Hungarian minimises total cost, an unmatched target costing
   // the similarity's acceptance threshold (learned: 1 - learned_min_prob).
-  double mdp_search_widths = 3.0;            // > 0
+  double mdp_search_widths = 1.0;            // > 0 (MDP's 3 measured worse on the training sequences)
   double mdp_search_growth = 0.0;            // >= 0, widths per extra frame Lost
   double mdp_search_min_height_ratio = 0.6;  // (0, 1]
   // Tracked targets where geometry is ambiguous: pairs with IoU(Kalman box, detection) >=
@@ -111,7 +113,7 @@ struct TrackerConfig {
   // detection the cost is (1 - w)(1 - IoU) + w * similarity cost (the similarity may forbid a
   // pair), w = mdp_ambiguity_weight. 0: IoU alone everywhere (pairs >= mdp_track_min_iou).
   double mdp_ambiguity_min_iou = 0.3;  // (0, 1]
-  double mdp_ambiguity_weight = 0.5;   // [0, 1]
+  double mdp_ambiguity_weight = 0.0;   // [0, 1] (0.25-0.75 measured worse on the training sequences)
   double mdp_birth_max_iou = 0.5;   // an unexplained detection overlapping a Tracked target more than this starts nothing, (0, 1]
   int mdp_flow_grid = 10;           // optical flow: grid points per box side, [2, 50]
   int mdp_flow_window = 15;         // Lucas-Kanade window side (pixels), [3, 101]

@@ -33,6 +33,12 @@ TEST(Config, ShippedDefaultConfigLoads) {
   Config c = load_config(std::string(CUETRACK_SOURCE_DIR) + "/config/cuetrackd.yaml");
   EXPECT_EQ(c.source.name, "vtest");
   EXPECT_EQ(c.server.port, 7878);
+  // The shipped file runs the full model, as cuetrack track without --config does.
+  const Config d = default_product_config();
+  EXPECT_EQ(c.features.kind, d.features.kind);
+  EXPECT_EQ(c.tracker.lifecycle, d.tracker.lifecycle);
+  EXPECT_EQ(c.tracker.similarity, d.tracker.similarity);
+  EXPECT_EQ(c.tracker.learned_cues, d.tracker.learned_cues);
 }
 
 TEST(Config, WithoutAFileTheProductRunsTheFullModel) {

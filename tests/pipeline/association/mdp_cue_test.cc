@@ -86,9 +86,12 @@ Models models() {
   return m;
 }
 
+// Both trackers search MDP's reference region (3 target widths; the default, 1, was chosen on
+// pixel-free training sequences), so that the scenes test what decides inside it.
 TrackerConfig learned_cfg(const std::string& dir) {
   TrackerConfig c;
   c.lifecycle = "mdp";
+  c.mdp_search_widths = 3;
   c.similarity = "learned";
   c.learned_model_dir = dir;
   c.learned_model_no_appearance = "none";  // every frame has pixels
@@ -100,6 +103,7 @@ TrackerConfig handcrafted_cfg() {
   TrackerConfig c;
   c.lifecycle = "mdp";
   c.similarity = "handcrafted";
+  c.mdp_search_widths = 3;
   c.learned_fps = 25;
   return c;
 }

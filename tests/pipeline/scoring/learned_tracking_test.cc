@@ -32,6 +32,7 @@ TEST(LearnedTracking, TudCampusWithTheCommittedModel) {
   cfg.learned_model_dir = models;
   cfg.learned_model_no_appearance = "none";  // every frame has pixels
   cfg.learned_fps = 25;                      // TUD-Campus seqinfo
+  cfg.learned_min_prob = 0.6;  // the floor below was measured at 0.6 (the default, 0.8, is the MDP's: 43.5 MOTA here)
   const auto r = motcheck::replay(seq, cfg, -1e300, [&](FramePacket& p) {
     char name[32];
     std::snprintf(name, sizeof name, "/img1/%06d.jpg", p.frame);
