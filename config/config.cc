@@ -276,6 +276,7 @@ void read_mqtt(Section s, MqttConfig& c) {
   s.get("host", c.host);
   s.get("port", c.port);
   s.get("topic_prefix", c.topic_prefix);
+  s.get("instance", c.instance);
   s.get("client_id", c.client_id);
   s.get("qos", c.qos);
   s.get("keepalive_s", c.keepalive_s);

@@ -22,10 +22,14 @@ namespace cuetrack {
 struct OutputConfig {
   std::string mot_file;   // MOTChallenge results file ("" = none)
   bool progress = true;   // progress line on a terminal (cuetrack track)
+
+  bool operator==(const OutputConfig&) const = default;
 };
 
 struct LogConfig {
   std::string level = "info";  // trace | debug | info | warn | error | off
+
+  bool operator==(const LogConfig&) const = default;
 };
 
 // Everything one feed's pipeline needs.
@@ -36,6 +40,8 @@ struct FeedConfig {
   TrackerConfig tracker;
   PipelineConfig pipeline;
   OutputConfig output;
+
+  bool operator==(const FeedConfig&) const = default;
 };
 
 struct Config {

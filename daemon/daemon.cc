@@ -2,6 +2,7 @@
 
 #include <systemd/sd-daemon.h>
 
+#include <algorithm>
 #include <sstream>
 #include <thread>
 #include <utility>
@@ -11,6 +12,7 @@
 #include "core/error.h"
 #include "daemon/app.h"
 #include "daemon/fps_gauge.h"
+#include "daemon/relay_sink.h"
 #include "daemon/stream_sink.h"
 #include "net/messages.h"
 #include "net/http_server.h"
@@ -33,10 +35,12 @@ static const char* state_name(FeedState s) {
 }
 
 struct Daemon::Feed {
-  FeedConfig cfg;
+  FeedConfig declared;  // as the config file gives it: what a reload compares
+  FeedConfig cfg;       // as run (detections resolved)
   std::string kind;
   std::atomic<bool> stop{false};
   std::atomic<FeedState> state{FeedState::Starting};
+  RelaySink relay;  // to the daemon-wide sinks, retargeted by reloads
   std::thread thread;
 
   mutable std::mutex mu;  // guards the members below
@@ -69,62 +73,80 @@ void Daemon::start_mqtt() {
   mqtt_.reset();
   if (!cfg_.mqtt.enabled) return;
   mqtt_ = std::make_unique<MqttPublisher>(cfg_.mqtt);
-  spdlog::info("publishing to MQTT {}:{} under '{}/' as {}", cfg_.mqtt.host, cfg_.mqtt.port, cfg_.mqtt.topic_prefix,
-               mqtt_->client_id());
+  spdlog::info("publishing to MQTT {}:{} under '{}/{}/' as {}", cfg_.mqtt.host, cfg_.mqtt.port, cfg_.mqtt.topic_prefix,
+               mqtt_->instance(), mqtt_->client_id());
 }
 
 Daemon::~Daemon() {
+  retarget(true, false);  // no feed may reach the viewer sinks once the server is gone
   http_.reset();  // its thread calls status(): stop it while the feeds still exist
   stop_feeds();
 }
 
 int Daemon::stream_port() const { return server_->port(); }
 
+void Daemon::retarget(bool with_mqtt, bool with_http) {
+  std::lock_guard lk(feeds_mu_);
+  for (auto& f : feeds_) {
+    std::vector<FrameSink*> sinks{stream_.get()};
+    if (with_mqtt && mqtt_) sinks.push_back(&mqtt_->sink(f->cfg.source.name));
+    if (with_http && http_) sinks.push_back(&http_->viewer_sink(f->cfg.source.name));
+    f->relay.set(std::move(sinks));
+  }
+}
+
+std::unique_ptr<Daemon::Feed> Daemon::launch(const FeedConfig& declared) {
+  auto feed = std::make_unique<Feed>();
+  FeedConfig fc = declared;
+  const std::string what = resolve_detections(fc);
+  feed->declared = declared;
+  feed->cfg = fc;
+  feed->kind = fc.source.kind == "auto" ? resolve_source_kind(fc.source.uri) : fc.source.kind;
+  Feed* f = feed.get();
+  {
+    std::vector<FrameSink*> shared{stream_.get()};
+    if (mqtt_) shared.push_back(&mqtt_->sink(fc.source.name));
+    if (http_) shared.push_back(&http_->viewer_sink(fc.source.name));
+    f->relay.set(std::move(shared));
+  }
+  // Opening a source can take long (a camera, a stream): do it on the
+  // feed's own thread so other feeds start regardless.
+  f->thread = std::thread([f, what] {
+    try {
+      std::unique_ptr<MotResultWriter> writer;
+      std::vector<FrameSink*> sinks{&f->relay};
+      if (!f->cfg.output.mot_file.empty()) {
+        writer = std::make_unique<MotResultWriter>(f->cfg.output.mot_file);
+        sinks.push_back(writer.get());
+      }
+      {
+        auto p = build_pipeline(f->cfg, sinks);
+        std::lock_guard lk(f->mu);
+        f->pipeline = std::move(p);
+        f->fps.start(std::chrono::steady_clock::now());
+      }
+      spdlog::info("feed '{}': {} ({})", f->cfg.source.name, f->cfg.source.uri, what);
+      f->state = FeedState::Running;
+      RunSummary sum = f->pipeline->run(f->stop);
+      f->state = f->stop.load() ? FeedState::Stopped : FeedState::Ended;
+      std::ostringstream os;
+      print_summary(os, sum);
+      spdlog::info("feed '{}' {}\n{}", f->cfg.source.name, state_name(f->state), os.str());
+    } catch (const std::exception& e) {
+      {
+        std::lock_guard lk(f->mu);
+        f->error = e.what();
+      }
+      f->state = FeedState::Failed;
+      spdlog::error("feed '{}' failed: {}", f->cfg.source.name, e.what());
+    }
+  });
+  return feed;
+}
+
 void Daemon::start_feeds() {
   std::lock_guard lk(feeds_mu_);
-  for (FeedConfig fc : cfg_.all_feeds()) {
-    auto feed = std::make_unique<Feed>();
-    const std::string what = resolve_detections(fc);
-    feed->cfg = fc;
-    feed->kind = fc.source.kind == "auto" ? resolve_source_kind(fc.source.uri) : fc.source.kind;
-    Feed* f = feed.get();
-    std::vector<FrameSink*> shared_sinks{stream_.get()};
-    if (mqtt_) shared_sinks.push_back(&mqtt_->sink(fc.source.name));
-    if (http_) shared_sinks.push_back(&http_->viewer_sink(fc.source.name));
-    // Opening a source can take long (a camera, a stream): do it on the
-    // feed's own thread so other feeds start regardless.
-    f->thread = std::thread([f, shared_sinks, what] {
-      try {
-        std::unique_ptr<MotResultWriter> writer;
-        std::vector<FrameSink*> sinks = shared_sinks;
-        if (!f->cfg.output.mot_file.empty()) {
-          writer = std::make_unique<MotResultWriter>(f->cfg.output.mot_file);
-          sinks.push_back(writer.get());
-        }
-        {
-          auto p = build_pipeline(f->cfg, sinks);
-          std::lock_guard lk(f->mu);
-          f->pipeline = std::move(p);
-          f->fps.start(std::chrono::steady_clock::now());
-        }
-        spdlog::info("feed '{}': {} ({})", f->cfg.source.name, f->cfg.source.uri, what);
-        f->state = FeedState::Running;
-        RunSummary sum = f->pipeline->run(f->stop);
-        f->state = f->stop.load() ? FeedState::Stopped : FeedState::Ended;
-        std::ostringstream os;
-        print_summary(os, sum);
-        spdlog::info("feed '{}' {}\n{}", f->cfg.source.name, state_name(f->state), os.str());
-      } catch (const std::exception& e) {
-        {
-          std::lock_guard lk(f->mu);
-          f->error = e.what();
-        }
-        f->state = FeedState::Failed;
-        spdlog::error("feed '{}' failed: {}", f->cfg.source.name, e.what());
-      }
-    });
-    feeds_.push_back(std::move(feed));
-  }
+  for (const FeedConfig& fc : cfg_.all_feeds()) feeds_.push_back(launch(fc));
 }
 
 void Daemon::stop_feeds() {
@@ -135,14 +157,9 @@ void Daemon::stop_feeds() {
   feeds_.clear();
 }
 
-static bool same_mqtt(const MqttConfig& a, const MqttConfig& b) {
-  return a.enabled == b.enabled && a.host == b.host && a.port == b.port && a.topic_prefix == b.topic_prefix &&
-         a.client_id == b.client_id && a.qos == b.qos && a.keepalive_s == b.keepalive_s &&
-         a.username == b.username && a.password == b.password && a.max_queued == b.max_queued &&
-         a.reconnect_min_s == b.reconnect_min_s && a.reconnect_max_s == b.reconnect_max_s &&
-         a.shutdown_timeout_ms == b.shutdown_timeout_ms;
-}
-
+// A feed is kept through a reload when its configuration (as declared, with
+// the top-level defaults applied) is unchanged and it has not failed: its
+// pipeline, targets and ids go on. A failed one is retried.
 bool Daemon::apply_reload() {
   Config next;
   try {
@@ -152,25 +169,47 @@ bool Daemon::apply_reload() {
     return false;
   }
   spdlog::info("reloading {}", opt_.config_path);
-  stop_feeds();
-  const bool rebind = next.server.host != cfg_.server.host || next.server.port != cfg_.server.port ||
-                      next.server.client_queue != cfg_.server.client_queue ||
-                      next.server.slow_client_policy != cfg_.server.slow_client_policy ||
-                      next.server.max_clients != cfg_.server.max_clients ||
-                      next.server.send_buffer_bytes != cfg_.server.send_buffer_bytes ||
-                      next.server.token != cfg_.server.token ||
-                      next.server.auth_timeout_ms != cfg_.server.auth_timeout_ms ||
-                      next.server.unix_path != cfg_.server.unix_path;
-  if (rebind) {
+
+  // 1. The feed diff, by source name.
+  ReloadSummary sum;
+  const std::vector<FeedConfig> wanted = next.all_feeds();
+  std::vector<std::unique_ptr<Feed>> keep, drop;
+  {
+    std::lock_guard lk(feeds_mu_);
+    for (auto& f : feeds_) {
+      const auto it = std::find_if(wanted.begin(), wanted.end(),
+                                   [&](const FeedConfig& w) { return w.source.name == f->declared.source.name; });
+      if (it != wanted.end() && *it == f->declared && f->state.load() != FeedState::Failed) {
+        keep.push_back(std::move(f));
+      } else {
+        (it == wanted.end() ? sum.stopped : sum.restarted).push_back(f->declared.source.name);
+        drop.push_back(std::move(f));
+      }
+    }
+    feeds_.clear();
+    feeds_ = std::move(keep);  // status() shows the kept feeds meanwhile
+  }
+  // 2. Changed and removed feeds drain (their end reaches every client).
+  for (auto& f : drop) f->stop = true;
+  for (auto& f : drop)
+    if (f->thread.joinable()) f->thread.join();
+  drop.clear();
+
+  // 3. Daemon-wide sections. Kept feeds are retargeted, never restarted.
+  if (next.server != cfg_.server) {
+    sum.changed.push_back("server");
     try {
       auto server = std::make_unique<TrackServer>(next.server);
-      stream_ = std::make_unique<StreamSink>(*server);
-      server_->flush(std::chrono::milliseconds(1000));
-      std::unique_ptr<TrackServer> old;
+      auto stream = std::make_unique<StreamSink>(*server);
+      std::unique_ptr<TrackServer> old_server;
+      std::unique_ptr<StreamSink> old_stream;
       {
         std::lock_guard lk(feeds_mu_);  // status() reads server_ on the HTTP thread
-        old = std::exchange(server_, std::move(server));
+        old_server = std::exchange(server_, std::move(server));
+        old_stream = std::exchange(stream_, std::move(stream));
       }
+      retarget();
+      old_server->flush(std::chrono::milliseconds(1000));
       spdlog::info("serving tracks on {}:{}", next.server.host, server_->port());
     } catch (const InputError& e) {
       spdlog::error("reload: cannot rebind the stream server ({}); keeping {}:{}", e.what(), cfg_.server.host,
@@ -178,23 +217,55 @@ bool Daemon::apply_reload() {
       next.server = cfg_.server;
     }
   }
-  const bool mqtt_changed = !same_mqtt(next.mqtt, cfg_.mqtt);
-  const HttpConfig& a = next.http, &b = cfg_.http;
-  const bool http_changed = a.enabled != b.enabled || a.host != b.host || a.port != b.port ||
-                            a.viewer_fps != b.viewer_fps || a.jpeg_quality != b.jpeg_quality ||
-                            a.max_clients != b.max_clients || a.viewer_max_width != b.viewer_max_width ||
-                            a.viewer_trail != b.viewer_trail;
+  const bool mqtt_changed = next.mqtt != cfg_.mqtt, http_changed = next.http != cfg_.http;
+  if (mqtt_changed) sum.changed.push_back("mqtt");
+  if (http_changed) sum.changed.push_back("http");
+  if (next.log != cfg_.log) sum.changed.push_back("log");
   cfg_ = std::move(next);
   spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
-  if (mqtt_changed) start_mqtt();
-  if (http_changed) {
-    try {
-      start_http();
-    } catch (const InputError& e) {
-      spdlog::error("reload: cannot start the HTTP server: {}", e.what());
+  if (mqtt_changed || http_changed) {
+    retarget(!mqtt_changed, !http_changed);  // nothing reaches what is replaced
+    if (mqtt_changed) start_mqtt();
+    if (http_changed) {
+      try {
+        start_http();
+      } catch (const InputError& e) {
+        spdlog::error("reload: cannot start the HTTP server: {}", e.what());
+      }
     }
+    retarget();
   }
-  start_feeds();
+
+  // 4. Changed and added feeds start, in the order of the file.
+  {
+    std::lock_guard lk(feeds_mu_);
+    std::vector<std::unique_ptr<Feed>> ordered;
+    for (const FeedConfig& w : cfg_.all_feeds()) {
+      auto it = std::find_if(feeds_.begin(), feeds_.end(),
+                             [&](const auto& f) { return f && f->declared.source.name == w.source.name; });
+      if (it != feeds_.end()) {
+        sum.kept.push_back(w.source.name);
+        ordered.push_back(std::move(*it));
+      } else {
+        if (std::find(sum.restarted.begin(), sum.restarted.end(), w.source.name) == sum.restarted.end())
+          sum.started.push_back(w.source.name);
+        ordered.push_back(launch(w));
+      }
+    }
+    feeds_ = std::move(ordered);
+  }
+
+  // 5. Say what reloaded: the log, the stream, MQTT.
+  auto names = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (const auto& n : v) out += (out.empty() ? "" : ", ") + n;
+    return out.empty() ? std::string("-") : out;
+  };
+  spdlog::info("reloaded: kept {}; restarted {}; started {}; stopped {}; changed {}", names(sum.kept),
+               names(sum.restarted), names(sum.started), names(sum.stopped), names(sum.changed));
+  const std::string msg = encode_reload(sum);
+  server_->publish(msg);
+  if (mqtt_) mqtt_->publish_daemon("reload", msg);
   return true;
 }
 

@@ -1,9 +1,11 @@
 // The daemon: several named feeds, each with its own pipeline on its own
 // thread, sharing one track stream server. One feed's failure never stalls
 // another; SIGHUP reloads the configuration (a broken file is refused and
-// the running one kept); SIGTERM drains every pipeline and flushes outputs.
+// the running one kept) and touches only the feeds whose configuration
+// changed; SIGTERM drains every pipeline and flushes outputs.
 //
-//   feeds[i] ──► Pipeline (thread) ──► sinks: StreamSink ─► TrackServer (shared)
+//   feeds[i] ──► Pipeline (thread) ──► sinks: RelaySink ─► StreamSink ─► TrackServer (shared)
+//                                                       ─► MQTT, viewer (shared)
 //                                            MotResultWriter (output.mot_file)
 #pragma once
 
@@ -43,10 +45,14 @@ class Daemon {
 
  private:
   struct Feed;
+  std::unique_ptr<Feed> launch(const FeedConfig& fc);
   void start_feeds();
   void start_mqtt();
   void start_http();
   void stop_feeds();
+  // Points every feed's relay at the current daemon-wide sinks; without
+  // MQTT / HTTP while those are being replaced.
+  void retarget(bool with_mqtt = true, bool with_http = true);
   bool apply_reload();
   void log_status(double dt);
   void sample_fps();

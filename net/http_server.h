@@ -41,6 +41,8 @@ struct HttpConfig {
   // source coordinates; the page scales). 0 = never scale.
   int viewer_max_width = 1280;
   int viewer_trail = 20;  // trail length per track id, in frames (0 = no trails)
+
+  bool operator==(const HttpConfig&) const = default;
 };
 
 // Checks every key without binding. Throws InputError naming the key

@@ -158,6 +158,7 @@ std::optional<std::string> need_number(const json& obj, const std::string& where
 std::optional<std::string> validate_frame(const json& m) {
   CUETRACK_CHECK(need_string(m, "", "source"));
   CUETRACK_CHECK(need_int(m, "", "frame", 1));
+  if (m.contains("segment")) CUETRACK_CHECK(need_int(m, "", "segment", 0));
   CUETRACK_CHECK(need_number(m, "", "capture_ts", true));
   auto lat = m.find("latency_ms");
   if (lat == m.end()) return std::string("latency_ms: missing");
@@ -205,6 +206,17 @@ std::optional<std::string> validate_track_end(const json& m) {
   return std::nullopt;
 }
 
+std::optional<std::string> validate_reload(const json& m) {
+  for (const char* key : {"kept", "restarted", "started", "stopped", "changed"}) {
+    auto it = m.find(key);
+    if (it == m.end()) return std::string(key) + ": missing";
+    if (!it->is_array()) return std::string(key) + ": expected an array of strings";
+    for (const json& v : *it)
+      if (!v.is_string()) return std::string(key) + ": expected an array of strings";
+  }
+  return std::nullopt;
+}
+
 std::optional<std::string> validate_source_state(const json& m) {
   CUETRACK_CHECK(need_string(m, "", "source"));
   CUETRACK_CHECK(need_string(m, "", "state"));
@@ -227,6 +239,9 @@ std::string encode_frame_message(const FramePacket& p) {
   out += ',';
   append_key(out, "frame");
   append_int(out, p.frame);
+  out += ',';
+  append_key(out, "segment");
+  append_int(out, p.segment);
   out += ',';
   append_key(out, "capture_ts");
   append_unix_seconds(out, p.capture_unix_ns);
@@ -277,6 +292,25 @@ std::string encode_track_end(const std::string& source, int frame, const TrackEn
   append_int(out, e.last_frame);
   out += ",\"length\":";
   append_int(out, e.length);
+  out += '}';
+  return out;
+}
+
+std::string encode_reload(const ReloadSummary& r) {
+  std::string out = "{\"type\":\"reload\"";
+  const std::pair<const char*, const std::vector<std::string>*> lists[] = {
+      {"kept", &r.kept}, {"restarted", &r.restarted}, {"started", &r.started}, {"stopped", &r.stopped},
+      {"changed", &r.changed}};
+  for (const auto& [key, names] : lists) {
+    out += ',';
+    append_key(out, key);
+    out += '[';
+    for (std::size_t i = 0; i < names->size(); ++i) {
+      if (i) out += ',';
+      append_string(out, (*names)[i]);
+    }
+    out += ']';
+  }
   out += '}';
   return out;
 }
@@ -348,6 +382,7 @@ std::optional<std::string> validate_message(std::string_view line) {
     return std::nullopt;
   }
   if (t == "source_state") return validate_source_state(m);
+  if (t == "reload") return validate_reload(m);
   if (t == "error") return need_string(m, "", "message");
   return "type: unknown message type \"" + t + "\"";
 }

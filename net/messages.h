@@ -11,12 +11,13 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "pipeline/frame.h"
 
 namespace cuetrack {
 
-// {"type":"frame","source":...,"frame":N,"capture_ts":unix seconds,
+// {"type":"frame","source":...,"frame":N,"segment":S,"capture_ts":unix seconds,
 //  "latency_ms":{<stage_name>:ms,...,"total":sum},"tracks":[{"id","box","score","state"}...]}
 // Boxes are rounded to 2 decimals, latencies to 3, scores to 4; capture_ts
 // has microsecond precision. Non-finite numbers are written as null (a
@@ -35,6 +36,16 @@ std::string encode_end_of_stream(const std::string& source, int frames);
 // attempts so far; `error` is the last error ("" when none).
 std::string encode_source_state(const std::string& source, const std::string& state,
                                 std::uint64_t reconnects, const std::string& error);
+
+// What a SIGHUP reload did: feeds kept running, restarted (changed or
+// failed), started (added), stopped (removed); daemon-wide sections changed
+// ("server", "mqtt", "http", "log").
+struct ReloadSummary {
+  std::vector<std::string> kept, restarted, started, stopped, changed;
+};
+
+// {"type":"reload","kept":[...],"restarted":[...],"started":[...],"stopped":[...],"changed":[...]}
+std::string encode_reload(const ReloadSummary& r);
 
 // {"type":"error","message":...}: the server's only message to a client it
 // rejects (too many clients, bad token). Sent with seq 0.

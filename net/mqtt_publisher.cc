@@ -70,11 +70,15 @@ double rounded(double v, int decimals) {
   return std::round(v * scale) / scale;
 }
 
-std::string default_client_id() {
-  static std::atomic<int> instances{0};
+std::string host_name() {
   char host[256] = {};
   if (::gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') std::strcpy(host, "host");
-  std::string id = "cuetrack-" + std::string(host) + "-" + std::to_string(::getpid());
+  return host;
+}
+
+std::string default_client_id() {
+  static std::atomic<int> instances{0};
+  std::string id = "cuetrack-" + host_name() + "-" + std::to_string(::getpid());
   const int n = ++instances;
   if (n > 1) id += "-" + std::to_string(n);
   return id;
@@ -102,6 +106,14 @@ void validate(const MqttConfig& c) {
     bad("topic_prefix", "\"" + c.topic_prefix + "\" contains an empty topic level (\"//\")");
   if (std::any_of(c.topic_prefix.begin(), c.topic_prefix.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
     bad("topic_prefix", "contains control characters");
+  if (!c.instance.empty()) {
+    if (c.instance.size() > 256) bad("instance", "longer than 256 bytes");
+    if (!utf8_ok(c.instance)) bad("instance", "is not valid UTF-8");
+    if (c.instance.find_first_of("/+#") != std::string::npos)
+      bad("instance", "\"" + c.instance + "\" must be one topic level (no '/', '+' or '#')");
+    if (std::any_of(c.instance.begin(), c.instance.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
+      bad("instance", "contains control characters");
+  }
   if (c.client_id.size() > 256) bad("client_id", "longer than 256 bytes");
   if (!utf8_ok(c.client_id)) bad("client_id", "is not valid UTF-8");
   if (has_space_or_control(c.client_id)) bad("client_id", "\"" + c.client_id + "\" contains spaces or control characters");
@@ -163,7 +175,9 @@ struct MqttPublisher::Impl {
 
   MqttConfig cfg;
   std::string id;
-  std::string avail_topic;
+  std::string instance;     // topic level of this daemon
+  std::string base;         // <topic_prefix>/<instance>
+  std::string avail_topic;  // <base>/availability
   mosquitto* mosq = nullptr;
   int wake_fd = -1;
   std::atomic<bool> wake_armed{false};
@@ -472,7 +486,9 @@ MqttPublisher::MqttPublisher(const MqttConfig& config) : impl_(std::make_unique<
   Impl& s = *impl_;
   s.cfg = config;
   s.id = config.client_id.empty() ? default_client_id() : config.client_id;
-  s.avail_topic = config.topic_prefix + "/availability";
+  s.instance = config.instance.empty() ? mqtt_source_level(host_name()) : config.instance;
+  s.base = config.topic_prefix + "/" + s.instance;
+  s.avail_topic = s.base + "/availability";
   s.backoff_s = config.reconnect_min_s;
 
   s.wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
@@ -520,18 +536,24 @@ MqttPublisher::~MqttPublisher() {
 FrameSink& MqttPublisher::sink(const std::string& source) {
   std::lock_guard lk(impl_->sinks_m);
   auto& slot = impl_->sinks[source];
-  if (!slot) slot = std::make_unique<MqttSink>(*impl_, source, impl_->cfg.topic_prefix + "/" + mqtt_source_level(source));
+  if (!slot) slot = std::make_unique<MqttSink>(*impl_, source, impl_->base + "/" + mqtt_source_level(source));
   return *slot;
+}
+
+void MqttPublisher::publish_daemon(const std::string& leaf, std::string payload) {
+  impl_->enqueue(impl_->base + "/" + leaf, std::move(payload));
 }
 
 bool MqttPublisher::connected() const { return impl_->connected.load(); }
 
 const std::string& MqttPublisher::client_id() const { return impl_->id; }
 
+const std::string& MqttPublisher::instance() const { return impl_->instance; }
+
 std::string MqttPublisher::availability_topic() const { return impl_->avail_topic; }
 
 std::string MqttPublisher::topic(const std::string& source, const std::string& leaf) const {
-  return impl_->cfg.topic_prefix + "/" + mqtt_source_level(source) + "/" + leaf;
+  return impl_->base + "/" + mqtt_source_level(source) + "/" + leaf;
 }
 
 MqttPublisher::Stats MqttPublisher::stats() const {

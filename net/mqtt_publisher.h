@@ -25,8 +25,14 @@ struct MqttConfig {
   bool enabled = false;  // whether the daemon creates a publisher at all
   std::string host = "127.0.0.1";
   int port = 1883;
-  // Topics are <topic_prefix>/availability and <topic_prefix>/<source>/...
+  // Topics are <topic_prefix>/<instance>/availability and
+  // <topic_prefix>/<instance>/<source>/..., so daemons on several hosts can
+  // share one broker and one prefix (docs/mqtt.md, "Many hosts, one broker").
   std::string topic_prefix = "cuetrack";
+  // This daemon's topic level: "" = the host name (made a safe level as
+  // source names are, mqtt_source_level). Set: one topic level, non-empty,
+  // without '/', '+', '#', control characters or invalid UTF-8.
+  std::string instance;
   std::string client_id = "";  // empty: cuetrack-<hostname>-<pid> (+ -N for further publishers in a process)
   int qos = 0;                 // 0, 1 or 2, for every message (and the last will)
   int keepalive_s = 30;        // 5..65535
@@ -42,6 +48,8 @@ struct MqttConfig {
   // How long the destructor waits to deliver what is queued and the
   // "offline" availability before it disconnects anyway.
   int shutdown_timeout_ms = 2000;
+
+  bool operator==(const MqttConfig&) const = default;
 };
 
 // Checks every key without connecting. Throws InputError naming the key,
@@ -77,10 +85,16 @@ class MqttPublisher {
   // The reference stays valid for the publisher's lifetime.
   FrameSink& sink(const std::string& source);
 
+  // A daemon-level message (not retained, dropped like tracks when the
+  // queue is full) on <topic_prefix>/<instance>/<leaf>, e.g. "reload".
+  void publish_daemon(const std::string& leaf, std::string payload);
+
   // True while a broker session is established (CONNACK accepted).
   bool connected() const;
 
   const std::string& client_id() const;
+  // The instance topic level in use (the configured one or the host name's).
+  const std::string& instance() const;
   // Topics, for logs and tests.
   std::string availability_topic() const;
   std::string topic(const std::string& source, const std::string& leaf) const;  // leaf: tracks/events/state

@@ -44,6 +44,8 @@ struct ServerConfig {
   // socket file is created with mode 0660, a stale one (nobody listening) is
   // replaced, and it is removed on shutdown.
   std::string unix_path;
+
+  bool operator==(const ServerConfig&) const = default;
 };
 
 // Checks every key without binding. Throws InputError naming the key

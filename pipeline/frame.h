@@ -52,6 +52,12 @@ struct TrackEnd {
 struct FramePacket {
   std::string source;          // source name (config) or input path
   int frame = 0;               // 1-based frame number, as in MOTChallenge files
+  // Segment of the source: frame numbers increase within one segment and
+  // may start over in the next. A source bumps it where its numbering
+  // restarts (a looping file wraps); the pipeline also starts a new segment
+  // when a frame number does not increase, whatever the source. The tracker
+  // ends every target at a segment boundary; ids keep growing.
+  int segment = 0;
   std::int64_t capture_unix_ns = 0;  // wall clock when the frame was captured
   std::int64_t capture_steady_ns = 0;  // steady clock at capture, for latency
   cv::Mat image;               // BGR; empty when the source has no pixels

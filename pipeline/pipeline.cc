@@ -160,6 +160,13 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   const std::string& source_name = st_.name;
   const auto t0 = Clock::now();
   int last_frame = 0;
+  // Segments (FramePacket::segment): the input stage renumbers them from 0
+  // and starts a new one where the source bumped its own or where a frame
+  // number does not increase; the track stage ends every target at a new
+  // segment before the tracker sees its first frame.
+  int src_segment = 0, src_last_frame = 0, segment = 0;
+  bool src_started = false;
+  int track_segment = 0, track_last_frame = 0;
 
   // TSan cannot see oneTBB's handoffs (core/tsan.h): each serial stage
   // acquires its own key (its state across frames, and what the caller set
@@ -225,6 +232,11 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
       return nullptr;
     }
     p->source = st_.name;
+    if (src_started && (p->segment != src_segment || p->frame <= src_last_frame)) ++segment;
+    src_started = true;
+    src_segment = p->segment;
+    src_last_frame = p->frame;
+    p->segment = segment;
     // Live frames: from the moment the frame was grabbed, queue wait included.
     p->stage_ms[int(Stage::Capture)] =
         live ? double(steady_ns() - p->capture_steady_ns) / 1e6 : ms_since(t);
@@ -253,7 +265,22 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   auto track = [&](FramePacket* p) -> FramePacket* {
     const StageScope scope;
     tsan_acquire(k_track), tsan_acquire(p);
-    isolated([&] { st_.tracker->update(*p); });  // records scoring and association times itself
+    isolated([&] {  // records scoring and association times itself
+      if (p->segment != track_segment) {
+        // The previous segment's targets end now, reported with this packet.
+        FramePacket wrap;
+        wrap.source = p->source;
+        wrap.frame = track_last_frame;
+        wrap.segment = track_segment;
+        st_.tracker->finish(wrap);
+        track_segment = p->segment;
+        st_.tracker->update(*p);
+        p->ended.insert(p->ended.begin(), wrap.ended.begin(), wrap.ended.end());
+      } else {
+        st_.tracker->update(*p);
+      }
+    });
+    track_last_frame = p->frame;
     tsan_release(k_track), tsan_release(p);
     return p;
   };

@@ -34,6 +34,8 @@ struct PipelineConfig {
   int max_in_flight = 4;  // frames inside the pipeline at once (>= 1)
   int live_queue = 2;     // frames buffered from a live source before dropping the oldest (>= 1)
   int threads = 2;        // worker threads of this pipeline's task arena (>= 1)
+
+  bool operator==(const PipelineConfig&) const = default;
 };
 
 struct PipelineStages {

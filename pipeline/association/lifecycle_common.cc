@@ -7,6 +7,10 @@
 namespace cuetrack {
 
 int FrameClock::advance(const FramePacket& p) {
+  if (p.segment != segment) {
+    segment = p.segment;
+    frames_seen = 0;
+  }
   if (frames_seen > 0 && p.frame <= last_frame)
     throw InputError(p.source + ": frame " + std::to_string(p.frame) + " after frame " + std::to_string(last_frame) +
                      ": the tracker needs increasing frame numbers");

@@ -15,12 +15,14 @@
 namespace cuetrack {
 
 // The frame clock of one tracker instance. advance() throws InputError
-// ("cam0: frame 12 after frame 13: ...") when p.frame does not increase, and
-// returns the frames since the previous packet (1 for the first; a gap in
-// the numbering gives more).
+// ("cam0: frame 12 after frame 13: ...") when p.frame does not increase
+// within a segment, and returns the frames since the previous packet (1 for
+// the first of a segment; a gap in the numbering gives more). A new
+// p.segment starts the numbering over (the caller ended every target).
 struct FrameClock {
   long frames_seen = 0;
   int last_frame = 0;
+  int segment = 0;
   int advance(const FramePacket& p);
 };
 

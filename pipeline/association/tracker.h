@@ -121,6 +121,8 @@ struct TrackerConfig {
   double mdp_flow_max_fb_error = 2.0;     // forward-backward error (pixels) above which a point is dropped, > 0
   double mdp_flow_min_reliable = 0.25;    // flow fails below this fraction of reliable points, (0, 1]
   double mdp_flow_max_scale_change = 1.3; // flow fails when the box scales by more than this (or 1/this) in a frame, >= 1
+
+  bool operator==(const TrackerConfig&) const = default;
 };
 
 // learned_fps when neither the config nor the source gives a frame rate.
@@ -136,7 +138,9 @@ class Tracker {
   // p.detections (filtered by the detector stage; `feature` filled when the
   // frame has pixels); replaces p.tracks and p.ended; records the time spent
   // into p.stage_ms[Scoring] and p.stage_ms[Association]. Throws InputError
-  // when frame numbers do not increase.
+  // when frame numbers do not increase within a segment (p.segment); a new
+  // segment starts them over, after the caller ended every target with
+  // finish() (Pipeline does; ids keep growing).
   virtual void update(FramePacket& p) = 0;
   // End of stream: every remaining track ends, appended to last.ended
   // (`last` is the packet of the last frame, already passed to update()).

@@ -76,10 +76,12 @@ class VideoSource final : public FrameSource {
       if (!loop_ || next_ == 1) return false;
       cap_.set(cv::CAP_PROP_POS_FRAMES, 0);
       if (!cap_.read(img) || img.empty()) return false;
-      next_ = 1;  // as for image sequences: numbering restarts with the loop
+      next_ = 1;  // as for image sequences: numbering restarts with the loop,
+      ++segment_;  // in a new segment
     }
     stamp(p);
     p.frame = next_++;
+    p.segment = segment_;
     p.image = std::move(img);
     p.width = p.image.cols;
     p.height = p.image.rows;
@@ -99,6 +101,7 @@ class VideoSource final : public FrameSource {
   double fps_ = 0;
   int length_ = -1;
   int next_ = 1;
+  int segment_ = 0;
 };
 
 // A folder of images in name order; frame i is the i-th image (1-based).
@@ -115,11 +118,14 @@ class ImageSequenceSource final : public FrameSource {
     if (index >= length_) {
       if (!loop_ || length_ == 0) return false;
       index = 0;
-      // Loop restarts numbering too, so det.txt lookups stay aligned.
+      // Loop restarts numbering too, so det.txt lookups stay aligned, in a
+      // new segment.
       next_ = 1;
+      ++segment_;
     }
     stamp(p);
     p.frame = next_++;
+    p.segment = segment_;
     if (!files_.empty()) {
       p.image = cv::imread(files_[std::size_t(index)].string(), cv::IMREAD_COLOR);
       if (p.image.empty()) {
@@ -154,6 +160,7 @@ class ImageSequenceSource final : public FrameSource {
   int width_, height_;
   std::string seq_dir_;
   int next_ = 1;
+  int segment_ = 0;
 };
 
 std::unique_ptr<FrameSource> open_mot(const SourceConfig& cfg) {

@@ -37,6 +37,8 @@ struct SourceConfig {
   int reconnect_max_ms = 10000;       // ceiling of the wait
   int read_timeout_ms = 5000;         // no frame for this long = the feed is lost
   int open_timeout_ms = 10000;        // bound on opening (FFmpeg connect, V4L2 first frame)
+
+  bool operator==(const SourceConfig&) const = default;
 };
 
 // Throws InputError naming source.<key> for out-of-range values.

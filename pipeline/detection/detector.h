@@ -79,6 +79,8 @@ struct BuiltinDetectorConfig {
   double persp_a = 0.0;
   double persp_b = 0.0;
   int persp_min_samples = 15;         // samples before the learnt model is used
+
+  bool operator==(const BuiltinDetectorConfig&) const = default;
 };
 
 struct DetectorConfig {
@@ -101,6 +103,8 @@ struct DetectorConfig {
   int darknet_input = 320;            // network input side, multiple of 32
   int darknet_class = 0;
   double darknet_nms = 0.45;          // IoU for non-maximum suppression
+
+  bool operator==(const DetectorConfig&) const = default;
 };
 
 // Builds the detector described by `cfg`. Throws InputError for bad values;

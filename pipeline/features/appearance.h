@@ -39,6 +39,8 @@ struct FeaturesConfig {
   std::vector<double> stddev = {1.0, 1.0, 1.0};  // config key "std"
   int nets = 2;                    // cv::dnn::Net instances (batches run in parallel, one net per worker)
   std::string engine = "auto";     // auto | native | xnnpack | opencv (cnn_appearance.h)
+
+  bool operator==(const FeaturesConfig&) const = default;
 };
 
 class AppearanceExtractor {

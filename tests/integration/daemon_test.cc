@@ -466,13 +466,13 @@ TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
       << "mosquitto_sub did not subscribe: " << sub.err();
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "source: {name: tud, uri: " << seq << "}\nserver: {port: 0}\nhttp: {port: 0}\n"
-                     << "mqtt: {enabled: true, port: " << port << "}\n";
+                     << "mqtt: {enabled: true, port: " << port << ", instance: box1}\n";
   std::string out, err;
   ASSERT_EQ(testing_util::run({kBin + "/cuetrackd", "--config", cfg}, &out, &err, 120), 0) << err;
   eventually(
       [&] {
         const std::string o = sub.out();
-        const auto at = o.rfind("cuetrack/availability");
+        const auto at = o.rfind("cuetrack/box1/availability");
         return at != std::string::npos && o.find("offline", at) != std::string::npos;
       },
       10);
@@ -485,12 +485,216 @@ TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
   while (std::getline(lines, line)) {
     const std::string topic = line.substr(0, line.find(' '));
     ++topics[topic];
-    if (topic == "cuetrack/availability" && line.find("offline") != std::string::npos) offline = true;
+    if (topic == "cuetrack/box1/availability" && line.find("offline") != std::string::npos) offline = true;
   }
-  EXPECT_EQ(topics["cuetrack/tud/tracks"], 71) << sub.out().substr(0, 500);
-  EXPECT_GT(topics["cuetrack/tud/events"], 0);
-  EXPECT_GT(topics["cuetrack/tud/state"], 0);
+  EXPECT_EQ(topics["cuetrack/box1/tud/tracks"], 71) << sub.out().substr(0, 500);
+  EXPECT_GT(topics["cuetrack/box1/tud/events"], 0);
+  EXPECT_GT(topics["cuetrack/box1/tud/state"], 0);
   EXPECT_TRUE(offline) << "availability 'offline' after a clean shutdown";
+  broker.signal(SIGTERM);
+  broker.wait(5);
+}
+
+// SIGHUP compares each feed's configuration with the running one. First a
+// reload that changes only MQTT and log settings: every feed keeps running.
+// Then one that changes a feed, removes one and adds one: only those three
+// restart, stop and start. The unchanged feed runs through both untouched:
+// its results file equals an uninterrupted `cuetrack track` run of the same
+// frames, ids included (a restart would start the file and the ids over).
+TEST(Daemon, ReloadKeepsUnchangedFeedsRunningWithTheirIds) {
+  const std::string s4 = kMot + "/MOT17-04-DPM", s2 = kMot + "/MOT17-02-DPM", s5 = kMot + "/MOT17-05-DPM";
+  if (!fs::exists(s4) || !fs::exists(s2) || !fs::exists(s5)) GTEST_SKIP() << "shared data not found under " << kMot;
+  const fs::path dir = scratch("reload_diff");
+  const std::string cfg = (dir / "c.yaml").string(), steady_res = (dir / "steady.txt").string();
+  const std::string steady = "  - source: {name: steady, uri: " + s4 + ", realtime: true}\n    output: {mot_file: " +
+                             steady_res + "}\n";
+  const std::string head = "server: {port: 0}\nhttp: {enabled: false}\n";
+  std::ofstream(cfg) << head << "feeds:\n" << steady
+                     << "  - source: {name: tuned, uri: " << s2 << ", realtime: true}\n"
+                     << "  - source: {name: gone, uri: " << s2 << ", realtime: true}\n";
+  Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(),
+            (dir / "e").string());
+  const int port = port_from_log(d, 30);
+  ASSERT_GT(port, 0) << d.err();
+  LineClient c(port);
+  ASSERT_TRUE(c.connected());
+
+  std::map<std::string, int> last_frame, ends, frames;
+  std::map<std::string, bool> restarted_at_1;
+  nlohmann::json reload;
+  // Reads until `done` holds; frames of one feed must increase, except that
+  // a restarted feed starts again at frame 1 (recorded).
+  auto read_until = [&](auto done, double timeout_s) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (!done() && std::chrono::steady_clock::now() < deadline) {
+      auto line = c.next(10);
+      if (!line) return false;
+      EXPECT_FALSE(cuetrack::validate_message(*line).has_value()) << *line;
+      auto j = nlohmann::json::parse(*line);
+      if (j["type"] == "frame") {
+        const std::string s = j["source"];
+        const int f = j["frame"];
+        if (f <= last_frame[s]) {
+          EXPECT_EQ(f, 1) << *line;
+          restarted_at_1[s] = true;
+        }
+        last_frame[s] = f;
+        ++frames[s];
+      } else if (j["type"] == "end") {
+        ++ends[j["source"]];
+      } else if (j["type"] == "reload") {
+        reload = j;
+      }
+    }
+    return done();
+  };
+  ASSERT_TRUE(read_until([&] { return frames["steady"] >= 30 && frames["gone"] >= 30; }, 30)) << d.err();
+
+  // 1. Only MQTT (disabled, another prefix) and the log level change.
+  std::ofstream(cfg, std::ios::trunc) << head << "mqtt: {topic_prefix: elsewhere}\nlog: {level: warn}\nfeeds:\n"
+                                      << steady << "  - source: {name: tuned, uri: " << s2 << ", realtime: true}\n"
+                                      << "  - source: {name: gone, uri: " << s2 << ", realtime: true}\n";
+  d.signal(SIGHUP);
+  ASSERT_TRUE(read_until([&] { return !reload.is_null(); }, 30)) << d.err();
+  EXPECT_EQ(reload["kept"], nlohmann::json::parse(R"(["steady","tuned","gone"])")) << reload;
+  EXPECT_TRUE(reload["restarted"].empty() && reload["started"].empty() && reload["stopped"].empty()) << reload;
+  EXPECT_EQ(reload["changed"], nlohmann::json::parse(R"(["mqtt","log"])")) << reload;
+  const int steady_at = frames["steady"];
+  ASSERT_TRUE(read_until([&] { return frames["steady"] >= steady_at + 15; }, 30)) << d.err();
+  EXPECT_TRUE(ends.empty());
+  EXPECT_TRUE(restarted_at_1.empty());
+
+  // 2. `tuned` changes, `gone` goes, `added` comes; `steady` as before.
+  reload = nullptr;
+  std::ofstream(cfg, std::ios::trunc) << head << "mqtt: {topic_prefix: elsewhere}\nlog: {level: info}\nfeeds:\n"
+                                      << steady << "  - source: {name: tuned, uri: " << s2 << ", realtime: true}\n"
+                                      << "    tracker: {max_age: 10}\n"
+                                      << "  - source: {name: added, uri: " << s5 << ", realtime: true}\n";
+  d.signal(SIGHUP);
+  ASSERT_TRUE(read_until([&] { return !reload.is_null(); }, 30)) << d.err();
+  EXPECT_EQ(reload["kept"], nlohmann::json::parse(R"(["steady"])")) << reload;
+  EXPECT_EQ(reload["restarted"], nlohmann::json::parse(R"(["tuned"])")) << reload;
+  EXPECT_EQ(reload["started"], nlohmann::json::parse(R"(["added"])")) << reload;
+  EXPECT_EQ(reload["stopped"], nlohmann::json::parse(R"(["gone"])")) << reload;
+  EXPECT_EQ(reload["changed"], nlohmann::json::parse(R"(["log"])")) << reload;
+  // The removed feed drained (its end was sent), the changed one ended and
+  // starts over, the added one runs.
+  EXPECT_EQ(ends["gone"], 1);
+  EXPECT_EQ(ends["tuned"], 1);
+  EXPECT_EQ(ends.count("steady"), 0u);
+  const int gone_frames = frames["gone"], steady_now = frames["steady"];
+  ASSERT_TRUE(read_until([&] { return frames["added"] >= 10 && restarted_at_1["tuned"] && frames["steady"] >= steady_now + 15; }, 30))
+      << d.err();
+  EXPECT_EQ(frames["gone"], gone_frames);
+  EXPECT_FALSE(restarted_at_1["steady"]);
+  d.signal(SIGTERM);
+  auto rc = d.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+
+  // The steady feed's results equal an uninterrupted run's first frames.
+  const std::string cli_res = (dir / "cli.txt").string(), one = (dir / "one.yaml").string();
+  std::ofstream(one) << "source: {uri: " << s4 << "}\n";
+  std::string out, err;
+  ASSERT_EQ(testing_util::run({kBin + "/cuetrack", "track", s4, "--config", one, "--out", cli_res, "--quiet"}, &out, &err), 0)
+      << err;
+  const auto daemon_rows = rows_of(steady_res);
+  ASSERT_FALSE(daemon_rows.empty());
+  const int upto = daemon_rows.back().frame;
+  EXPECT_GE(upto, steady_at + 30);
+  std::vector<Row> cli_rows;
+  for (const Row& r : rows_of(cli_res))
+    if (r.frame <= upto) cli_rows.push_back(r);
+  expect_same_tracks(daemon_rows, cli_rows);
+}
+
+// Many hosts, one broker: two daemons with the same topic_prefix and the
+// same source name, told apart by mqtt.instance. A subscriber sees both
+// feeds on their own topics, each daemon's availability, and each one's
+// last will on its own when it dies (kill -9), the other staying online;
+// a reload is announced under the reloading daemon's level only.
+TEST(Daemon, TwoDaemonsShareOneBrokerAndKeepTheirOwnTopicsAndLastWill) {
+  const std::string seq = kMot + "/MOT17-04-DPM";
+  if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
+  if (!fs::exists("/usr/sbin/mosquitto") || !fs::exists("/usr/bin/mosquitto_sub") || !fs::exists("/usr/bin/mosquitto_pub"))
+    GTEST_SKIP() << "mosquitto / mosquitto-clients not installed";
+  int port = 0;
+  {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof a;
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    port = ntohs(a.sin_port);
+    ::close(fd);
+  }
+  const fs::path dir = scratch("two_daemons");
+  std::ofstream(dir / "m.conf") << "listener " << port << " 127.0.0.1\nallow_anonymous true\n";
+  Process broker({"/usr/sbin/mosquitto", "-c", (dir / "m.conf").string()}, (dir / "bo").string(), (dir / "be").string());
+  ASSERT_TRUE(eventually([&] { return LineClient(port).connected(); }, 10)) << "broker did not start";
+  Process sub({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "site/#", "-v"},
+              (dir / "sub.txt").string(), (dir / "se").string());
+  ASSERT_TRUE(eventually(
+      [&] {
+        testing_util::run({"/usr/bin/mosquitto_pub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "site/probe",
+                           "-m", "probe"},
+                          nullptr, nullptr, 10);
+        return sub.out().find("site/probe") != std::string::npos;
+      },
+      30))
+      << "mosquitto_sub did not subscribe: " << sub.err();
+  auto config = [&](const std::string& instance) {
+    const std::string cfg = (dir / (instance + ".yaml")).string();
+    std::ofstream(cfg) << "source: {name: cam, uri: " << seq << ", realtime: true}\nserver: {port: 0}\n"
+                       << "http: {enabled: false}\nmqtt: {enabled: true, port: " << port
+                       << ", topic_prefix: site, instance: " << instance << ", keepalive_s: 5}\n";
+    return cfg;
+  };
+  Process a({kBin + "/cuetrackd", "--config", config("host-a")}, (dir / "ao").string(), (dir / "ae").string());
+  Process b({kBin + "/cuetrackd", "--config", config("host-b")}, (dir / "bo2").string(), (dir / "be2").string());
+  auto count = [&](const std::string& what) {
+    const std::string o = sub.out();
+    int n = 0;
+    for (auto at = o.find(what); at != std::string::npos; at = o.find(what, at + 1)) ++n;
+    return n;
+  };
+  ASSERT_TRUE(eventually([&] { return count("site/host-a/cam/tracks ") >= 10 && count("site/host-b/cam/tracks ") >= 10; }, 30))
+      << sub.out().substr(0, 2000) << a.err() << b.err();
+  EXPECT_GE(count("site/host-a/availability online"), 1);
+  EXPECT_GE(count("site/host-b/availability online"), 1);
+  EXPECT_EQ(count("site/cam/"), 0) << "per-source topics carry the instance";
+
+  // A reload of b is announced under b's level only.
+  b.signal(SIGHUP);
+  EXPECT_TRUE(eventually([&] { return count("site/host-b/reload {") == 1; }, 30)) << b.err();
+  EXPECT_EQ(count("site/host-a/reload"), 0);
+
+  // a dies without a clean disconnect: its last will, and only its.
+  ::kill(a.pid(), SIGKILL);
+  ASSERT_TRUE(a.wait(10).has_value());
+  EXPECT_TRUE(eventually([&] { return count("site/host-a/availability offline") == 1; }, 30)) << sub.out().substr(0, 2000);
+  EXPECT_EQ(count("site/host-b/availability offline"), 0);
+  const int b_frames = count("site/host-b/cam/tracks ");
+  EXPECT_TRUE(eventually([&] { return count("site/host-b/cam/tracks ") >= b_frames + 10; }, 30)) << "b goes on";
+
+  b.signal(SIGTERM);
+  const auto rc = b.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << b.err();
+  EXPECT_TRUE(eventually([&] { return count("site/host-b/availability offline") == 1; }, 10));
+  // A late subscriber finds both availabilities retained, one per daemon.
+  std::string out, err;
+  ASSERT_EQ(testing_util::run({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t",
+                               "site/+/availability", "-v", "-C", "2", "-W", "10"},
+                              &out, &err, 20),
+            0)
+      << err;
+  EXPECT_NE(out.find("site/host-a/availability offline"), std::string::npos) << out;
+  EXPECT_NE(out.find("site/host-b/availability offline"), std::string::npos) << out;
+  sub.signal(SIGTERM);
+  sub.wait(5);
   broker.signal(SIGTERM);
   broker.wait(5);
 }

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <set>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -112,11 +113,13 @@ TEST(Faults, ImageFeedMovedAwayFailsNamingTheFileAndSighupBringsItBack) {
   ASSERT_TRUE(read_until([&] { return frames["keep"] >= keep_before + 15; }, 20)) << d.err();
   EXPECT_EQ(frames["cam"], cam_frames);
 
-  // Back in place; a reload re-opens every feed.
+  // Back in place; a reload re-opens the failed feed (its configuration is
+  // unchanged, but it failed) and leaves the running one alone.
   fs::rename(dir / "cam" / "img1.away", dir / "cam" / "img1");
   d.signal(SIGHUP);
   ASSERT_TRUE(read_until([&] { return frames["cam"] >= cam_frames + 10; }, 30)) << d.err();
   EXPECT_EQ(state["cam"], "streaming");
+  EXPECT_NE(d.err().find("reloaded: kept keep; restarted cam;"), std::string::npos) << d.err();
   d.signal(SIGTERM);
   auto rc = d.wait(30);
   ASSERT_TRUE(rc.has_value());
@@ -277,4 +280,64 @@ TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
   // The file ends with a complete line.
   const std::string text = testing_util::read_file(res);
   EXPECT_EQ(text.back(), '\n');
+}
+
+// A file fed with loop: true (and realtime: true, as a replayed camera)
+// wraps into a new segment: the stream's frame numbers start over with a
+// higher `segment`, every target of the pass ends at the wrap, ids keep
+// growing; the daemon runs on (here until max_frames, three passes and a
+// half) and exits normally.
+TEST(Faults, LoopingFileReplaysIndefinitelyWithNewIdsEachPass) {
+  const fs::path dir = scratch("loop");
+  make_sequence(dir / "LOOP-01", 20, 25, false);
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "source: {name: replay, uri: " << (dir / "LOOP-01").string()
+                     << ", loop: true, realtime: true, max_frames: 70}\nserver: {port: 0}\nhttp: {enabled: false}\n";
+  Process d = start_daemon(dir, cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << d.err();
+  std::map<int, std::set<int>> ids;  // segment -> ids reported tracked
+  std::map<int, int> frames;         // segment -> frames
+  std::map<int, std::vector<int>> ended_at_wrap;  // segment -> ids ended right after its first frame
+  int segment = -1, last_frame = 0, end_frames = -1;
+  while (auto line = c.next(30)) {
+    ASSERT_FALSE(cuetrack::validate_message(*line).has_value()) << *line;
+    const auto j = nlohmann::json::parse(*line);
+    if (j["type"] == "frame") {
+      const int s = j["segment"], f = j["frame"];
+      if (s != segment) {
+        ASSERT_EQ(s, segment + 1) << *line;
+        ASSERT_EQ(f, 1) << *line;
+        segment = s;
+      } else {
+        ASSERT_GT(f, last_frame) << *line;
+      }
+      last_frame = f;
+      ++frames[s];
+      for (const auto& t : j["tracks"])
+        if (t["state"] == "tracked") ids[s].insert(t["id"].get<int>());
+    } else if (j["type"] == "track_end" && j["frame"] == 1 && segment > 0) {
+      ended_at_wrap[segment].push_back(j["id"]);
+      EXPECT_EQ(j["last_frame"], 20) << *line;
+    } else if (j["type"] == "end") {
+      end_frames = j["frames"];
+    }
+  }
+  const auto rc = d.wait(30);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.err();
+  EXPECT_EQ(end_frames, 70);
+  ASSERT_EQ(segment, 3) << d.err();
+  EXPECT_EQ(frames[0], 20);
+  EXPECT_EQ(frames[1], 20);
+  EXPECT_EQ(frames[2], 20);
+  EXPECT_EQ(frames[3], 10);
+  for (int s = 1; s <= 3; ++s) {
+    ASSERT_EQ(ids[s].size(), 2u) << "segment " << s;
+    EXPECT_GT(*ids[s].begin(), *ids[s - 1].rbegin()) << "ids keep growing across the wrap";
+    std::vector<int> prev(ids[s - 1].begin(), ids[s - 1].end());
+    std::sort(ended_at_wrap[s].begin(), ended_at_wrap[s].end());
+    EXPECT_EQ(ended_at_wrap[s], prev) << "the people of pass " << s - 1 << " end at the wrap";
+  }
+  EXPECT_EQ(d.err().find("increasing frame numbers"), std::string::npos) << d.err();
 }

@@ -32,6 +32,7 @@ TEST(Messages, FrameRoundTrip) {
   EXPECT_EQ(m["type"], "frame");
   EXPECT_EQ(m["source"], "vtest");
   EXPECT_EQ(m["frame"], 13);
+  EXPECT_EQ(m["segment"], 0);
   // Microseconds, truncated; the text carries exactly 6 decimals.
   EXPECT_NE(text.find("\"capture_ts\":1765680000.123456,"), std::string::npos) << text;
   EXPECT_NEAR(m["capture_ts"].get<double>(), 1765680000.123456, 1e-6);
@@ -66,6 +67,10 @@ TEST(Messages, FrameWithoutTracks) {
   EXPECT_TRUE(m["tracks"].is_array());
   EXPECT_TRUE(m["tracks"].empty());
   EXPECT_EQ(m["capture_ts"].get<double>(), 0.0);
+  p.segment = 3;  // the fourth pass of a looping file
+  m = json::parse(encode_frame_message(p));
+  EXPECT_EQ(m["segment"], 3);
+  EXPECT_FALSE(validate_message(insert_seq(encode_frame_message(p), 0)).has_value());
   EXPECT_EQ(m["latency_ms"]["total"].get<double>(), 0.0);
 }
 
@@ -156,6 +161,8 @@ TEST(Messages, ValidateRejectsBadMessages) {
       {f + R"(,"tracks":[{"id":1,"box":[1,2,3,4],"state":"tracked"}]})", "tracks[0].score: missing"},
       {f + R"(,"tracks":[{"id":1,"box":[1,2,3,4],"score":1,"state":"gone"}]})", "tracks[0].state"},
       {f + R"(,"tracks":[7]})", "tracks[0]: expected an object"},
+      {R"({"seq":0,"type":"frame","source":"v","frame":1,"segment":-1,"capture_ts":1,)" + lat + R"(,"tracks":[]})",
+       "segment: must be >= 0"},
       {R"({"seq":0,"type":"frame","source":"v","frame":0,"capture_ts":1,)" + lat + R"(,"tracks":[]})",
        "frame: must be >= 1"},
       {R"({"seq":0,"type":"frame","source":"v","frame":1,"capture_ts":"now",)" + lat + R"(,"tracks":[]})",
@@ -187,6 +194,19 @@ TEST(Messages, ATentativeTrackMayHaveNoIdentity) {
 }
 
 TEST(Messages, SourceStateRoundTrip) {
+  {
+    ReloadSummary r;
+    r.kept = {"a", "b\"c"};
+    r.stopped = {"gone"};
+    r.changed = {"mqtt", "log"};
+    const std::string text = encode_reload(r);
+    EXPECT_EQ(json::parse(text), json::parse(R"({"type":"reload","kept":["a","b\"c"],"restarted":[],"started":[],)"
+                                             R"("stopped":["gone"],"changed":["mqtt","log"]})"));
+    EXPECT_EQ(validate_message(insert_seq(text, 9)), std::nullopt);
+    EXPECT_NE(validate_message(R"({"seq":1,"type":"reload","kept":[1],"restarted":[],"started":[],"stopped":[],"changed":[]})"),
+              std::nullopt);
+    EXPECT_NE(validate_message(R"({"seq":1,"type":"reload","kept":[]})"), std::nullopt);
+  }
   json m = json::parse(encode_source_state("cam1", "reconnecting", 3, "connection refused"));
   EXPECT_EQ(m, json::parse(R"({"type":"source_state","source":"cam1","state":"reconnecting",)"
                            R"("reconnects":3,"error":"connection refused"})"));

@@ -268,6 +268,7 @@ MqttConfig config_for(int port, const std::string& prefix) {
   c.enabled = true;
   c.port = port;
   c.topic_prefix = prefix;
+  c.instance = "node";
   c.reconnect_min_s = 1;
   c.reconnect_max_s = 1;
   c.shutdown_timeout_ms = 1000;
@@ -337,6 +338,11 @@ TEST(MqttConfig, BadValuesNameTheirKey) {
   expect_key_error(with([](MqttConfig& c) { c.topic_prefix = "cuetrack/"; }), "mqtt.topic_prefix");
   expect_key_error(with([](MqttConfig& c) { c.topic_prefix = "a//b"; }), "mqtt.topic_prefix");
   expect_key_error(with([](MqttConfig& c) { c.topic_prefix = "bad\xff"; }), "mqtt.topic_prefix");
+  expect_key_error(with([](MqttConfig& c) { c.instance = "a/b"; }), "mqtt.instance");
+  expect_key_error(with([](MqttConfig& c) { c.instance = "host+"; }), "mqtt.instance");
+  expect_key_error(with([](MqttConfig& c) { c.instance = "#"; }), "mqtt.instance");
+  expect_key_error(with([](MqttConfig& c) { c.instance = "tab\there"; }), "mqtt.instance");
+  expect_key_error(with([](MqttConfig& c) { c.instance = "bad\xff"; }), "mqtt.instance");
   expect_key_error(with([](MqttConfig& c) { c.client_id = "has space"; }), "mqtt.client_id");
   expect_key_error(with([](MqttConfig& c) { c.client_id = std::string(300, 'x'); }), "mqtt.client_id");
   expect_key_error(with([](MqttConfig& c) { c.qos = 3; }), "mqtt.qos");
@@ -372,6 +378,29 @@ TEST(MqttTopics, SourceNamesBecomeOneSafeLevel) {
   EXPECT_EQ(mqtt_source_level("bad\xff"), "bad_");
 }
 
+// Daemons on several hosts share one broker: each has its own topic level,
+// the host name unless mqtt.instance says otherwise, so neither overwrites
+// the other's availability, last will or per-source topics.
+TEST(MqttTopics, InstanceLevelDefaultsToTheHostName) {
+  char host[256] = {};
+  ASSERT_EQ(::gethostname(host, sizeof host - 1), 0);
+  MqttConfig c;
+  c.port = free_port();  // nobody listens: the publisher keeps retrying in the background
+  c.reconnect_min_s = c.reconnect_max_s = 1;
+  c.shutdown_timeout_ms = 10;
+  {
+    MqttPublisher pub(c);
+    EXPECT_EQ(pub.instance(), mqtt_source_level(host));
+    EXPECT_EQ(pub.availability_topic(), "cuetrack/" + mqtt_source_level(host) + "/availability");
+    EXPECT_EQ(pub.topic("cam", "tracks"), "cuetrack/" + mqtt_source_level(host) + "/cam/tracks");
+  }
+  c.instance = "rack-2.cam-host";
+  MqttPublisher pub(c);
+  EXPECT_EQ(pub.instance(), "rack-2.cam-host");
+  EXPECT_EQ(pub.availability_topic(), "cuetrack/rack-2.cam-host/availability");
+  EXPECT_EQ(pub.topic("cam/1", "state"), "cuetrack/rack-2.cam-host/cam_1/state");
+}
+
 TEST(MqttTopics, TrackStartPayload) {
   TrackOutput t = track(7, 10.456);
   auto j = parse(encode_mqtt_track_start("cam\"1", 12, t));
@@ -401,8 +430,8 @@ TEST(MqttPublisher, PublishesTracksEventsAndRetainedState) {
 
   const std::string src = "cam/1";
   auto pub = std::make_unique<MqttPublisher>(config_for(broker.port(), "ct"));
-  EXPECT_EQ(pub->topic(src, "tracks"), "ct/cam_1/tracks");
-  EXPECT_EQ(pub->availability_topic(), "ct/availability");
+  EXPECT_EQ(pub->topic(src, "tracks"), "ct/node/cam_1/tracks");
+  EXPECT_EQ(pub->availability_topic(), "ct/node/availability");
   ASSERT_TRUE(wait_until([&] { return pub->connected(); }, 5s)) << pub->stats().last_error;
   EXPECT_EQ(pub->client_id().rfind("cuetrack-", 0), 0u);
 
@@ -419,7 +448,7 @@ TEST(MqttPublisher, PublishesTracksEventsAndRetainedState) {
   }
   sink.finish(src, 20, 20, {TrackEnd{1, 1, 20, 20}});
 
-  auto frames = sub.wait("ct/cam_1/tracks", 20);
+  auto frames = sub.wait("ct/node/cam_1/tracks", 20);
   ASSERT_EQ(frames.size(), 20u);
   for (int i = 0; i < 20; ++i) {
     EXPECT_FALSE(frames[i].retain);
@@ -431,7 +460,7 @@ TEST(MqttPublisher, PublishesTracksEventsAndRetainedState) {
     EXPECT_EQ(j["tracks"].size(), i < 10 ? 2u : 1u);
   }
 
-  auto events = sub.wait("ct/cam_1/events", 5);
+  auto events = sub.wait("ct/node/cam_1/events", 5);
   ASSERT_EQ(events.size(), 5u);
   std::vector<std::string> seen;
   for (const Received& r : events) {
@@ -449,8 +478,8 @@ TEST(MqttPublisher, PublishesTracksEventsAndRetainedState) {
   EXPECT_EQ(end2["first_frame"], 3);
   EXPECT_EQ(end2["length"], 8);
 
-  ASSERT_TRUE(sub.wait_last("ct/cam_1/state", "ended"));
-  auto states = sub.on("ct/cam_1/state");
+  ASSERT_TRUE(sub.wait_last("ct/node/cam_1/state", "ended"));
+  auto states = sub.on("ct/node/cam_1/state");
   ASSERT_EQ(states.size(), 2u);
   EXPECT_EQ(states[0].payload, "running");
 
@@ -464,22 +493,22 @@ TEST(MqttPublisher, PublishesTracksEventsAndRetainedState) {
   {  // A late subscriber sees the retained availability and state.
     Subscriber late(broker.port(), "ct/#");
     ASSERT_TRUE(late.ok());
-    auto avail = late.wait("ct/availability", 1);
+    auto avail = late.wait("ct/node/availability", 1);
     ASSERT_EQ(avail.size(), 1u);
     EXPECT_EQ(avail[0].payload, "online");
     EXPECT_TRUE(avail[0].retain);
-    auto state = late.wait("ct/cam_1/state", 1);
+    auto state = late.wait("ct/node/cam_1/state", 1);
     ASSERT_EQ(state.size(), 1u);
     EXPECT_EQ(state[0].payload, "ended");
     EXPECT_TRUE(state[0].retain);
-    EXPECT_TRUE(late.on("ct/cam_1/tracks").empty());  // frames are not retained
+    EXPECT_TRUE(late.on("ct/node/cam_1/tracks").empty());  // frames are not retained
   }
 
   pub.reset();  // clean shutdown: "offline", retained
-  EXPECT_TRUE(sub.wait_last("ct/availability", "offline"));
-  Subscriber after(broker.port(), "ct/availability");
+  EXPECT_TRUE(sub.wait_last("ct/node/availability", "offline"));
+  Subscriber after(broker.port(), "ct/node/availability");
   ASSERT_TRUE(after.ok());
-  auto avail = after.wait("ct/availability", 1);
+  auto avail = after.wait("ct/node/availability", 1);
   ASSERT_EQ(avail.size(), 1u);
   EXPECT_EQ(avail[0].payload, "offline");
   EXPECT_TRUE(avail[0].retain);
@@ -498,7 +527,7 @@ TEST(MqttPublisher, QoS1DeliversEverythingInOrder) {
   ASSERT_TRUE(wait_until([&] { return pub.connected(); }, 5s));
   FrameSink& sink = pub.sink("s");
   for (int f = 1; f <= 500; ++f) sink.consume(packet("s", f, {track(1, f)}));
-  auto frames = sub.wait("q1/s/tracks", 500);
+  auto frames = sub.wait("q1/node/s/tracks", 500);
   ASSERT_EQ(frames.size(), 500u);
   for (int i = 0; i < 500; ++i) EXPECT_EQ(parse(frames[i].payload)["frame"], i + 1);
   EXPECT_TRUE(wait_until([&] { return pub.stats().queued == 0; }, 5s));
@@ -510,7 +539,7 @@ TEST(MqttPublisher, SourcesFromSeveralThreadsKeepTheirOwnOrder) {
   REQUIRE_MOSQUITTO();
   Broker broker(free_port());
   ASSERT_TRUE(broker.start());
-  Subscriber sub(broker.port(), "multi/+/tracks");
+  Subscriber sub(broker.port(), "multi/node/+/tracks");
   ASSERT_TRUE(sub.ok());
   MqttConfig c = config_for(broker.port(), "multi");
   c.max_queued = 10000;
@@ -524,7 +553,7 @@ TEST(MqttPublisher, SourcesFromSeveralThreadsKeepTheirOwnOrder) {
     });
   for (auto& t : threads) t.join();
   for (const char* name : {"a", "b", "c"}) {
-    const std::string topic = std::string("multi/") + name + "/tracks";
+    const std::string topic = std::string("multi/node/") + name + "/tracks";
     auto frames = sub.wait(topic, 300);
     ASSERT_EQ(frames.size(), 300u) << topic;
     auto got = frame_numbers(frames);
@@ -573,17 +602,17 @@ TEST(MqttPublisher, LastWillWhenThePublisherDiesUncleanly) {
   }
   Subscriber sub(broker.port(), "will/#");
   ASSERT_TRUE(sub.ok());
-  auto avail = sub.wait("will/availability", 1);
+  auto avail = sub.wait("will/node/availability", 1);
   ASSERT_EQ(avail.size(), 1u);
   EXPECT_EQ(avail[0].payload, "online");
   EXPECT_TRUE(avail[0].retain);
 
   ::kill(child, SIGKILL);
   ::waitpid(child, nullptr, 0);
-  ASSERT_TRUE(sub.wait_last("will/availability", "offline")) << "no last will after SIGKILL";
-  Subscriber after(broker.port(), "will/availability");
+  ASSERT_TRUE(sub.wait_last("will/node/availability", "offline")) << "no last will after SIGKILL";
+  Subscriber after(broker.port(), "will/node/availability");
   ASSERT_TRUE(after.ok());
-  auto retained = after.wait("will/availability", 1);
+  auto retained = after.wait("will/node/availability", 1);
   ASSERT_EQ(retained.size(), 1u);
   EXPECT_EQ(retained[0].payload, "offline");
   EXPECT_TRUE(retained[0].retain);
@@ -618,14 +647,14 @@ TEST(MqttPublisher, BrokerDownAtStartNeverBlocksAndConnectsLater) {
 
   Subscriber sub(broker.port(), "late/#");
   ASSERT_TRUE(sub.ok());
-  auto state = sub.wait("late/s/state", 1);
+  auto state = sub.wait("late/node/s/state", 1);
   ASSERT_EQ(state.size(), 1u);
   EXPECT_EQ(state[0].payload, "running");
   for (int f = 3001; f <= 3005; ++f) sink.consume(packet("s", f));
   // The broker may still be routing the tail of the backlog when the
   // subscription starts: check order, and that the new frames all arrive.
-  ASSERT_TRUE(wait_until([&] { return frame_numbers(sub.on("late/s/tracks")).back() == 3005; }, 5s));
-  auto got = frame_numbers(sub.on("late/s/tracks"));
+  ASSERT_TRUE(wait_until([&] { return frame_numbers(sub.on("late/node/s/tracks")).back() == 3005; }, 5s));
+  auto got = frame_numbers(sub.on("late/node/s/tracks"));
   EXPECT_TRUE(std::is_sorted(got.begin(), got.end()));
   EXPECT_EQ(std::vector<int>(got.end() - 5, got.end()), (std::vector<int>{3001, 3002, 3003, 3004, 3005}));
   EXPECT_LE(got.size(), 5u + 99u);
@@ -659,15 +688,15 @@ TEST(MqttPublisher, ReconnectsAfterBrokerRestartAndReannounces) {
   // The new broker knows the availability and the state again (retained).
   Subscriber sub(broker.port(), "re/#");
   ASSERT_TRUE(sub.ok());
-  auto avail = sub.wait("re/availability", 1);
+  auto avail = sub.wait("re/node/availability", 1);
   ASSERT_EQ(avail.size(), 1u);
   EXPECT_EQ(avail[0].payload, "online");
-  auto state = sub.wait("re/s/state", 1);
+  auto state = sub.wait("re/node/s/state", 1);
   ASSERT_EQ(state.size(), 1u);
   EXPECT_EQ(state[0].payload, "running");
   sink.consume(packet("s", 51));
-  ASSERT_TRUE(wait_until([&] { return frame_numbers(sub.on("re/s/tracks")).back() == 51; }, 5s));
-  auto got = frame_numbers(sub.on("re/s/tracks"));
+  ASSERT_TRUE(wait_until([&] { return frame_numbers(sub.on("re/node/s/tracks")).back() == 51; }, 5s));
+  auto got = frame_numbers(sub.on("re/node/s/tracks"));
   EXPECT_TRUE(std::is_sorted(got.begin(), got.end()));  // frames 2..50 may still be in flight at subscribe time
 }
 

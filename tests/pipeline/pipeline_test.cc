@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <set>
 #include <thread>
 
 #include "pipeline/association/tracker.h"
@@ -155,6 +156,130 @@ TEST(Pipeline, StopEndsTheRunAndFinishesSinks) {
   EXPECT_LT(s.frames, 1000000);
   EXPECT_EQ(sink.finished_frames, s.frames);
   EXPECT_EQ(p.snapshot().frames, s.frames);
+}
+
+namespace {
+
+// `passes` passes over `n` frames numbered 1..n, like a looping file; each
+// pass bumps the segment when `bump_segment`, else only the numbering
+// restarts (a source that renumbers after a reconnect and says nothing).
+class RepeatingSource final : public FrameSource {
+ public:
+  RepeatingSource(int n, int passes, bool bump_segment) : n_(n), passes_(passes), bump_(bump_segment) {}
+  bool read(FramePacket& p) override {
+    if (next_ > n_) {
+      if (++pass_ >= passes_) return false;
+      next_ = 1;
+    }
+    p.frame = next_++;
+    p.segment = bump_ ? pass_ : 0;
+    p.width = 640;
+    p.height = 480;
+    return true;
+  }
+  bool live() const override { return false; }
+  double fps() const override { return 0; }
+  std::string describe() const override { return "repeating"; }
+
+ private:
+  int n_, passes_;
+  bool bump_;
+  int next_ = 1, pass_ = 0;
+};
+
+// Two people walking apart, one detection each per frame.
+class TwoWalkers final : public Detector {
+ public:
+  std::vector<Detection> detect(const cv::Mat&, int frame) override {
+    Detection a, b;
+    a.box = {100.0 + 2 * frame, 100, 40, 100};
+    b.box = {400.0 - 2 * frame, 120, 40, 100};
+    a.score = b.score = 1;
+    return {a, b};
+  }
+  std::string name() const override { return "two walkers"; }
+};
+
+struct Seen {
+  int segment, frame;
+  std::vector<int> tracked;  // ids reported Tracked
+  std::vector<TrackEnd> ended;
+};
+
+class SegmentSink final : public FrameSink {
+ public:
+  void consume(const FramePacket& p) override {
+    Seen s{p.segment, p.frame, {}, p.ended};
+    for (const auto& t : p.tracks)
+      if (t.state == TrackState::Tracked) s.tracked.push_back(t.id);
+    seen.push_back(std::move(s));
+  }
+  void finish(const std::string&, int, int, const std::vector<TrackEnd>& e) override { final_ended = e; }
+  std::vector<Seen> seen;
+  std::vector<TrackEnd> final_ended;
+};
+
+void check_three_passes(bool bump_segment, const std::string& lifecycle) {
+  SCOPED_TRACE(lifecycle + (bump_segment ? ", source bumps the segment" : ", numbering restarts silently"));
+  constexpr int kN = 20, kPasses = 3;
+  PipelineStages st;
+  st.name = "loop";
+  st.source = std::make_unique<RepeatingSource>(kN, kPasses, bump_segment);
+  st.detector = std::make_unique<TwoWalkers>();
+  TrackerConfig tc;
+  tc.lifecycle = lifecycle;
+  st.tracker = make_tracker(tc);
+  SegmentSink sink;
+  st.sinks = {&sink};
+  Pipeline pl(PipelineConfig{}, std::move(st));
+  std::atomic<bool> stop{false};
+  const RunSummary sum = pl.run(stop);  // frame 1 after frame 20 is no error
+  ASSERT_EQ(sum.frames, kN * kPasses);
+  ASSERT_EQ(sink.seen.size(), std::size_t(kN * kPasses));
+
+  std::vector<std::set<int>> ids(kPasses);
+  for (std::size_t k = 0; k < sink.seen.size(); ++k) {
+    const Seen& s = sink.seen[k];
+    const int pass = int(k) / kN;
+    EXPECT_EQ(s.segment, pass) << k;
+    EXPECT_EQ(s.frame, int(k) % kN + 1) << k;
+    ids[std::size_t(pass)].insert(s.tracked.begin(), s.tracked.end());
+    if (s.frame == 1 && pass > 0) {
+      // The previous pass's people end cleanly at the wrap, in its numbering.
+      ASSERT_EQ(s.ended.size(), 2u) << "pass " << pass;
+      for (const TrackEnd& e : s.ended) {
+        EXPECT_TRUE(ids[std::size_t(pass - 1)].count(e.id)) << e.id;
+        EXPECT_EQ(e.last_frame, kN);
+      }
+    } else {
+      EXPECT_TRUE(s.ended.empty()) << "frame " << s.frame << " of pass " << pass;
+    }
+  }
+  EXPECT_EQ(sink.final_ended.size(), 2u);
+  for (int pass = 0; pass < kPasses; ++pass) {
+    ASSERT_EQ(ids[std::size_t(pass)].size(), 2u) << "pass " << pass;
+    // Ids keep growing: every id of a pass is above every id of the one before.
+    if (pass > 0) EXPECT_GT(*ids[std::size_t(pass)].begin(), *ids[std::size_t(pass - 1)].rbegin());
+  }
+  // Each pass is tracked as the first was, ids shifted.
+  const int shift = *ids[1].begin() - *ids[0].begin();
+  for (int k = 0; k < kN; ++k) {
+    const Seen &a = sink.seen[std::size_t(k)], &b = sink.seen[std::size_t(kN + k)];
+    ASSERT_EQ(a.tracked.size(), b.tracked.size()) << "frame " << k + 1;
+    for (std::size_t i = 0; i < a.tracked.size(); ++i) EXPECT_EQ(b.tracked[i], a.tracked[i] + shift);
+  }
+}
+
+}  // namespace
+
+TEST(Pipeline, LoopingSourceEndsTargetsAtEachWrapAndIdsKeepGrowing) {
+  check_three_passes(true, "baseline");
+  check_three_passes(true, "mdp");
+}
+
+TEST(Pipeline, FrameNumbersThatStartOverStartANewSegment) {
+  check_three_passes(false, "baseline");
+  check_three_passes(false, "mdp");
 }
 
 TEST(Pipeline, BadConfigNamesKey) {

@@ -2,9 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
+#include <utility>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/error.h"
 
@@ -144,4 +148,71 @@ TEST(Source, RealtimePacesAtTheFrameRate) {
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_GE(s, 5 / 25.0 - 0.005);  // 6 frames span 5 periods
   EXPECT_LT(s, 1.0);
+}
+
+// loop: true replays a finite source indefinitely; each pass is a new
+// segment whose frame numbers start at 1 again.
+TEST(Source, LoopingImageFolderStartsANewSegmentEachPass) {
+  const fs::path dir = fs::temp_directory_path() / "cuetrack_source_test_loop";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int i = 0; i < 3; ++i)
+    cv::imwrite((dir / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i * 50, 0, 0)));
+  SourceConfig c;
+  c.uri = dir.string();
+  c.loop = true;
+  auto src = open_source(c);
+  EXPECT_EQ(src->length(), -1);  // endless
+  FramePacket p;
+  for (int pass = 0; pass < 4; ++pass)
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_TRUE(src->read(p));
+      EXPECT_EQ(p.frame, i + 1);
+      EXPECT_EQ(p.segment, pass);
+      EXPECT_EQ(p.image.at<cv::Vec3b>(0, 0)[0], i * 50);
+    }
+  fs::remove_all(dir);
+}
+
+TEST(Source, LoopingMotSequenceWithRealtimeKeepsPacingAcrossTheWrap) {
+  const std::string dir = kMot + "/MOT17-05-FRCNN-mini";  // 6 frames at 14 fps
+  if (!fs::exists(dir)) GTEST_SKIP() << "shared data not found: " << dir;
+  SourceConfig c;
+  c.uri = dir;
+  c.loop = true;
+  c.realtime = true;
+  c.max_frames = 18;  // three passes
+  auto src = open_source(c);
+  FramePacket p;
+  std::vector<std::pair<int, int>> seen;  // (segment, frame)
+  const auto t0 = std::chrono::steady_clock::now();
+  while (src->read(p)) seen.emplace_back(p.segment, p.frame);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(seen.size(), 18u);
+  for (std::size_t k = 0; k < seen.size(); ++k) {
+    EXPECT_EQ(seen[k].first, int(k / 6)) << k;
+    EXPECT_EQ(seen[k].second, int(k % 6) + 1) << k;
+  }
+  EXPECT_GE(s, 17 / 14.0 - 0.01);  // 18 frames span 17 periods, the wraps included
+}
+
+TEST(Source, LoopingVideoFileStartsANewSegmentAtTheWrap) {
+  const fs::path file = fs::temp_directory_path() / "cuetrack_source_test_loop.avi";
+  {
+    cv::VideoWriter w(file.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(32, 24));
+    if (!w.isOpened()) GTEST_SKIP() << "no MJPG writer in this OpenCV build";
+    for (int i = 0; i < 4; ++i) w.write(cv::Mat(24, 32, CV_8UC3, cv::Scalar(0, i * 60, 0)));
+  }
+  SourceConfig c;
+  c.uri = file.string();
+  c.loop = true;
+  auto src = open_source(c);
+  FramePacket p;
+  for (int pass = 0; pass < 3; ++pass)
+    for (int i = 0; i < 4; ++i) {
+      ASSERT_TRUE(src->read(p)) << "pass " << pass << " frame " << i + 1;
+      EXPECT_EQ(p.frame, i + 1);
+      EXPECT_EQ(p.segment, pass);
+    }
+  fs::remove(file);
 }
