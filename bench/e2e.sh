@@ -4,9 +4,10 @@
 # images), at 1 and 2 threads. Prints a Markdown table (docs/benchmarks.md
 # holds the last one, with the machine it ran on).
 #   bench/e2e.sh [BUILD_DIR] [REPEATS] [CONFIG]
-# CONFIG (optional) is passed as --config, e.g. the full model:
-#   features: {kind: cnn}
-#   tracker: {similarity: learned, lifecycle: mdp}
+# CONFIG (optional) is passed as --config. Without it `cuetrack track` runs
+# its defaults, the full model; the baseline is
+#   features: {kind: histogram}
+#   tracker: {lifecycle: baseline, similarity: handcrafted}
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """bench/e2e.sh (the end-to-end table of docs/benchmarks.md) on its smallest input: one repeat, 30 frames of
-each sequence (a config with source.max_frames), and the table it prints checked against the runs.
+each sequence (the baseline's config with source.max_frames), and the table it prints checked against the runs.
 
     e2e_test.py CUETRACK_BINARY SCRATCH_DIR
 """
@@ -25,7 +25,8 @@ def main():
         skip("%s is not installed (apt-get install opencv-doc)" % VTEST)
     cfg = os.path.join(work, "short.yaml")
     with open(cfg, "w") as f:
-        f.write("source:\n  max_frames: %d\n" % FRAMES)
+        f.write("source:\n  max_frames: %d\nfeatures:\n  kind: histogram\ntracker:\n  lifecycle: baseline\n"
+                "  similarity: handcrafted\n" % FRAMES)  # the baseline, as docs/benchmarks.md's table
     build = os.path.dirname(os.path.dirname(cuetrack))
     out, _ = run(["bash", os.path.join(REPO, "bench", "e2e.sh"), build, "1", cfg],
                  env={"CUETRACK_SHARED_DIR": os.path.dirname(data)})
