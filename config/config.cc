@@ -386,7 +386,9 @@ std::vector<FeedConfig> Config::all_feeds() const {
 }
 
 Config default_product_config() {
-  return parse_config("features:\n  kind: cnn\ntracker:\n  lifecycle: mdp\n  similarity: learned\n",
+  // The best row of docs/accuracy.md: the MDP with the hand-crafted similarity measured above the full
+  // model (features.kind cnn, similarity learned) with the committed models.
+  return parse_config("features:\n  kind: histogram\ntracker:\n  lifecycle: mdp\n  similarity: handcrafted\n",
                       "built-in defaults");
 }
 

@@ -74,9 +74,10 @@ Config parse_config(const std::string& yaml, const std::string& name);
 // Reads and parses a file. Throws InputError.
 Config load_config(const std::string& path);
 // What runs without a config file (`cuetrack track` without --config): the
-// paper's full model, i.e. the key defaults with features.kind cnn,
-// tracker.lifecycle mdp and tracker.similarity learned (on a source without
-// images the pixel-free model is picked automatically), model paths resolved.
+// best measured model of docs/accuracy.md, the MDP lifecycle with the
+// hand-crafted similarity and colour histograms (the key defaults with
+// tracker.lifecycle mdp). The paper's full model is features.kind cnn plus
+// tracker.similarity learned; with the committed models it measured lower.
 Config default_product_config();
 // Every key path the loader reads ("tracker.max_age", ...), in file order.
 std::vector<std::string> config_keys();

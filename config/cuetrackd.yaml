@@ -10,17 +10,18 @@ source:
 detector:
   kind: builtin
 
-# The paper's full model (docs/accuracy.md): CNN appearance features, the MDP
-# lifecycle and the learned similarity A+M+I; on a source without images the
-# pixel-free model (target_MI.ctw) is picked automatically.
+# The best measured model of docs/accuracy.md: the MDP lifecycle with the
+# hand-crafted similarity and colour histograms. It measured above the paper's
+# full model with the committed models; the full model is
+#   features: {kind: cnn, model: models/appearance_cnn_b1.onnx}
+#   tracker: {lifecycle: mdp, similarity: learned, learned_model_dir: models}
+# (on a source without images it picks the pixel-free model target_MI.ctw).
 features:
-  kind: cnn
-  model: models/appearance_cnn_b1.onnx
+  kind: histogram
 
 tracker:
   lifecycle: mdp
-  similarity: learned
-  learned_model_dir: models
+  similarity: handcrafted
 
 pipeline:
   max_in_flight: 4

@@ -33,7 +33,7 @@ TEST(Config, ShippedDefaultConfigLoads) {
   Config c = load_config(std::string(CUETRACK_SOURCE_DIR) + "/config/cuetrackd.yaml");
   EXPECT_EQ(c.source.name, "vtest");
   EXPECT_EQ(c.server.port, 7878);
-  // The shipped file runs the full model, as cuetrack track without --config does.
+  // The shipped file runs the same model as cuetrack track without --config.
   const Config d = default_product_config();
   EXPECT_EQ(c.features.kind, d.features.kind);
   EXPECT_EQ(c.tracker.lifecycle, d.tracker.lifecycle);
@@ -41,15 +41,16 @@ TEST(Config, ShippedDefaultConfigLoads) {
   EXPECT_EQ(c.tracker.learned_cues, d.tracker.learned_cues);
 }
 
-TEST(Config, WithoutAFileTheProductRunsTheFullModel) {
+TEST(Config, WithoutAFileTheProductRunsTheBestMeasuredModel) {
+  // docs/accuracy.md: MDP + hand-crafted measured above the full model with the committed models.
   const Config c = default_product_config();
-  EXPECT_EQ(c.features.kind, "cnn");
+  EXPECT_EQ(c.features.kind, "histogram");
   EXPECT_EQ(c.tracker.lifecycle, "mdp");
-  EXPECT_EQ(c.tracker.similarity, "learned");
-  EXPECT_EQ(c.tracker.learned_cues, "AMI");
-  // Model paths are resolved as for a file (working directory first, then the installed or source tree).
-  EXPECT_TRUE(std::filesystem::exists(c.features.model)) << c.features.model;
-  EXPECT_TRUE(std::filesystem::exists(learned_model_path(c.tracker))) << learned_model_path(c.tracker);
+  EXPECT_EQ(c.tracker.similarity, "handcrafted");
+  // The full model is two keys away, and its model files resolve.
+  const Config full = parse_config("features: {kind: cnn}\ntracker: {lifecycle: mdp, similarity: learned}\n", "t");
+  EXPECT_TRUE(std::filesystem::exists(full.features.model)) << full.features.model;
+  EXPECT_TRUE(std::filesystem::exists(learned_model_path(full.tracker))) << learned_model_path(full.tracker);
 }
 
 TEST(Config, DetectorFamilyNamesTheActivePolicy) {
