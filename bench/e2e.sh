@@ -5,7 +5,7 @@
 # holds the last one, with the machine it ran on).
 #   bench/e2e.sh [BUILD_DIR] [REPEATS] [CONFIG]
 # CONFIG (optional) is passed as --config. Without it `cuetrack track` runs
-# its defaults, the full model; the baseline is
+# the product's default (docs/config.md); the baseline is
 #   features: {kind: histogram}
 #   tracker: {lifecycle: baseline, similarity: handcrafted}
 set -euo pipefail
