@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 
 BUILD=${CUETRACK_FUZZ_BUILD:-build-fuzz}
 SECONDS_EACH=${CUETRACK_FUZZ_SECONDS:-15}
-ALL=(mot_format_fuzz seqinfo_fuzz config_fuzz messages_fuzz watch_fuzz track_server_fuzz http_fuzz native_cnn_fuzz)
+ALL=(mot_format_fuzz seqinfo_fuzz config_fuzz messages_fuzz watch_fuzz track_server_fuzz http_fuzz native_cnn_fuzz snapshot_fuzz)
 TARGETS=("${ALL[@]}")
 (($#)) && TARGETS=("$@")
 

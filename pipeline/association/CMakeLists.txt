@@ -7,6 +7,7 @@ add_library(cuetrack_association STATIC
   baseline_tracker.cc
   mdp_tracker.cc
   active_policy.cc
+  tracker_snapshot.cc
   ${CMAKE_SOURCE_DIR}/pipeline/scoring/optical_flow.cc
 )
 target_link_libraries(cuetrack_association PUBLIC cuetrack_scoring cuetrack_frame cuetrack_core

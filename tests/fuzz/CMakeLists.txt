@@ -32,6 +32,9 @@ cuetrack_add_fuzzer(http_fuzz SOURCES http_fuzz.cc LIBS cuetrack_http)
 # The daemon's stream as `cuetrack watch` reads it: a fake daemon sends the
 # input, run_watch reads, validates and summarises it (net/watch).
 cuetrack_add_fuzzer(watch_fuzz SOURCES watch_fuzz.cc LIBS cuetrack_net)
+# Tracker snapshots read from the state directory at start
+# (pipeline/association/tracker_snapshot).
+cuetrack_add_fuzzer(snapshot_fuzz SOURCES snapshot_fuzz.cc LIBS cuetrack_association)
 # The CNN loaders (a model file named in the config): ONNX's reader and the
 # graph checks of the native engine and of the XNNPACK path, without OpenCV.
 cuetrack_add_fuzzer(native_cnn_fuzz SOURCES native_cnn_fuzz.cc ${CMAKE_SOURCE_DIR}/pipeline/features/native_cnn.cc

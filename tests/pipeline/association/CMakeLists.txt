@@ -1,6 +1,8 @@
 cuetrack_add_test(association_test
   SOURCES tracker_test.cc alloc_test.cc lifecycle_common_test.cc
   LIBS cuetrack_association)
+# The tracker snapshot format (identities across restarts).
+cuetrack_add_test(tracker_snapshot_test SOURCES tracker_snapshot_test.cc LIBS cuetrack_association)
 # The MDP lifecycle and its optical-flow tracker (docs/mdp.md).
 cuetrack_add_test(mdp_test
   SOURCES mdp_flow_test.cc mdp_test.cc mdp_alloc_test.cc

@@ -1,0 +1,69 @@
+// A tracker's state on disk, so identities survive a daemon restart: the
+// live targets with their histories, Kalman states and counters, and the
+// next id (docs/faults.md, "kill -9 with restore").
+//
+// File layout (version 1, little-endian):
+//   "CTSNAP\r\n"              8 bytes, magic
+//   u32 version               1
+//   u32 payload size          bytes after this header
+//   u32 CRC-32 of the payload (zlib's polynomial)
+//   payload: source, lifecycle (u32 length + bytes each), i64 saved_unix_ms,
+//            i32 next_id, i32 last_frame, u32 target count, then per target
+//            i32 id, i32 state, 9 x i32 counters, f64 score, 8 + 64 f64 Kalman
+//            mean and covariance, 4 f64 predicted box, u32 n + n f32 feature,
+//            u32 n observations, each i32 frame, 4 f64 box, f64 score,
+//            u32 n + n f32 feature.
+// The reader checks everything (magic, version, sizes against what is left,
+// checksum, finite numbers, ids below next_id and unique, frames not after
+// last_frame) and throws InputError naming the file and the fault; it
+// never reads past the input nor allocates more than the input's size.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pipeline/scoring/target.h"
+
+namespace cuetrack {
+
+struct TargetSnapshot {
+  int id = 0;
+  int state = 0;  // the lifecycle's own state code (baseline: TargetStatus; MDP: MdpState)
+  KalmanState kalman;
+  Box predicted;
+  std::vector<TargetObservation> history;  // oldest first
+  std::vector<float> feature;
+  int birth_frame = 0, last_seen_frame = 0, hits = 0, hit_streak = 0, time_since_update = 0, age = 0;
+  int first_tracked_frame = 0, last_tracked_frame = 0, tracked_frames = 0;
+  double score = 0;
+};
+
+struct TrackerSnapshot {
+  std::string source;     // feed name
+  std::string lifecycle;  // "baseline" | "mdp": a snapshot restores only into its own lifecycle
+  std::int64_t saved_unix_ms = 0;
+  int next_id = 1;        // the id counter: never goes back
+  int last_frame = 0;     // frame number of the last update
+  std::vector<TargetSnapshot> targets;
+};
+
+inline constexpr std::uint32_t kSnapshotVersion = 1;
+
+// The target's fields into a snapshot entry, and back (history capacity is
+// the target's; a longer snapshot history keeps its newest entries).
+TargetSnapshot snapshot_target(const Target& t, int state);
+void restore_target(const TargetSnapshot& s, Target& t);
+
+std::string encode_snapshot(const TrackerSnapshot& s);
+// `name` (the file) prefixes every error: "NAME: truncated (...)".
+TrackerSnapshot decode_snapshot(std::string_view bytes, const std::string& name);
+
+// Atomically replaces `path`: writes PATH.tmp, fsyncs it, renames it over
+// PATH and fsyncs the directory. Throws InputError naming the path.
+void write_snapshot_file(const std::string& path, const TrackerSnapshot& s);
+// Reads and decodes; InputError names the file (absent: "no such file").
+TrackerSnapshot read_snapshot_file(const std::string& path);
+
+}  // namespace cuetrack
