@@ -25,6 +25,7 @@ PACKAGES=(
 # Training the models (and its CI smoke test) needs PyTorch.
 if [ "${CUETRACK_WITH_TRAINING:-0}" = 1 ]; then
   PACKAGES+=(python3-torch python3-onnx python3-numpy python3-pil python3-matplotlib libopenblas0-pthread)
+  PACKAGES+=(python3-opencv)  # cv::dnn runs the distillation teacher (training/teacher.py)
 fi
 # The live viewer's browser test.
 if [ "${CUETRACK_WITH_BROWSER:-0}" = 1 ]; then

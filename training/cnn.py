@@ -47,20 +47,38 @@ class Res(nn.Module):
         return F.relu(x + self.bn(self.conv(x)))
 
 
+def conv1x1_bn(cin, cout):
+    return nn.Sequential(nn.Conv2d(cin, cout, 1, 1, 0, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+ARCHS = ("cuenet-s", "cuenet-s2", "cuenet-m")
+
+
 class CueNet(nn.Module):
-    """pool = 1: "cuenet-s" as above. pool = 2: "cuenet-s2", the same layers on the 2x2 average of
-    the 128x64 input (64x32 effective, 4x fewer multiply-adds); the export folds the average into
-    the first conv (6x6 stride 4 pad 2, exact), so the ONNX graph keeps the same ops and input."""
-    def __init__(self, num_classes=0, emb=EMB, pool=1):
+    """arch "cuenet-s" (pool 1) as above. "cuenet-s2" (pool 2): the same layers on the 2x2 average
+    of the 128x64 input (64x32 effective, 4x fewer multiply-adds); the export folds the average into
+    the first conv (6x6 stride 4 pad 2, exact), so the ONNX graph keeps the same ops and input.
+    "cuenet-m" (the default since it is distilled): cuenet-s with a second residual block at 16x8
+    and at 8x4 and a 1x1 conv 128->256 before the pool (32.6 M multiply-adds, the same ops)."""
+    def __init__(self, num_classes=0, emb=EMB, pool=1, arch=None):
         super().__init__()
-        assert pool in (1, 2)
-        self.input_pool = pool
+        arch = arch or ("cuenet-s2" if pool == 2 else "cuenet-s")
+        assert arch in ARCHS, arch
+        self.arch = arch
+        self.input_pool = 2 if arch == "cuenet-s2" else 1
         self.register_buffer("in_scale", torch.tensor([1.0 / (255.0 * s) for s in STD]).view(1, 3, 1, 1))
         self.register_buffer("in_bias", torch.tensor([-m / s for m, s in zip(MEAN, STD)]).view(1, 3, 1, 1))
-        self.body = nn.Sequential(conv_bn(3, 16, 2), conv_bn(16, 32, 2), Res(32), conv_bn(32, 64, 2),
-                                  Res(64), conv_bn(64, 128, 2), Res(128))
+        if arch == "cuenet-m":
+            self.body = nn.Sequential(conv_bn(3, 16, 2), conv_bn(16, 32, 2), Res(32), conv_bn(32, 64, 2),
+                                      Res(64), Res(64), conv_bn(64, 128, 2), Res(128), Res(128),
+                                      conv1x1_bn(128, 256))
+            width = 256
+        else:
+            self.body = nn.Sequential(conv_bn(3, 16, 2), conv_bn(16, 32, 2), Res(32), conv_bn(32, 64, 2),
+                                      Res(64), conv_bn(64, 128, 2), Res(128))
+            width = 128
         self.pool = nn.AdaptiveAvgPool2d(1)
-        self.fc = nn.Linear(128, emb)
+        self.fc = nn.Linear(width, emb)
         self.neck = nn.BatchNorm1d(emb)
         self.cls = nn.Linear(emb, num_classes, bias=False) if num_classes else None
 
@@ -97,9 +115,11 @@ def to_tensor(crops_uint8):
     return torch.from_numpy(crops_uint8).permute(0, 3, 1, 2).float()
 
 
-def augment(x, gen):
+def augment(x, gen, return_flip=False, colour=False):
     """x: (N,3,H,W) 0..255. Random flip, translation by up to 8x4 px (reflect pad),
-    brightness/contrast jitter, random erasing of one rectangle (p=0.3)."""
+    brightness/contrast jitter, random erasing of one rectangle (p=0.3); colour: also a
+    per-channel gain of +-15 % and grey images with p = 0.1.
+    return_flip: also return the flip mask (N,) bool (the teacher's target is the mirror's)."""
     n, _, h, w = x.shape
     flip = torch.rand(n, generator=gen) < 0.5
     x = torch.where(flip.view(n, 1, 1, 1), x.flip(3), x)
@@ -112,7 +132,12 @@ def augment(x, gen):
     a = 0.75 + 0.5 * torch.rand(n, 1, 1, 1, generator=gen)
     b = 20 * (torch.rand(n, 1, 1, 1, generator=gen) - 0.5)
     m = out.mean(dim=(1, 2, 3), keepdim=True)
-    out = ((out - m) * a + m + b).clamp(0, 255)
+    out = ((out - m) * a + m + b)
+    if colour:  # a camera's colour cast: per-channel gain, and grey with p = 0.1
+        out = out * (1 + 0.3 * (torch.rand(n, 3, 1, 1, generator=gen) - 0.5))
+        grey = torch.rand(n, generator=gen) < 0.1
+        out = torch.where(grey.view(n, 1, 1, 1), out.mean(1, keepdim=True).expand_as(out), out)
+    out = out.clamp(0, 255)
     for i in range(n):
         if torch.rand(1, generator=gen).item() < 0.3:
             eh = int(torch.randint(h // 8, h // 2, (1,), generator=gen))
@@ -120,7 +145,7 @@ def augment(x, gen):
             y0 = int(torch.randint(0, h - eh, (1,), generator=gen))
             x0 = int(torch.randint(0, w - ew, (1,), generator=gen))
             out[i, :, y0:y0 + eh, x0:x0 + ew] = torch.rand(3, 1, 1, generator=gen) * 255
-    return out
+    return (out, flip) if return_flip else out
 
 
 def batch_hard_triplet(f, y, margin=0.3):
@@ -158,19 +183,36 @@ def pk_batches(labels, p, k, rng):
         yield np.array(idx)
 
 
+def distill_losses(f, proj, t):
+    """Knowledge distillation from the teacher's L2-normalised embeddings t (N, Dt):
+    feature loss 1 - cos(proj(f), t) (proj: a linear map of the student feature to the teacher's
+    space, used only in training) and relation loss, the mean squared difference between the
+    batch's cosine-similarity matrices of the student embedding l2norm(f) and of t."""
+    fn = l2norm(f)
+    feat = (1 - (l2norm(proj(f)) * t).sum(1)).mean()
+    rel = ((fn @ fn.t() - t @ t.t()) ** 2).mean()
+    return feat, rel
+
+
 def train(crops, labels, epochs, log, seed=0, loss="softmax+triplet", time_budget=None, p=16, k=4,
-          lr=1e-3, val_fn=None, pool=1, init=None):
+          lr=1e-3, val_fn=None, pool=1, init=None, arch=None, teacher=None, w_feat=5.0, w_rel=20.0,
+          colour_aug=False):
     """init: a state dict to start from (a second cosine cycle on a finished model, e.g. when the
-    first run was cut by its time budget on a busy machine)."""
+    first run was cut by its time budget on a busy machine).
+    teacher: (N, V, Dt) L2-normalised teacher embeddings of every crop (V = 1), or of the crop and
+    its mirror image (V = 2) (training/teacher.py), or None; adds w_feat * feature + w_rel * relation distillation
+    (distill_losses) to the identity losses."""
     torch.manual_seed(seed)
     rng = np.random.RandomState(seed)
     gen = torch.Generator().manual_seed(seed)
     ncls = int(labels.max()) + 1
-    model = CueNet(ncls, pool=pool)
+    model = CueNet(ncls, pool=pool, arch=arch)
     if init is not None:
         model.load_state_dict(init)
     pair_head = nn.Linear(2 * EMB, 2) if loss == "siamese01" else None
-    params = list(model.parameters()) + (list(pair_head.parameters()) if pair_head else [])
+    proj = nn.Linear(EMB, teacher.shape[2], bias=False) if teacher is not None else None
+    params = list(model.parameters()) + (list(pair_head.parameters()) if pair_head else []) + \
+        (list(proj.parameters()) if proj is not None else [])
     opt = torch.optim.Adam(params, lr=lr, weight_decay=5e-4)
     steps_per_epoch = len(np.unique(labels)) // p
     total = epochs * steps_per_epoch
@@ -186,8 +228,9 @@ def train(crops, labels, epochs, log, seed=0, loss="softmax+triplet", time_budge
     for ep in range(epochs):
         model.train()
         tl, n = 0.0, 0
+        parts = {}
         for idx in pk_batches(labels, p, k, rng):
-            x = augment(to_tensor(crops[idx]), gen)
+            x, flip = augment(to_tensor(crops[idx]), gen, return_flip=True, colour=colour_aug)
             y = torch.from_numpy(labels[idx]).long()
             f = model.features(x)
             fn = l2norm(f)
@@ -196,8 +239,17 @@ def train(crops, labels, epochs, log, seed=0, loss="softmax+triplet", time_budge
             else:
                 logits = model.cls(model.neck(f))
                 l = F.cross_entropy(logits, y, label_smoothing=0.1)
+                parts["id"] = parts.get("id", 0.0) + l.item()
                 if "triplet" in loss:
-                    l = l + batch_hard_triplet(fn, y)
+                    lt = batch_hard_triplet(fn, y)
+                    parts["triplet"] = parts.get("triplet", 0.0) + lt.item()
+                    l = l + lt
+            if proj is not None:
+                t = torch.from_numpy(teacher[idx, np.minimum(flip.long().numpy(), teacher.shape[1] - 1)])
+                lf, lr_ = distill_losses(f, proj, t)
+                parts["kd_feat"] = parts.get("kd_feat", 0.0) + lf.item()
+                parts["kd_rel"] = parts.get("kd_rel", 0.0) + lr_.item()
+                l = l + w_feat * lf + w_rel * lr_
             opt.zero_grad()
             l.backward()
             opt.step()
@@ -207,6 +259,7 @@ def train(crops, labels, epochs, log, seed=0, loss="softmax+triplet", time_budge
             if time_budget and time.time() - t0 > time_budget:
                 break
         rec = {"epoch": ep + 1, "loss": tl / max(1, n), "time": time.time() - t0}
+        rec.update({"loss_" + key: v / max(1, n) for key, v in parts.items()})
         if val_fn:
             rec.update(val_fn(model))
         hist.append(rec)

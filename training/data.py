@@ -4,8 +4,9 @@ All crops are resized to CNN_H x CNN_W (128 x 64), RGB, uint8, and cached as .np
 under CACHE (outside the repository; the data's licences forbid committing it).
 
 Exclusions (docs/training.md):
-  * CUHK03: every person of any of the 20 classic test sets (pair-1 part) and every
-    CUHK03-NP pair-1 query/gallery person is excluded from training.
+  * CUHK03: one clean test split per protocol: the pair-1 part of the first classic test set
+    (CLASSIC_SPLIT) and every CUHK03-NP pair-1 query/gallery person are excluded from training.
+  * PRID 2011 (HELD_OUT) is never trained on: it is the cross-camera test set.
   * MOT: only the training sequences' frames (common.TRAIN_SEQS_IMAGES); crops of the
     validation sequences are cut separately and only ever used for evaluation.
 """
@@ -21,6 +22,8 @@ from . import common
 
 CNN_H, CNN_W = 128, 64
 PETA = os.path.join(common.REID, "PETA", "PETA dataset")
+CLASSIC_SPLIT = 0      # the one classic CUHK03 test set kept clean (docs/training.md)
+HELD_OUT = "prid"      # the whole dataset held out as the cross-camera test
 
 
 def load_crop(path):
@@ -53,9 +56,9 @@ def cuhk03np_rows():
 
 
 def cuhk03_excluded_persons():
-    ex = set()
-    for s in cuhk03_classic_testsets():
-        ex |= set(s)
+    """The classic test set CLASSIC_SPLIT (pair-1 part, 62 persons) and the CUHK03-NP pair-1 test
+    persons (416): 447 persons, so one classic split and NP pair 1 are clean test sets."""
+    ex = set(cuhk03_classic_testsets()[CLASSIC_SPLIT])
     for r in cuhk03np_rows():
         if r["np_role"] != "train":
             ex.add(cuhk03_person(r["staged_path"]))
@@ -80,12 +83,7 @@ def reid_identities(smoke=False):
     for p in sorted(glob.glob(os.path.join(common.REID, "CUHK01", "campus", "*.jpg"))):
         b = os.path.basename(p)
         add("cuhk01", int(b[:4]), p, 0 if int(b[4:7]) <= 2 else 1)
-    for cam, c in (("cam_a", 0), ("cam_b", 1)):
-        for p in sorted(glob.glob(os.path.join(common.REID, "PRID2011", "prid_2011",
-                                               "single_shot", cam, "*.png"))):
-            n = int(re.findall(r"\d+", os.path.basename(p))[0])
-            if n <= 200:  # only the persons seen by both cameras have pairs
-                add("prid", n, p, c)
+    # PRID 2011 (HELD_OUT) is the cross-camera test set: never read here
     for p in sorted(glob.glob(os.path.join(PETA, "GRID", "archive", "*.jpeg"))):
         b = os.path.basename(p).split("_")
         if b[0] != "0000":  # 0000 = unpaired distractors
@@ -144,6 +142,28 @@ def mot_crops(seq, max_frames=None):
             "box": np.array(boxes, dtype=np.float64), "vis": np.array(vis)}
 
 
+def mot_det_crops(seq):
+    """Crops of every det.txt box of the frames with images (negatives and run-time-like positives
+    of the cue networks). -> dict: crops (N,128,64,3) uint8, frame, k (row of the box in its frame)."""
+    from . import samples
+    info = common.read_seqinfo(seq)
+    dets = samples.read_dets(seq)
+    crops, fr, ks = [], [], []
+    for p in sorted(glob.glob(os.path.join(info["img_dir"], "*" + info["ext"]))):
+        f = int(os.path.basename(p)[:-len(info["ext"])])
+        if f not in dets:
+            continue
+        img = Image.open(p).convert("RGB")
+        for k, b in enumerate(dets[f]):
+            crops.append(crop_box(img, b)); fr.append(f); ks.append(k)
+    return {"crops": np.stack(crops) if crops else np.zeros((0, CNN_H, CNN_W, 3), np.uint8),
+            "frame": np.array(fr, np.int64), "k": np.array(ks, np.int64)}
+
+
+def mot_seq_det_crops(seq, smoke=False):
+    return cached("motdet_%s%s" % (seq, "_smoke" if smoke else ""), lambda: mot_det_crops(seq))
+
+
 def cached(name, fn):
     os.makedirs(common.CACHE, exist_ok=True)
     path = os.path.join(common.CACHE, name + ".npz")
@@ -166,7 +186,7 @@ def reid_crops(smoke=False):
         return {"crops": np.stack(crops), "label": np.array(labels), "cam": np.array(cams),
                 "dataset": np.array(dss), "path": np.array(paths),
                 "idkey": np.array(["%s:%s" % (d, k) for d, k, _ in idl])}
-    return cached("reid_smoke" if smoke else "reid", build)
+    return cached("reid2_smoke" if smoke else "reid2", build)  # reid2: the exclusions of CLASSIC_SPLIT / HELD_OUT
 
 
 def mot_seq_crops(seq, smoke=False):

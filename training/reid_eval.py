@@ -1,7 +1,14 @@
-"""Re-identification figures: CUHK03 classic (pair-1 part of the 20 test sets,
-single-shot CMC) and CUHK03-NP restricted to pair 1 (rank-1, mAP), for any feature
-function; plus the colour-histogram baseline."""
+"""Re-identification figures: CUHK03 classic (pair-1 part of the clean classic test set
+data.CLASSIC_SPLIT, single-shot CMC over 10 draws), CUHK03-NP restricted to pair 1 (rank-1, mAP),
+and the held-out PRID 2011 single shot (data.HELD_OUT: the 200 persons of camera A against all 749
+camera-B images), for any feature function; plus the colour-histogram baseline."""
+import glob
+import os
+import re
+
 import numpy as np
+
+from . import common
 
 from . import data
 
@@ -27,13 +34,46 @@ def _dist(a, b):
     return np.sqrt(np.maximum(0, (a * a).sum(1)[:, None] + (b * b).sum(1)[None] - 2 * a @ b.T))
 
 
+CLASSIC_DRAWS = 10  # single-shot draws of one probe / gallery image per person, averaged
+
+
+def prid_files():
+    """PRID 2011 single shot: [(path, person, camera)] of the 200 camera-A persons seen by both
+    cameras (probes) and of every camera-B image (749, gallery)."""
+    root = os.path.join(common.REID, "PRID2011", "prid_2011", "single_shot")
+    out = []
+    for cam, c in (("cam_a", 0), ("cam_b", 1)):
+        for p in sorted(glob.glob(os.path.join(root, cam, "*.png"))):
+            n = int(re.findall(r"\d+", os.path.basename(p))[0])
+            if c == 1 or n <= 200:
+                out.append((p, n, c))
+    return out
+
+
+def prid_figures(feat_fn):
+    """Held-out cross-camera test: rank-1/5/10/20 and mAP (one true match per probe)."""
+    files = prid_files()
+    crops = np.stack([data.load_crop(p) for p, _, _ in files])
+    person = np.array([n for _, n, _ in files]); cam = np.array([c for _, _, c in files])
+    feats = feat_fn(crops)
+    q, g = np.where(cam == 0)[0], np.where(cam == 1)[0]
+    d = _dist(feats[q], feats[g])
+    match = person[g][None, :] == person[q][:, None]
+    true_d = np.where(match, d, np.inf).min(1)
+    ranks = (d < true_d[:, None]).sum(1)
+    out = {"prid_r%d" % r: 100 * float(np.mean(ranks < r)) for r in (1, 5, 10, 20)}
+    out["prid_map"] = 100 * float(np.mean(1.0 / (ranks + 1)))
+    return out
+
+
 def cuhk03_figures(feat_fn, seed=0):
     ev = data.cuhk03_eval_crops()
     feats = feat_fn(ev["crops"])
     person, cam = ev["person"], ev["cam"]
     rng = np.random.RandomState(seed)
     cmc = []
-    for ts in data.cuhk03_classic_testsets():
+    ts = data.cuhk03_classic_testsets()[data.CLASSIC_SPLIT]
+    for _ in range(CLASSIC_DRAWS):
         pi, gi = [], []
         for p in ts:
             a = np.where((person == p) & (cam == 0))[0]

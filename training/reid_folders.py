@@ -4,9 +4,13 @@
 
 writes, outside the repository (the data's licences forbid committing it):
 
-  cuhk03-classic/split_NN/{probe,gallery}   the pair-1 part of the 20 classic CUHK03 test sets, single
-      shot: one camera-1 and one camera-2 image per person, drawn with the same seed and order as
-      training/reid_eval.py's cuhk03_figures (so both report the same pairs). Symlinks to the data.
+  cuhk03-classic/draw_NN/{probe,gallery}   the pair-1 part (62 persons) of the classic CUHK03 test set
+      kept clean of training (data.CLASSIC_SPLIT), single shot: one camera-1 and one camera-2 image
+      per person, 10 draws with the same seed and order as training/reid_eval.py's cuhk03_figures
+      (so both report the same pairs). Symlinks to the data.
+  prid/{probe,gallery}   the held-out PRID 2011 single shot (data.HELD_OUT, never trained on): the
+      200 persons of camera A seen by both cameras against all 749 camera-B images; symlinks named
+      NNNN_cCAM_person_NNNN.png.
   cuhk03-np-pair1/{query,gallery}   CUHK03-NP restricted to pair 1; symlinks named
       LABEL_cCAM_FILE.jpg, so reid-eval's default rules read identity and camera and exclude
       same-identity same-camera gallery images (the NP rule).
@@ -26,7 +30,7 @@ import os
 import numpy as np
 from PIL import Image
 
-from . import common, data
+from . import common, data, reid_eval
 
 
 def _link(src, dst):
@@ -40,8 +44,9 @@ def cuhk03_classic(out, seed=0):
     person, cam, path = ev["person"], ev["cam"], ev["path"]
     rng = np.random.RandomState(seed)
     n = 0
-    for k, ts in enumerate(data.cuhk03_classic_testsets()):
-        d = os.path.join(out, "cuhk03-classic", "split_%02d" % k)
+    ts = data.cuhk03_classic_testsets()[data.CLASSIC_SPLIT]
+    for k in range(reid_eval.CLASSIC_DRAWS):
+        d = os.path.join(out, "cuhk03-classic", "draw_%02d" % k)
         for sub in ("probe", "gallery"):
             os.makedirs(os.path.join(d, sub), exist_ok=True)
             for f in glob.glob(os.path.join(d, sub, "*")):
@@ -57,6 +62,20 @@ def cuhk03_classic(out, seed=0):
                       os.path.join(d, sub, "%05d_%s" % (p, os.path.basename(str(path[i])))))
             n += 1
     return n
+
+
+def prid(out):
+    d = os.path.join(out, "prid")
+    counts = {}
+    for sub in ("probe", "gallery"):
+        os.makedirs(os.path.join(d, sub), exist_ok=True)
+        for f in glob.glob(os.path.join(d, sub, "*")):
+            os.remove(f)
+    for path, person, cam in reid_eval.prid_files():
+        sub = "probe" if cam == 0 else "gallery"
+        _link(path, os.path.join(d, sub, "%04d_c%d_%s" % (person, cam, os.path.basename(path))))
+        counts[sub] = counts.get(sub, 0) + 1
+    return counts
 
 
 def cuhk03_np(out):
@@ -127,7 +146,11 @@ def main(argv=None):
     repo = os.path.realpath(os.path.join(os.path.dirname(__file__), ".."))
     if os.path.realpath(a.out).startswith(repo + os.sep):
         raise SystemExit("--out must be outside the repository (the data may not be committed)")
-    print("cuhk03 classic: %d probe/gallery pairs over 20 splits" % cuhk03_classic(a.out))
+    import shutil
+    shutil.rmtree(os.path.join(a.out, "cuhk03-classic"), ignore_errors=True)  # earlier layouts
+    print("cuhk03 classic: %d probe/gallery pairs over %d draws of test set %d" %
+          (cuhk03_classic(a.out), reid_eval.CLASSIC_DRAWS, data.CLASSIC_SPLIT + 1))
+    print("prid (held out): %s" % prid(a.out))
     print("cuhk03-np pair 1: %s" % cuhk03_np(a.out))
     print("val tracks: %s" % val_tracks(a.out))
 

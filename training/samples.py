@@ -6,8 +6,20 @@ One sample = a target history of L in 1..HIST steps plus one candidate detection
     app  (HIST,)     index into the embedding table (-1 = none / padding)
     cvel (2,), cgrid (49,), capp ()   the candidate's inputs
     L, label (1 = the candidate is the target's own next box)
-Each history gives one positive and one negative (another target's box in the
-candidate's frame: with p=0.5 one of the 3 nearest to the true box, else any).
+Each history gives one positive and one negative, as the tracker meets them at run time:
+  * the gap from the target's last history box to the candidate spans up to the longest occlusion
+    the tracker bridges (MAX_OCCLUSION_S = 2 s, MDP's 50 frames at 25 fps, in frames of the
+    sequence's rate): gap 1 with p = 0.5, else uniform in 2..max_gap;
+  * the positive candidate is the detector's box of the target (det.txt, IoU >= 0.5 with the gt
+    box) with p = 0.5 when the frame has one, else the (jittered) gt box;
+  * the negative is, when the frame has one (det.txt):
+      p = 0.2  a detector false alarm (a det.txt box of IoU < 0.3 with every gt box), the nearest
+               of them to the true box with p = 0.5,
+      p = 0.15 a duplicate (a det.txt box on the target that is not its best-fitting box:
+               0.3 <= IoU < 0.5, or a second box of IoU >= 0.5),
+      else     another target's box: one of the 3 nearest (neighbours) with p = 0.5, else any.
+Detector boxes get ids -(1 + frame * 10000 + k) (k = row of the frame in det.txt), so appearance
+functions can tell them apart (crops of det boxes exist where the sequence has images).
 
 Definitions (shared with the C++ tracker; see docs/training.md):
   centre c = (l + w/2, t + h/2); h_ref = height of the target's last history box.
@@ -29,6 +41,55 @@ from . import common
 HIST = 6
 GRID_FULL = 15
 GRID = 7
+MAX_OCCLUSION_S = 2.0   # MDP's 50 frames at 25 fps
+P_FALSE_ALARM, P_DUPLICATE = 0.2, 0.15
+
+
+def det_id(frame, k):
+    return -(1 + frame * 10000 + k)
+
+
+def iou(a, b):
+    """a (4,), b (N,4) l,t,w,h -> (N,)"""
+    x1 = np.maximum(a[0], b[:, 0]); y1 = np.maximum(a[1], b[:, 1])
+    x2 = np.minimum(a[0] + a[2], b[:, 0] + b[:, 2]); y2 = np.minimum(a[1] + a[3], b[:, 1] + b[:, 3])
+    inter = np.maximum(0, x2 - x1) * np.maximum(0, y2 - y1)
+    return inter / (a[2] * a[3] + b[:, 2] * b[:, 3] - inter + 1e-9)
+
+
+def read_dets(seq):
+    """det.txt -> {frame: boxes (N,4) l,t,w,h} (every box, whatever its score)."""
+    import os
+    path = os.path.join(common.MOT, seq, "det", "det.txt")
+    if not os.path.exists(path):
+        return {}
+    rows = np.loadtxt(path, delimiter=",", ndmin=2)
+    out = {}
+    for r in rows:
+        if r[4] > 1 and r[5] > 1:
+            out.setdefault(int(r[0]), []).append(r[2:6])
+    return {f: np.array(v, np.float64) for f, v in out.items()}
+
+
+def classify_dets(gt_ids, gt_boxes, dets):
+    """For one frame -> (match, fa, dup): match {gt id: det row} (best box of IoU >= 0.5),
+    fa [rows of IoU < 0.3 with every gt box], dup {gt id: [rows]} (0.3 <= IoU and not its match)."""
+    match, fa, dup = {}, [], {}
+    if len(dets) == 0:
+        return match, fa, dup
+    M = np.stack([iou(g, dets) for g in gt_boxes]) if len(gt_boxes) else np.zeros((0, len(dets)))
+    best_gt = M.argmax(0) if len(gt_boxes) else None
+    for k in range(len(dets)):
+        if len(gt_boxes) == 0 or M[best_gt[k], k] < 0.3:
+            fa.append(k)
+    for gi, i in enumerate(gt_ids):
+        k = int(M[gi].argmax())
+        if M[gi, k] >= 0.5 and best_gt[k] == gi:
+            match[int(i)] = k
+        d = [int(j) for j in np.where(M[gi] >= 0.3)[0] if best_gt[j] == gi and j != match.get(int(i), -1)]
+        if d:
+            dup[int(i)] = d
+    return match, fa, dup
 
 
 def vel_transform(v):
@@ -60,6 +121,14 @@ class SeqData:
         self.tracks = {i: t for i, t in common.tracks_from_frames(fr).items() if len(t[0]) >= 2}
         self.ids = sorted(self.tracks)
         self.crop_index = crop_index
+        self.dets = read_dets(seq)
+        self._det_cls = {}
+
+    def det_classes(self, f):
+        if f not in self._det_cls:
+            ids, boxes = self.frames[f]
+            self._det_cls[f] = classify_dets(ids, boxes, self.dets.get(f, np.zeros((0, 4))))
+        return self._det_cls[f]
 
 
 def _jit(box, rng, s=0.02):
@@ -71,18 +140,23 @@ def _jit(box, rng, s=0.02):
 
 def _others(sd, f, exclude_id, rng, drop):
     ids, boxes = sd.frames[f]
-    keep = ids != exclude_id
+    keep = ids != exclude_id if exclude_id is not None else np.ones(len(ids), bool)
     if drop > 0:
         keep &= rng.rand(len(ids)) >= drop
     b = boxes[keep]
     return b[:, 0] + b[:, 2] / 2, b[:, 1] + b[:, 3] / 2
 
 
-def make_pairs(sd, n_hist, rng, app_fn=None, jitter=True, drop=0.1, max_gap=10):
+def make_pairs(sd, n_hist, rng, app_fn=None, jitter=True, drop=0.1, max_gap=None, detector=True, p_gap1=0.5):
     """-> dict of arrays with 2*n_hist samples (fewer if a history has no negative).
     app_fn(sd, id, frame, slot) -> embedding-table row (or -1); slot = position
-    in the target's observation list (used by the synthetic appearance)."""
+    in the target's observation list (used by the synthetic appearance); id < 0 is a det.txt box
+    (det_id). max_gap: frames, default MAX_OCCLUSION_S at the sequence's fps. detector=False: the
+    gt-only samples (gt positives, other targets as negatives). p_gap1: probability of gap 1."""
     W, H, fps = sd.info["width"], sd.info["height"], sd.info["fps"]
+    if max_gap is None:
+        max_gap = max(2, int(round(MAX_OCCLUSION_S * fps)))
+    detector = detector and bool(sd.dets)
     out = {k: [] for k in ("vel", "grid", "app", "cvel", "cgrid", "capp", "L", "label")}
     tries = 0
     while len(out["L"]) < 2 * n_hist and tries < 20 * n_hist:
@@ -92,7 +166,7 @@ def make_pairs(sd, n_hist, rng, app_fn=None, jitter=True, drop=0.1, max_gap=10):
         L = HIST if rng.rand() < 0.5 else rng.randint(1, HIST)
         # strides between history observations (occasional missed frames)
         strides = rng.choice([1, 1, 1, 1, 1, 1, 2, 2, 3, 4], size=L)
-        gap = 1 if rng.rand() < 0.6 else rng.randint(2, max_gap + 1)
+        gap = 1 if rng.rand() < p_gap1 else rng.randint(2, max_gap + 1)
         need = int(strides[1:].sum()) + gap
         if len(tf) <= need:
             continue
@@ -129,24 +203,50 @@ def make_pairs(sd, n_hist, rng, app_fn=None, jitter=True, drop=0.1, max_gap=10):
                 app[s] = app_fn(sd, tid, f, i)
         f_last = int(tf[last])
         dt = (fc - f_last) / fps
-        # positive: own box; negative: another target's box in frame fc
-        pos_box = tb[cidx]
-        if rng.rand() < 0.5:
-            pcx, pcy = pos_box[0] + pos_box[2] / 2, pos_box[1] + pos_box[3] / 2
-            ob = oboxes[cand_others]
-            d = (ob[:, 0] + ob[:, 2] / 2 - pcx) ** 2 + (ob[:, 1] + ob[:, 3] / 2 - pcy) ** 2
-            near = cand_others[np.argsort(d)[:3]]
-            j = near[rng.randint(len(near))]
-        else:
-            j = cand_others[rng.randint(len(cand_others))]
-        for label, cid, cbox in ((1, tid, pos_box), (0, int(oids[j]), oboxes[j])):
-            ccx, ccy, _ = _jit(cbox, rng) if jitter else _jit(cbox, rng, 0)
+        # positive: own box (the detector's when it has one, p = 0.5); negative: a false alarm, a
+        # duplicate, or another target's box in frame fc (module docstring)
+        pos_box, pos_id, pos_det = tb[cidx], tid, False
+        pcx, pcy = pos_box[0] + pos_box[2] / 2, pos_box[1] + pos_box[3] / 2
+        neg = None
+        if detector:
+            match, fa, dup = sd.det_classes(fc)
+            dets = sd.dets.get(fc, np.zeros((0, 4)))
+            if tid in match and rng.rand() < 0.5:
+                k = match[tid]
+                pos_box, pos_id, pos_det = dets[k], det_id(fc, k), True
+            u = rng.rand()
+            if u < P_FALSE_ALARM and fa:
+                if rng.rand() < 0.5:
+                    fb = dets[fa]
+                    k = fa[int(np.argmin((fb[:, 0] + fb[:, 2] / 2 - pcx) ** 2 + (fb[:, 1] + fb[:, 3] / 2 - pcy) ** 2))]
+                else:
+                    k = fa[rng.randint(len(fa))]
+                neg = (det_id(fc, k), dets[k])
+            elif u < P_FALSE_ALARM + P_DUPLICATE and tid in dup:
+                k = dup[tid][rng.randint(len(dup[tid]))]
+                neg = (det_id(fc, k), dets[k])
+        if neg is None:
+            if rng.rand() < 0.5:
+                ob = oboxes[cand_others]
+                d = (ob[:, 0] + ob[:, 2] / 2 - pcx) ** 2 + (ob[:, 1] + ob[:, 3] / 2 - pcy) ** 2
+                near = cand_others[np.argsort(d)[:3]]
+                j = near[rng.randint(len(near))]
+            else:
+                j = cand_others[rng.randint(len(cand_others))]
+            neg = (int(oids[j]), oboxes[j])
+        for label, cid, cbox in ((1, pos_id, pos_box), (0, neg[0], neg[1])):
+            det_box = cid < 0
+            ccx, ccy, _ = _jit(cbox, rng) if jitter and not det_box else _jit(cbox, rng, 0)
             cvel = vel_transform(np.array([ccx - pc[0], ccy - pc[1]]) / (h_ref * dt)).astype(np.float32)
-            ox, oy = _others(sd, fc, cid, rng, drop)
+            # other boxes of the frame: the gt boxes but the candidate's own (a false alarm or a
+            # duplicate has none: the person's real box is another box of the frame, as at run time)
+            ox, oy = _others(sd, fc, tid if label == 1 else (None if det_box else cid), rng, drop)
             cgrid = occupancy(ccx, ccy, ox, oy, W, H)
             if app_fn is not None:
                 slot = cidx if label == 1 else int(np.searchsorted(sd.tracks[cid][0], fc)) if cid in sd.tracks else 0
                 capp = app_fn(sd, cid, fc, slot)
+                if capp < 0 and label == 1 and pos_det:  # no crop of the det box: the gt box's
+                    capp = app_fn(sd, tid, fc, slot)
             else:
                 capp = -1
             for k, v in (("vel", vel), ("grid", grid), ("app", app), ("cvel", cvel), ("cgrid", cgrid),

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import torch
 
-from . import cnn, common, cues, data, reid_eval, samples, train_cues
+from . import cnn, common, cues, data, reid_eval, samples, teacher, train_cues
 from .common import write_tensors
 
 ABLATIONS = [("AM", "lstm", "lstm"), ("AI", "lstm", "lstm"), ("MI", "lstm", "lstm"), ("A", "lstm", "lstm"),
@@ -37,8 +37,15 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cnn-epochs", type=int, default=24)
     ap.add_argument("--cnn-budget", type=float, default=900, help="seconds")
-    ap.add_argument("--cnn-pool", type=int, default=1, choices=[1, 2],
-                    help="1: cuenet-s (22 M MACs, models/); 2: cuenet-s2, the same layers on the 2x2-averaged input (5.5 M, models/cuenet-s2/)")
+    ap.add_argument("--cnn-arch", default="cuenet-m", choices=list(cnn.ARCHS),
+                    help="cuenet-m (32.6 M MACs, models/, the default); cuenet-s (22 M); cuenet-s2, cuenet-s on the 2x2-averaged input (5.5 M, models/cuenet-s2/)")
+    ap.add_argument("--cnn-pool", type=int, default=0, choices=[0, 1, 2],
+                    help="legacy: 1 = --cnn-arch cuenet-s, 2 = --cnn-arch cuenet-s2")
+    ap.add_argument("--distill", default="auto", choices=["auto", "on", "off"],
+                    help="distil the CNN from the OSNet teacher (training/teacher.py); auto: when python3-opencv and the teacher file are there")
+    ap.add_argument("--colour-aug", type=int, default=1, help="1: per-channel gain and grey augmentation of the CNN crops")
+    ap.add_argument("--kd-feat", type=float, default=5.0, help="weight of the teacher feature loss")
+    ap.add_argument("--kd-rel", type=float, default=20.0, help="weight of the teacher relation loss")
     ap.add_argument("--cnn-init", default="", help="cnn.pt to continue from (a new cosine cycle, --cnn-lr peak)")
     ap.add_argument("--cnn-lr", type=float, default=1e-3)
     ap.add_argument("--cnn-loss", default="softmax+triplet", choices=["softmax+triplet", "softmax", "siamese01"])
@@ -52,12 +59,15 @@ def main(argv=None):
     ap.add_argument("--docs", default="", help="write training_curves.png here (e.g. docs)")
     ap.add_argument("--reuse-cues", default="", help="e.g. MI: load these pretrained cue nets from the cache dir")
     ap.add_argument("--skip-main", action="store_true", help="do not train target_AMI (ablation-only run)")
+    ap.add_argument("--cnn-only", action="store_true", help="stop after the CNN (trained, cached, exported, re-id figures)")
     ap.add_argument("--tag", default="", help="suffix of metrics/histories files (parallel runs)")
     a = ap.parse_args(argv)
     if a.smoke:
         a.cnn_epochs, a.cnn_budget, a.cue_epochs, a.target_epochs, a.ablation_epochs = 1, 15, 1, 1, 1
         a.n_hist, a.lr_step = 400, 1
         a.ablations = "AMI_fcO,AMI_fcall" if a.ablations == "all" else a.ablations
+    if a.cnn_pool:
+        a.cnn_arch = "cuenet-s2" if a.cnn_pool == 2 else "cuenet-s"
     torch.set_num_threads(a.threads)
     common.seed_all(a.seed)
     os.makedirs(os.path.join(a.out, "golden"), exist_ok=True)
@@ -92,6 +102,21 @@ def main(argv=None):
         crops.append(d["crops"][keep]); labels.append(np.array([lab[int(i)] for i in d["id"][keep]]))
     cnn_crops = np.concatenate(crops)
     cnn_labels = np.concatenate(labels)
+    kd = None
+    if a.distill != "off" and not a.reuse_cnn:
+        why = teacher.unavailable()
+        if why and a.distill == "on":
+            raise SystemExit("--distill on: " + why)
+        if why:
+            log("no distillation: " + why)
+        else:
+            kd = np.concatenate([teacher.reid_embeddings(reid, log)] +
+                                [teacher.crop_embeddings("mot_" + s + ("_smoke" if a.smoke else ""),
+                                                         d["crops"][d["vis"] >= 0.3], log)
+                                 for s, d in mot_tr.items()])
+            assert len(kd) == len(cnn_labels)
+            log("teacher embeddings %s" % (kd.shape,))
+    metrics["cnn_distill"] = kd is not None
     metrics["cnn_train"] = {"images": int(len(cnn_labels)), "identities": int(nl)}
     log("cnn train images %d identities %d" % (len(cnn_labels), nl))
 
@@ -113,18 +138,20 @@ def main(argv=None):
     cnn_pt = os.path.join(a.reuse_cnn, "cnn.pt") if a.reuse_cnn else ""
     arch_json = os.path.join(a.reuse_cnn, "cnn_arch.json") if a.reuse_cnn else ""
     if cnn_pt and os.path.exists(cnn_pt):
-        pool = json.load(open(arch_json))["pool"] if os.path.exists(arch_json) else 1
-        if pool != a.cnn_pool:
-            raise SystemExit("%s was trained with --cnn-pool %d, not %d" % (cnn_pt, pool, a.cnn_pool))
-        net = cnn.CueNet(int(cnn_labels.max()) + 1, pool=a.cnn_pool)
+        aj = json.load(open(arch_json)) if os.path.exists(arch_json) else {"pool": 1}
+        arch = aj.get("arch") or ("cuenet-s2" if aj.get("pool") == 2 else "cuenet-s")
+        if arch != a.cnn_arch:
+            raise SystemExit("%s is a %s, not a %s (--cnn-arch)" % (cnn_pt, arch, a.cnn_arch))
+        net = cnn.CueNet(int(cnn_labels.max()) + 1, arch=a.cnn_arch)
         net.load_state_dict(torch.load(cnn_pt))
         net.eval()
         cnn_hist = json.load(open(os.path.join(a.reuse_cnn, "cnn_hist.json")))
         log("cnn reused from %s" % cnn_pt)
     else:
         net, cnn_hist = cnn.train(cnn_crops, cnn_labels, a.cnn_epochs, log, seed=a.seed, loss=a.cnn_loss,
-                                  time_budget=a.cnn_budget, val_fn=cnn_val, pool=a.cnn_pool, lr=a.cnn_lr,
-                                  init=torch.load(a.cnn_init) if a.cnn_init else None)
+                                  time_budget=a.cnn_budget, val_fn=cnn_val, arch=a.cnn_arch, lr=a.cnn_lr,
+                                  init=torch.load(a.cnn_init) if a.cnn_init else None, teacher=kd,
+                                  w_feat=a.kd_feat, w_rel=a.kd_rel, colour_aug=bool(a.colour_aug))
         if a.cnn_init:  # the history covers both cycles
             prev = os.path.splitext(a.cnn_init)[0] + "_hist.json"  # cnn.pt -> cnn_hist.json
             if os.path.exists(prev):
@@ -133,7 +160,7 @@ def main(argv=None):
                                          cycle=2) for h in cnn_hist]
         if not a.smoke:
             torch.save(net.state_dict(), os.path.join(common.CACHE, "cnn.pt"))
-            json.dump({"pool": a.cnn_pool}, open(os.path.join(common.CACHE, "cnn_arch.json"), "w"))
+            json.dump({"arch": a.cnn_arch, "pool": net.input_pool}, open(os.path.join(common.CACHE, "cnn_arch.json"), "w"))
             json.dump(cnn_hist, open(os.path.join(common.CACHE, "cnn_hist.json"), "w"))
     metrics["cnn_hist"] = cnn_hist
     metrics["cnn_macs"] = cnn.count_macs(net)
@@ -163,8 +190,15 @@ def main(argv=None):
     if not a.smoke and not a.reuse_cnn:
         rf = reid_eval.cuhk03_figures(lambda c: cnn.embed(net, c))
         rb = reid_eval.cuhk03_figures(reid_eval.colour_hist)
+        rf.update(reid_eval.prid_figures(lambda c: cnn.embed(net, c)))
+        rb.update(reid_eval.prid_figures(reid_eval.colour_hist))
         metrics["reid_cnn"] = rf; metrics["reid_colour_hist"] = rb
         log("reid cnn %s" % rf); log("reid colour hist %s" % rb)
+
+    if a.cnn_only:
+        json.dump(metrics, open(os.path.join(a.out, "metrics_cnn%s.json" % a.tag), "w"), indent=1, default=float)
+        log("cnn only: done")
+        return
 
     # ---------------------------------------------------------------- embedding table
     parts, off = [], 0
@@ -174,6 +208,11 @@ def main(argv=None):
     for s, d in list(mot_tr.items()) + list(mot_va.items()):
         crop_index[s] = {(int(f), int(i)): off + k for k, (f, i) in enumerate(zip(d["frame"], d["id"]))}
         parts.append(d["crops"]); off += len(d["id"])
+    for s in common.TRAIN_SEQS_IMAGES + common.VAL_SEQS_IMAGES:  # det.txt boxes: false alarms, duplicates, detector positives
+        d = data.mot_seq_det_crops(s, a.smoke)
+        crop_index[s].update({(int(f), samples.det_id(int(f), int(k))): off + j
+                              for j, (f, k) in enumerate(zip(d["frame"], d["k"]))})
+        parts.append(d["crops"]); off += len(d["frame"])
     t0 = time.time()
     emb_np = np.concatenate([cnn.embed(net, p) for p in parts])
     emb = torch.from_numpy(emb_np)
@@ -213,22 +252,31 @@ def main(argv=None):
     for s in common.TRAIN_SEQS_BOXES:
         tr_parts.append(samples.make_pairs(samples.SeqData(s), n_box, srng, app_fn))
     for s in common.TRAIN_SEQS_IMAGES:
-        tr_parts.append(samples.make_pairs(samples.SeqData(s, crop_index[s]), max(50, a.n_hist // 40), srng, app_fn,
-                                           max_gap=2))
+        tr_parts.append(samples.make_pairs(samples.SeqData(s, crop_index[s]), max(50, a.n_hist // 40), srng, app_fn))
     train_box = samples.concat(tr_parts)
     app_only = samples.appearance_pairs(groups_ordered, a.n_hist // 2, srng, emb_np, ordered=True)
     app_multi = samples.appearance_pairs(groups_multi, a.n_hist // 2, srng, emb_np, ordered=False)
     train_A = samples.concat([app_only, app_multi, samples.concat(tr_parts[len(common.TRAIN_SEQS_BOXES):])])
     vrng = np.random.RandomState(999)  # fixed validation pairs, no jitter / dropout
-    val_box = {s: samples.make_pairs(samples.SeqData(s), 200 if a.smoke else 2500, vrng, None, jitter=False, drop=0)
+    # the validation pairs keep the earlier definition (gt boxes, other targets as negatives, gaps up to
+    # 10 frames), so models of both sample definitions compare on the same pairs
+    val_box = {s: samples.make_pairs(samples.SeqData(s), 200 if a.smoke else 2500, vrng, None, jitter=False, drop=0,
+                                     max_gap=10, detector=False, p_gap1=0.6)
                for s in common.VAL_SEQS_BOXES}
     val_img = {s: samples.make_pairs(samples.SeqData(s, crop_index[s]), 200 if a.smoke else 2500, vrng,
-                                     lambda sd, tid, f, slot: sd.crop_index.get((f, tid), -1), jitter=False, drop=0)
+                                     lambda sd, tid, f, slot: sd.crop_index.get((f, tid), -1), jitter=False, drop=0,
+                                     max_gap=10, detector=False, p_gap1=0.6)
                for s in common.VAL_SEQS_IMAGES}
+    # run-time-like validation pairs (the training definition: det.txt false alarms and duplicates,
+    # gaps up to the longest occlusion) on the image sequences, where every crop exists
+    val_rt = {s: samples.make_pairs(samples.SeqData(s, crop_index[s]), 200 if a.smoke else 2500, vrng,
+                                    lambda sd, tid, f, slot: sd.crop_index.get((f, tid), -1), jitter=False, drop=0)
+              for s in common.VAL_SEQS_IMAGES}
     # keep only validation samples whose crops all exist (frames with images)
-    for s, d in val_img.items():
-        ok = (d["capp"] >= 0) & np.array([(row[:L] >= 0).all() for row, L in zip(d["app"], d["L"])])
-        val_img[s] = {k: v[ok] for k, v in d.items()}
+    for vset in (val_img, val_rt):
+        for s, d in vset.items():
+            ok = (d["capp"] >= 0) & np.array([(row[:L] >= 0).all() for row, L in zip(d["app"], d["L"])])
+            vset[s] = {k: v[ok] for k, v in d.items()}
     val_img_all = samples.concat(list(val_img.values()))
     val_box_all = samples.concat(list(val_box.values()))
     metrics["samples"] = {"train_box": int(len(train_box["L"])), "train_A": int(len(train_A["L"])),
@@ -241,6 +289,8 @@ def main(argv=None):
     vbs = {s: T(d) for s, d in val_box.items()}
     vis = {s: T(d) for s, d in val_img.items() if len(d["L"])}
     vbs = {s: d for s, d in vbs.items() if len(d["L"])}
+    vrt = T(samples.concat(list(val_rt.values())))
+    metrics["samples"]["val_runtime_img"] = {s: int(len(d["L"])) for s, d in val_rt.items()}
 
     # ---------------------------------------------------------------- pretrain A, M, I
     hist_all = {"cnn": cnn_hist}
@@ -264,6 +314,7 @@ def main(argv=None):
         if c != "A":
             r.update({s: train_cues.evaluate(m, c, d, emb) for s, d in vbs.items()})
         r["all_img"] = train_cues.evaluate(m, c, vb["val_img"], emb)
+        r["runtime_img"] = train_cues.evaluate(m, c, vrt, emb)
         if c != "A":
             r["all_box"] = train_cues.evaluate(m, c, vb["val_box"], emb)
         res["cue_" + c] = r
@@ -295,6 +346,7 @@ def main(argv=None):
                                           step=a.lr_step, seed=a.seed, name=name)
         r = {s: train_cues.evaluate(m, None, d, emb) for s, d in vis.items()}
         r["all_img"] = train_cues.evaluate(m, None, vb["val_img"], emb)
+        r["runtime_img"] = train_cues.evaluate(m, None, vrt, emb)
         res[name] = r
         log("%s val %s" % (name, r))
         write_tensors(os.path.join(a.out, name + ".ctw"), cues.tensors_of_target(m))
@@ -315,7 +367,8 @@ def main(argv=None):
                            "resize": "crop the box (clipped, zero outside the image), resize to 64x128 (w x h) bilinear",
                            "output": "feature (N,128); embedding = feature / sqrt(sum(feature^2) + 1e-12)",
                            "dim": cnn.EMB, "macs": metrics["cnn_macs"],
-                           "arch": "cuenet-s" if a.cnn_pool == 1 else "cuenet-s2 (2x2 average of the input folded into conv 1)"},
+                           "arch": {"cuenet-s2": "cuenet-s2 (2x2 average of the input folded into conv 1)"}.get(a.cnn_arch, a.cnn_arch),
+                           "distilled_from": "OSNet x0.25 (MSMT17), training only" if metrics.get("cnn_distill") else None},
         "appearance": {"input": "L2-normalised CNN embedding times a_scale (history steps and candidate)",
                        "a_scale": cues.A_SCALE, "fc_input": "[h_t; g; x_t * x_cand] (k x (2H+128))"},
         "fc_input_other_cues": "[h_t; g] (k x 2H)",

@@ -8,7 +8,7 @@ cd "$(dirname "$0")/../.."
 /usr/bin/python3 -c "import torch, onnx" 2>/dev/null || { echo "skip: python3-torch / python3-onnx not installed"; exit 77; }
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-export CUETRACK_TRAIN_CACHE="$out/cache"
+export CUETRACK_TRAIN_CACHE="$out/cache" CUETRACK_TEACHER_CACHE="$out/teacher"
 # --docs: the training curves (docs/training_curves.png in a full run) go to a scratch folder.
 mkdir -p "$out/docs"
 /usr/bin/python3 -m training.train_all --smoke --out "$out/models" --docs "$out/docs"

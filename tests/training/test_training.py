@@ -78,6 +78,92 @@ class CnnExportTest(unittest.TestCase):
             self.assertGreater(np.abs(m.features(x).numpy() - f).max(), 1e-2 * np.abs(f).max())
 
 
+    def test_cuenet_m_export_matches_torch(self):
+        """cuenet-m (the default CNN): the export keeps the ops the engines run, and the graph
+        computes what torch computes."""
+        import torch
+        from training import cnn
+        torch.manual_seed(4)
+        m = cnn.CueNet(0, arch="cuenet-m")
+        with torch.no_grad():
+            for n, p in m.named_parameters():
+                p.normal_(0, 0.2)
+            for n, b in m.named_buffers():
+                if "running_var" in n:
+                    b.uniform_(0.5, 1.5)
+                elif "running_mean" in n:
+                    b.normal_(0, 0.1)
+        m.eval()
+        self.assertEqual(cnn.count_macs(m), 32636928)
+        x = torch.rand(1, 3, 128, 64) * 255
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "m.onnx")
+            ops = cnn.export_onnx(m, path, 1)
+            y = cnn.onnx_reference_run(path, x.numpy().astype(np.float64))
+        self.assertEqual(ops, ["Add", "BatchNormalization", "Conv", "Flatten", "Gemm", "GlobalAveragePool", "Relu"])
+        with torch.no_grad():
+            f = m.features(x).numpy()
+        self.assertEqual(y.shape, (1, 128))
+        np.testing.assert_allclose(y, f, atol=1e-4 * np.abs(f).max())
+
+
+class DistillTest(unittest.TestCase):
+    def test_losses_vanish_only_at_the_teacher(self):
+        import torch
+        from training import cnn
+        torch.manual_seed(5)
+        t = cnn.l2norm(torch.randn(8, 16))
+        proj = torch.nn.Linear(16, 16, bias=False)
+        with torch.no_grad():
+            proj.weight.copy_(torch.eye(16))
+        feat, rel = cnn.distill_losses(3 * t, proj, t)  # the student feature is the teacher's, scaled
+        self.assertLess(feat.item(), 1e-6)
+        self.assertLess(rel.item(), 1e-6)
+        feat, rel = cnn.distill_losses(torch.randn(8, 16), proj, t)
+        self.assertGreater(feat.item(), 0.1)
+        self.assertGreater(rel.item(), 0.01)
+
+
+class DetectorSampleTest(unittest.TestCase):
+    def test_classify_dets(self):
+        gt_ids = np.array([1, 2])
+        gt = np.array([[0, 0, 10, 20], [100, 0, 10, 20]], np.float64)
+        dets = np.array([[0, 0, 10, 20],       # 0: person 1, exact
+                         [1, 1, 10, 20],       # 1: person 1 again (IoU 0.77 but not the best): duplicate
+                         [4, 0, 10, 20],       # 2: person 1 shifted, IoU 0.43: duplicate
+                         [101, 0, 10, 20],     # 3: person 2
+                         [300, 0, 10, 20]],    # 4: nobody: false alarm
+                        np.float64)
+        match, fa, dup = samples.classify_dets(gt_ids, gt, dets)
+        self.assertEqual(match, {1: 0, 2: 3})
+        self.assertEqual(fa, [4])
+        self.assertEqual(dup, {1: [1, 2]})
+
+    def test_make_pairs_with_detector_boxes(self):
+        """Positives and detector negatives on a synthetic sequence; the velocity is per second."""
+        class Seq:  # 60 frames at 25 fps, one target walking right, one standing, one false alarm
+            name = "synthetic"
+            info = {"width": 640, "height": 480, "fps": 25.0}
+            frames = {f: (np.array([1, 2]), np.array([[10.0 + 2 * f, 50, 20, 60], [400, 50, 20, 60]]))
+                      for f in range(1, 61)}
+            tracks = {1: (np.arange(1, 61), np.array([[10.0 + 2 * f, 50, 20, 60] for f in range(1, 61)]), np.ones(60)),
+                      2: (np.arange(1, 61), np.array([[400.0, 50, 20, 60]] * 60), np.ones(60))}
+            ids = [1, 2]
+            crop_index = None
+            dets = {f: np.array([[10.0 + 2 * f, 50, 20, 60], [200, 300, 20, 60]]) for f in range(1, 61)}
+            _det_cls = {}
+            det_classes = samples.SeqData.det_classes
+        d = samples.make_pairs(Seq(), 400, np.random.RandomState(0), lambda sd, t, f, s: t, jitter=False, drop=0)
+        self.assertEqual(len(d["L"]), 800)
+        fa = (d["label"] == 0) & (d["capp"] < 0)     # det.txt boxes carry negative ids
+        self.assertGreater(fa.sum(), 20)
+        # candidate velocity of a positive: 2 px per frame at h_ref 60 and 25 fps -> 0.83 h/s, log1p
+        pos = (d["label"] == 1) & (d["capp"] == 1)   # the walking target (app_fn returns the id)
+        self.assertGreater(pos.sum(), 100)
+        np.testing.assert_allclose(d["cvel"][pos, 0], np.log1p(2 * 25 / 60.0), atol=1e-5)
+        np.testing.assert_allclose(d["cvel"][pos, 1], 0, atol=1e-6)
+
+
 @unittest.skipUnless(os.path.exists(os.path.join(MODELS, "golden")), "no models/golden")
 class GoldenTest(unittest.TestCase):
     def test_numpy_reference_matches_golden(self):

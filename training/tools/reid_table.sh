@@ -1,8 +1,8 @@
 #!/bin/sh
-# The re-id table of docs/training.md (paper Table 4) through `cuetrack reid-eval`:
-# CUHK03 classic (pair-1 part of the 20 test splits, rank-1/5/10 averaged over the splits),
-# CUHK03-NP pair 1 (rank-1, mAP) and the validation tracking sequences' ground-truth crops
-# (rank-1/5/10, mAP), for the project CNN, the colour histogram and OSNet x0.25.
+# The re-id table of docs/training.md (paper Table 4) through `cuetrack reid-eval`: CMC rank-1/5/10/20
+# and mAP on CUHK03 classic (the pair-1 part of the classic test set kept out of training, 10 single-shot
+# draws averaged), CUHK03-NP pair 1, the held-out PRID 2011 single shot and the validation tracking
+# sequences' ground-truth crops, for the project CNN, the colour histogram and OSNet x0.25.
 #
 #   /usr/bin/python3 -m training.reid_folders --out /tmp/reid-folders     # folders, outside the repo
 #   training/tools/reid_table.sh BUILD_DIR /tmp/reid-folders [MODEL.onnx]  # prints a markdown table
@@ -40,16 +40,23 @@ feats="cnn hist"
 feats=${REID_FEATURES:-$feats}  # e.g. REID_FEATURES=cnn for the project CNN's row only
 name() { case $1 in cnn) echo "project CNN ($(basename "$model"))" ;; hist) echo "colour histogram" ;; osnet) echo "OSNet x0.25 (MSMT17)" ;; esac; }
 
-echo "| features | classic r1 | classic r5 | classic r10 | NP r1 | NP mAP | TUD-Campus r1 / r5 / mAP | PETS09-S3MF1 r1 / r5 / mAP |"
-echo "|---|---|---|---|---|---|---|---|"
+# one row: dataset, features, r1 r5 r10 r20 mAP (several runs are averaged)
+row() {  # label feature then "probe gallery" pairs
+  label=$1 f=$2; shift 2
+  while [ $# -ge 2 ]; do run "$f" "$1" "$2"; shift 2; done |
+    awk -v d="$label" -v n="$(name "$f")" '{for (i = 1; i <= 5; ++i) s[i] += $i; k += 1}
+      END {printf "| %s | %s | %.1f | %.1f | %.1f | %.1f | %.1f |\n", d, n, s[1] / k, s[2] / k, s[3] / k, s[4] / k, s[5] / k}'
+}
+
+echo "| data | features | rank-1 | rank-5 | rank-10 | rank-20 | mAP |"
+echo "|---|---|---|---|---|---|---|"
+classic=$(for s in "$folders"/cuhk03-classic/draw_*; do printf '%s %s ' "$s/probe" "$s/gallery"; done)
 for f in $feats; do
-  classic=$(for s in "$folders"/cuhk03-classic/split_*; do run "$f" "$s/probe" "$s/gallery"; done |
-            awk '{a += $1; b += $2; c += $3; ms += $6; n += 1} END {printf "%.1f %.1f %.1f %d %.2f", a / n, b / n, c / n, n, ms / n}')
-  np=$(run "$f" "$folders/cuhk03-np-pair1/query" "$folders/cuhk03-np-pair1/gallery")
-  tud=$(run "$f" "$folders/val-tracks/TUD-Campus/probe" "$folders/val-tracks/TUD-Campus/gallery")
-  pets=$(run "$f" "$folders/val-tracks/PETS09-S3MF1/probe" "$folders/val-tracks/PETS09-S3MF1/gallery")
-  echo "$classic|$np|$tud|$pets" | awk -F'|' -v n="$(name "$f")" '{
-    split($1, c, " "); split($2, p, " "); split($3, t, " "); split($4, q, " ");
-    printf "| %s | %s | %s | %s | %s | %s | %s / %s / %s | %s / %s / %s |\n", n, c[1], c[2], c[3], p[1], p[5],
-           t[1], t[2], t[5], q[1], q[2], q[5] }'
+  # shellcheck disable=SC2086  # the folder list is word-split on purpose (no spaces in it)
+  row "CUHK03 classic (62 persons, 10 draws)" "$f" $classic
+done
+for f in $feats; do row "CUHK03-NP pair 1" "$f" "$folders/cuhk03-np-pair1/query" "$folders/cuhk03-np-pair1/gallery"; done
+for f in $feats; do row "PRID 2011 (held out: 200 probes, 749 gallery)" "$f" "$folders/prid/probe" "$folders/prid/gallery"; done
+for seq in TUD-Campus PETS09-S3MF1; do
+  for f in $feats; do row "$seq gt crops" "$f" "$folders/val-tracks/$seq/probe" "$folders/val-tracks/$seq/gallery"; done
 done
