@@ -50,10 +50,15 @@ def prid_files():
     return out
 
 
+_prid_crops = []
+
+
 def prid_figures(feat_fn):
     """Held-out cross-camera test: rank-1/5/10/20 and mAP (one true match per probe)."""
     files = prid_files()
-    crops = np.stack([data.load_crop(p) for p, _, _ in files])
+    if len(_prid_crops) != len(files):
+        _prid_crops[:] = [data.load_crop(p) for p, _, _ in files]
+    crops = np.stack(_prid_crops)
     person = np.array([n for _, n, _ in files]); cam = np.array([c for _, _, c in files])
     feats = feat_fn(crops)
     q, g = np.where(cam == 0)[0], np.where(cam == 1)[0]

@@ -39,8 +39,9 @@ def main(argv):
 
 def tables(m):
     pairs = m.get("pairs", {})
-    print("| model | TUD-Campus acc | TUD-Campus AUC | PETS09-S3MF1 acc | PETS09-S3MF1 AUC | both acc | both AUC |")
-    print("|---|---|---|---|---|---|---|")
+    print("| model | TUD-Campus acc | TUD-Campus AUC | PETS09-S3MF1 acc | PETS09-S3MF1 AUC | both acc | both AUC |"
+          " run-time pairs acc | run-time pairs AUC |")
+    print("|---|---|---|---|---|---|---|---|---|")
     order = ["cue_A", "cue_M", "cue_I", "target_A", "target_M", "target_I", "target_AM", "target_AI", "target_MI",
              "target_AMI", "target_AMI_fcO", "target_AMI_fcall"]
     for k in order + sorted(set(pairs) - set(order)):
@@ -48,7 +49,7 @@ def tables(m):
             continue
         r = pairs[k]
         cells = []
-        for s in ("TUD-Campus", "PETS09-S3MF1", "all_img"):
+        for s in ("TUD-Campus", "PETS09-S3MF1", "all_img", "runtime_img"):
             x = r.get(s)
             cells += ["%.1f" % x["acc"], "%.1f" % x["auc"]] if x else ["-", "-"]
         print("| %s | %s |" % (k, " | ".join(cells)))
@@ -68,8 +69,9 @@ def tables(m):
     for k in ("reid_cnn", "reid_colour_hist"):
         if k in m:
             r = m[k]
-            print("| %s | %.1f | %.1f | %.1f | %.1f | %.1f |" % (k, r["classic_r1"], r["classic_r5"], r["classic_r10"],
-                                                              r["np_r1"], r["np_map"]))
+            print("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %s |" % (
+                k, r["classic_r1"], r["classic_r5"], r["classic_r10"], r["np_r1"], r["np_map"],
+                " / ".join("%.1f" % r[x] for x in ("prid_r1", "prid_r5", "prid_r10", "prid_r20", "prid_map") if x in r)))
     if "samples" in m:
         print()
         print("samples:", json.dumps(m["samples"]))

@@ -60,6 +60,7 @@ def main(argv=None):
     ap.add_argument("--reuse-cues", default="", help="e.g. MI: load these pretrained cue nets from the cache dir")
     ap.add_argument("--skip-main", action="store_true", help="do not train target_AMI (ablation-only run)")
     ap.add_argument("--cnn-only", action="store_true", help="stop after the CNN (trained, cached, exported, re-id figures)")
+    ap.add_argument("--pretrain-only", default="", help="e.g. MI: pretrain only these cue nets into the cache, then stop")
     ap.add_argument("--tag", default="", help="suffix of metrics/histories files (parallel runs)")
     a = ap.parse_args(argv)
     if a.smoke:
@@ -129,11 +130,14 @@ def main(argv=None):
                    for i in ia])
     same = va_ids[ia] == va_ids[ib]
 
-    def cnn_val(model):
+    def cnn_val(model):  # curves only: the CNN kept is the last epoch's, whatever these say
         e = cnn.embed(model, va_crops)
         s = (e[ia] * e[ib]).sum(1)
+        out = {"mot_val_verif_auc": 100 * train_cues.auc(s, same)}
+        if not a.smoke:
+            out["prid_r1"] = reid_eval.prid_figures(lambda c: cnn.embed(model, c))["prid_r1"]
         model.train()
-        return {"mot_val_verif_auc": 100 * train_cues.auc(s, same)}
+        return out
 
     cnn_pt = os.path.join(a.reuse_cnn, "cnn.pt") if a.reuse_cnn else ""
     arch_json = os.path.join(a.reuse_cnn, "cnn_arch.json") if a.reuse_cnn else ""
@@ -142,8 +146,8 @@ def main(argv=None):
         arch = aj.get("arch") or ("cuenet-s2" if aj.get("pool") == 2 else "cuenet-s")
         if arch != a.cnn_arch:
             raise SystemExit("%s is a %s, not a %s (--cnn-arch)" % (cnn_pt, arch, a.cnn_arch))
-        net = cnn.CueNet(int(cnn_labels.max()) + 1, arch=a.cnn_arch)
-        net.load_state_dict(torch.load(cnn_pt))
+        net = cnn.CueNet(0, arch=a.cnn_arch)  # without the identity classifier (training only)
+        net.load_state_dict({k: v for k, v in torch.load(cnn_pt).items() if not k.startswith("cls.")})
         net.eval()
         cnn_hist = json.load(open(os.path.join(a.reuse_cnn, "cnn_hist.json")))
         log("cnn reused from %s" % cnn_pt)
@@ -195,6 +199,11 @@ def main(argv=None):
         metrics["reid_cnn"] = rf; metrics["reid_colour_hist"] = rb
         log("reid cnn %s" % rf); log("reid colour hist %s" % rb)
 
+    if not a.smoke and not a.reuse_cnn:  # the CNN's figures, for runs that reuse this CNN
+        json.dump({k: metrics[k] for k in ("reid_cnn", "reid_colour_hist", "cnn_train", "cnn_distill") if k in metrics},
+                  open(os.path.join(common.CACHE, "cnn_metrics.json"), "w"), indent=1, default=float)
+    elif a.reuse_cnn and os.path.exists(os.path.join(a.reuse_cnn, "cnn_metrics.json")):
+        metrics.update(json.load(open(os.path.join(a.reuse_cnn, "cnn_metrics.json"))))
     if a.cnn_only:
         json.dump(metrics, open(os.path.join(a.out, "metrics_cnn%s.json" % a.tag), "w"), indent=1, default=float)
         log("cnn only: done")
@@ -297,6 +306,8 @@ def main(argv=None):
     sub = {}
     res = {}
     for c in "MIA":
+        if a.pretrain_only and c not in a.pretrain_only:
+            continue
         m = cues.CueNet(cues.CUE_DIM[c], mult=(c in cues.MULT))
         tr = train_A_t if c == "A" else train_box_t
         vsets = {"val_img": vb["val_img"]} if c == "A" else vb
@@ -320,6 +331,10 @@ def main(argv=None):
         res["cue_" + c] = r
         log("cue %s val %s" % (c, r))
         write_tensors(os.path.join(a.out, "cue_%s.ctw" % c), cues.tensors_of_cuenet(c, m))
+
+    if a.pretrain_only:
+        log("pretrain only (%s): done" % a.pretrain_only)
+        return
 
     # ---------------------------------------------------------------- target O (+ ablations)
     runs = [] if a.skip_main else [("AMI", "lstm", "lstm")]

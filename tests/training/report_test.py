@@ -35,7 +35,7 @@ def main():
             row = table_row(text, name)
             check(row is not None, "%s: no row for %s" % (out, name))
             want = []
-            for s in ("TUD-Campus", "PETS09-S3MF1", "all_img"):
+            for s in ("TUD-Campus", "PETS09-S3MF1", "all_img", "runtime_img"):
                 x = r.get(s)
                 want += ["%.1f" % x["acc"], "%.1f" % x["auc"]] if x else ["-", "-"]
             check(row[1:] == want, "%s: %s: %s, want %s" % (out, name, row[1:], want))
