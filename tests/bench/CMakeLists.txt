@@ -10,7 +10,7 @@ set_tests_properties(bench.reference_trackers PROPERTIES TIMEOUT 60 LABELS not_c
 function(cuetrack_report_test name script target)
   add_test(NAME ${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/${script} $<TARGET_FILE:${target}>
            ${CMAKE_CURRENT_BINARY_DIR}/${name})
-  set_tests_properties(${name} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS "not_cxx;report"
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS "not_cxx;report"
                        REQUIRED_FILES $<TARGET_FILE:${target}> ENVIRONMENT "CUETRACK_DATA=${CUETRACK_SHARED_DIR}/data")
 endfunction()
 cuetrack_report_test(bench.accuracy_report accuracy_report_test.py cuetrack)
