@@ -139,7 +139,8 @@ struct XnnpackCnn::Graph {
   };
   int in_c = 0, in_h = 0, in_w = 0;
   std::vector<Value> values;
-  std::vector<Op> ops;
+  std::vector<Op> ops;          // only those the output depends on
+  std::vector<bool> used;       // by value: read or written by one of ops (the input and output included)
   int input = 0, output = -1;
 
   struct Runtime {
@@ -167,6 +168,7 @@ struct XnnpackCnn::Graph {
     } del{sg};
     std::vector<std::uint32_t> id(values.size(), XNN_INVALID_VALUE_ID);
     for (std::size_t v = 0; v < values.size(); ++v) {
+      if (!used[v]) continue;  // a value nothing that reaches the output reads or writes
       const auto d = dims(values[v], n);
       const bool in = int(v) == input, out = int(v) == output;
       check_status(xnn_define_tensor_value(sg, xnn_datatype_fp32, d.size(), d.data(), nullptr,
@@ -707,6 +709,22 @@ std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int
     }
     g->output = value(graph.output(0).name());
     if (g->output == g->input) throw Unsupported("the output is the input");
+    // Only what the output depends on is built: XNNPACK leaves the result of a node that reaches no output
+    // without a shape and aborts on its own assertion (a dead MaxPool did, found by native_cnn_fuzz).
+    {
+      std::vector<bool> live(g->values.size(), false);
+      live[std::size_t(g->output)] = live[std::size_t(g->input)] = true;
+      std::vector<G::Op> kept;
+      for (auto it = g->ops.rbegin(); it != g->ops.rend(); ++it) {
+        if (!live[std::size_t(it->out)]) continue;
+        live[std::size_t(it->in0)] = true;
+        if (it->in1 >= 0) live[std::size_t(it->in1)] = true;
+        kept.push_back(std::move(*it));
+      }
+      std::reverse(kept.begin(), kept.end());
+      g->ops = std::move(kept);
+      g->used = std::move(live);
+    }
     std::size_t total = 0;
     for (const auto& v : g->values) total += v.size();
     if (total > kMaxTotal) throw Unsupported("the activations of one crop exceed 2^27 values");

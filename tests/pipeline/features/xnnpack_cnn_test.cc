@@ -249,3 +249,18 @@ TEST(XnnpackCnn, RefusalsNameTheCauseInPrintableText) {
                                 4, &why));
   EXPECT_EQ(why, "the output is the input");
 }
+
+// native_cnn_fuzz found a graph whose MaxPool result reaches no output: XNNPACK left that node's output without
+// a shape and aborted on its own assertion while making the runtime. Only what the output depends on is built.
+TEST(XnnpackCnn, ADeadNodeIsNotBuiltAndDoesNotAbort) {
+  std::string why;
+  const std::string f = std::string(CUETRACK_SOURCE_DIR) + "/tests/fuzz/corpus/native_cnn_fuzz/found_dead_maxpool.onnx";
+  auto net = XnnpackCnn::load(bytes_of(f), 3, 16, 8, &why);
+  ASSERT_TRUE(net) << why;
+  const std::size_t per = 3 * 16 * 8, d = net->output_size();
+  ASSERT_EQ(d, 5u);
+  const auto in = random_input(2 * per, 0, 255, 7);
+  std::vector<float> out(2 * d);
+  net->forward(in.data(), 2, out.data());
+  for (float v : out) EXPECT_TRUE(std::isfinite(v));
+}
