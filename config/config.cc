@@ -18,25 +18,32 @@ namespace {
 // (config_keys() uses it to list the schema without a second copy of it).
 thread_local std::vector<std::string>* t_key_log = nullptr;
 
+// What one parse shares: the file name errors start with, and the warnings.
+struct ParseContext {
+  std::string file;
+  std::vector<std::string> warnings;
+};
+
+std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+
 // Reads one mapping of the YAML tree. Every key read is remembered, so that
 // done() can reject the keys nobody asked for (typos).
 class Section {
  public:
-  Section(const YAML::Node& node, std::string path, const std::string& file)
-      : node_(node), path_(std::move(path)), file_(file) {
+  Section(const YAML::Node& node, std::string path, ParseContext& ctx)
+      : node_(node), path_(std::move(path)), ctx_(ctx) {
     if (node_ && !node_.IsNull() && !node_.IsMap()) fail("", "must be a mapping of keys to values");
   }
 
   [[noreturn]] void fail(const std::string& key, const std::string& why) const {
-    std::string where = path_;
-    if (!key.empty()) where += (where.empty() ? "" : ".") + key;
-    throw InputError(file_ + ": " + (where.empty() ? "" : where + ": ") + why);
+    const std::string where = key.empty() ? path_ : join(path_, key);
+    throw InputError(ctx_.file + ": " + (where.empty() ? "" : where + ": ") + why);
   }
 
   template <class T>
   void get(const std::string& key, T& out) {
     seen_.insert(key);
-    if (t_key_log) t_key_log->push_back(path_.empty() ? key : path_ + "." + key);
+    if (t_key_log) t_key_log->push_back(join(path_, key));
     if (!node_ || !node_.IsMap()) return;
     const YAML::Node v = node_[key];
     if (!v || v.IsNull()) return;
@@ -68,7 +75,7 @@ class Section {
   // A list of numbers, e.g. `mean: [0.485, 0.456, 0.406]`.
   void get_list(const std::string& key, std::vector<double>& out, std::size_t size) {
     seen_.insert(key);
-    if (t_key_log) t_key_log->push_back(path_.empty() ? key : path_ + "." + key);
+    if (t_key_log) t_key_log->push_back(join(path_, key));
     if (!node_ || !node_.IsMap()) return;
     const YAML::Node v = node_[key];
     if (!v || v.IsNull()) return;
@@ -86,7 +93,32 @@ class Section {
 
   Section child(const std::string& key) {
     seen_.insert(key);
-    return Section(node_ && node_.IsMap() ? node_[key] : YAML::Node(), path_.empty() ? key : path_ + "." + key, file_);
+    return Section(node_ && node_.IsMap() ? node_[key] : YAML::Node(), join(path_, key), ctx_);
+  }
+
+  // The old spelling `old_key` of `new_key` (a path below this section, "learned.fps"): its value
+  // moves to the new place in the tree, with a warning naming the line; both given is an error.
+  void rename(const std::string& old_key, const std::string& new_key) {
+    if (!node_ || !node_.IsMap()) return;
+    const YAML::Node v = node_[old_key];
+    if (!v) return;
+    YAML::Node parent;
+    parent.reset(node_);
+    std::string rest = new_key;
+    for (auto dot = rest.find('.'); dot != std::string::npos; dot = rest.find('.')) {
+      const std::string part = rest.substr(0, dot);
+      rest = rest.substr(dot + 1);
+      if (!parent[part] || parent[part].IsNull()) parent[part] = YAML::Node(YAML::NodeType::Map);
+      YAML::Node next = parent[part];
+      if (!next.IsMap()) fail(old_key, "is the old name of " + join(path_, new_key) + ", but " + part + " is not a mapping");
+      parent.reset(next);
+    }
+    if (parent[rest] && !parent[rest].IsNull())
+      fail(old_key, "is the old name of " + join(path_, new_key) + ", which is given too: keep one");
+    parent[rest] = v;
+    ctx_.warnings.push_back(ctx_.file + ":" + std::to_string(v.Mark().line + 1) + ": " + join(path_, old_key) +
+                            " is deprecated and read as " + join(path_, new_key) + "; rename it");
+    node_.remove(old_key);
   }
 
   void done() const {
@@ -105,9 +137,42 @@ class Section {
  private:
   YAML::Node node_;
   std::string path_;
-  const std::string& file_;
+  ParseContext& ctx_;
   std::set<std::string> seen_;
 };
+
+// The generic walker: reads a section into any options struct through its visit().
+class YamlReader : public OptionVisitor<YamlReader> {
+ public:
+  explicit YamlReader(Section& s) : s_(s) {}
+  using OptionVisitor::field;
+
+  template <class T, class R>
+  void field(const char* key, T& m, const R& rule, const char*) {
+    if constexpr (std::is_same_v<R, ListOf>) s_.get_list(key, m, rule.n);
+    else s_.get(key, m);
+  }
+  template <class S>
+  void section(const char* key, S& sub, bool = true) {
+    read_options(s_.child(key), sub);
+  }
+  void renamed(const char* old_key, const char* new_key) { s_.rename(old_key, new_key); }
+
+  template <class S>
+  static void read_options(Section s, S& options) {
+    YamlReader r(s);
+    options.visit(r);
+    s.done();
+  }
+
+ private:
+  Section& s_;
+};
+
+template <class S>
+void read_options(Section s, S& options) {
+  YamlReader::read_options(std::move(s), options);
+}
 
 void read_source(Section s, SourceConfig& c) {
   s.get("name", c.name);
@@ -239,13 +304,6 @@ void read_tracker(Section s, TrackerConfig& c) {
   s.done();
 }
 
-void read_pipeline(Section s, PipelineConfig& c) {
-  s.get("max_in_flight", c.max_in_flight);
-  s.get("live_queue", c.live_queue);
-  s.get("threads", c.threads);
-  s.done();
-}
-
 void read_server(Section s, ServerConfig& c) {
   s.get("host", c.host);
   s.get("port", c.port);
@@ -289,35 +347,24 @@ void read_mqtt(Section s, MqttConfig& c) {
   s.done();
 }
 
-void read_output(Section s, OutputConfig& c) {
-  s.get("mot_file", c.mot_file);
-  s.get("progress", c.progress);
-  s.done();
-}
-
-void read_log(Section s, LogConfig& c) {
-  s.get("level", c.level);
-  s.done();
-}
-
 // `feeds:` is a list; each entry starts from the top-level sections and
 // overrides what it names. Names must be unique: they label the stream,
 // metrics and topics.
-void read_feeds(const YAML::Node& list, const std::string& file, Config& cfg) {
+void read_feeds(const YAML::Node& list, ParseContext& ctx, Config& cfg) {
   if (!list || list.IsNull()) return;
-  if (!list.IsSequence()) throw InputError(file + ": feeds: must be a list of feeds");
+  if (!list.IsSequence()) throw InputError(ctx.file + ": feeds: must be a list of feeds");
   std::set<std::string> names;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string path = "feeds[" + std::to_string(i) + "]";
-    Section f(list[i], path, file);
+    Section f(list[i], path, ctx);
     FeedConfig fc = cfg.top_feed();
     fc.source.name.clear();
     read_source(f.child("source"), fc.source);
     read_detector(f.child("detector"), fc.detector);
     read_features(f.child("features"), fc.features);
     read_tracker(f.child("tracker"), fc.tracker);
-    read_pipeline(f.child("pipeline"), fc.pipeline);
-    read_output(f.child("output"), fc.output);
+    read_options(f.child("pipeline"), fc.pipeline);
+    read_options(f.child("output"), fc.output);
     f.done();
     if (fc.source.uri.empty()) f.fail("source.uri", "required for every feed");
     if (fc.source.name.empty()) f.fail("source.name", "required for every feed (it labels the stream)");
@@ -371,9 +418,7 @@ void validate_config(const Config& cfg) {
       throw InputError("feeds[" + std::to_string(i) + "]." + e.what());
     }
   }
-  static const std::set<std::string> levels = {"trace", "debug", "info", "warn", "error", "off"};
-  if (!levels.count(cfg.log.level))
-    throw InputError("log.level: unknown value '" + cfg.log.level + "' (expected trace|debug|info|warn|error|off)");
+  validate_options("log", cfg.log);
   validate(cfg.server);
   validate(cfg.http);
   validate(cfg.mqtt);
@@ -400,18 +445,19 @@ Config parse_config(const std::string& yaml, const std::string& name) {
     throw InputError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
   Config cfg;
-  Section top(root, "", name);
+  ParseContext ctx{name, {}};
+  Section top(root, "", ctx);
   read_source(top.child("source"), cfg.source);
   read_detector(top.child("detector"), cfg.detector);
   read_features(top.child("features"), cfg.features);
   read_tracker(top.child("tracker"), cfg.tracker);
-  read_pipeline(top.child("pipeline"), cfg.pipeline);
+  read_options(top.child("pipeline"), cfg.pipeline);
   read_server(top.child("server"), cfg.server);
   read_http(top.child("http"), cfg.http);
   read_mqtt(top.child("mqtt"), cfg.mqtt);
-  read_output(top.child("output"), cfg.output);
-  read_log(top.child("log"), cfg.log);
-  read_feeds(static_cast<const YAML::Node&>(root)["feeds"], name, cfg);
+  read_options(top.child("output"), cfg.output);
+  read_options(top.child("log"), cfg.log);
+  read_feeds(static_cast<const YAML::Node&>(root)["feeds"], ctx, cfg);
   top.ignore("feeds");
   top.done();
   {
@@ -427,6 +473,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   } catch (const InputError& e) {
     throw InputError(name + ": " + e.what());
   }
+  cfg.warnings = std::move(ctx.warnings);
   return cfg;
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "net/http_server.h"
 #include "net/mqtt_publisher.h"
 #include "net/track_server.h"
@@ -20,15 +21,24 @@
 namespace cuetrack {
 
 struct OutputConfig {
-  std::string mot_file;   // MOTChallenge results file ("" = none)
-  bool progress = true;   // progress line on a terminal (cuetrack track)
+  std::string mot_file;
+  bool progress = true;
 
+  template <class V>
+  void visit(V& v) {
+    v.field("mot_file", mot_file, "MOTChallenge results file, flushed every frame (none when empty)");
+    v.field("progress", progress, "`cuetrack track`: a progress line on a terminal");
+  }
   bool operator==(const OutputConfig&) const = default;
 };
 
 struct LogConfig {
-  std::string level = "info";  // trace | debug | info | warn | error | off
+  std::string level = "info";
 
+  template <class V>
+  void visit(V& v) {
+    v.field("level", level, Choices{{"trace", "debug", "info", "warn", "error", "off"}}, "the least level logged");
+  }
   bool operator==(const LogConfig&) const = default;
 };
 
@@ -61,6 +71,9 @@ struct Config {
   // `feeds:` entries, each the top-level sections overridden by its own
   // keys. Empty when the file has no `feeds:` list.
   std::vector<FeedConfig> feeds;
+  // One line per old key spelling read ("file:3: tracker.learned_fps is deprecated: ...");
+  // the callers log them.
+  std::vector<std::string> warnings;
 
   // The feeds to run: `feeds`, or the top-level sections as one feed.
   std::vector<FeedConfig> all_feeds() const;

@@ -123,15 +123,6 @@ class LiveQueue {
 
 }  // namespace
 
-void validate(const PipelineConfig& cfg) {
-  if (cfg.max_in_flight < 1 || cfg.max_in_flight > 1024)
-    throw InputError("pipeline.max_in_flight: must be in 1..1024, got " + std::to_string(cfg.max_in_flight));
-  if (cfg.live_queue < 1 || cfg.live_queue > 1024)
-    throw InputError("pipeline.live_queue: must be in 1..1024, got " + std::to_string(cfg.live_queue));
-  if (cfg.threads < 1 || cfg.threads > 256)
-    throw InputError("pipeline.threads: must be in 1..256, got " + std::to_string(cfg.threads));
-}
-
 Pipeline::Pipeline(const PipelineConfig& cfg, PipelineStages stages) : cfg_(cfg), st_(std::move(stages)) {
   validate(cfg_);
   if (!st_.source || !st_.detector || !st_.tracker) throw std::invalid_argument("Pipeline: source, detector and tracker are required");

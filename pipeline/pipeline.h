@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "pipeline/capture/source.h"
 #include "pipeline/latency_stats.h"
 #include "pipeline/output/sink.h"
@@ -31,10 +32,17 @@ class AppearanceExtractor;
 class Tracker;
 
 struct PipelineConfig {
-  int max_in_flight = 4;  // frames inside the pipeline at once (>= 1)
-  int live_queue = 2;     // frames buffered from a live source before dropping the oldest (>= 1)
-  int threads = 2;        // worker threads of this pipeline's task arena (>= 1)
+  int max_in_flight = 4;
+  int live_queue = 2;
+  int threads = 2;
 
+  template <class V>
+  void visit(V& v) {
+    v.field("max_in_flight", max_in_flight, closed(1, 1024), "frames inside the pipeline at once");
+    v.field("live_queue", live_queue, closed(1, 1024),
+            "frames buffered from a live source before the oldest is dropped (counted)");
+    v.field("threads", threads, closed(1, 256), "worker threads of the feed's task arena");
+  }
   bool operator==(const PipelineConfig&) const = default;
 };
 
@@ -91,6 +99,7 @@ class Pipeline {
   std::atomic<std::uint64_t> dropped_{0};
 };
 
-void validate(const PipelineConfig& cfg);
+// Throws InputError naming the first bad key ("pipeline.threads: ...").
+inline void validate(const PipelineConfig& cfg) { validate_options("pipeline", cfg); }
 
 }  // namespace cuetrack
