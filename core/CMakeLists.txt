@@ -1,5 +1,6 @@
 add_library(cuetrack_core STATIC
   box.cc
+  clock.cc
   hungarian.cc
   mot_format.cc
   seqinfo.cc

@@ -9,8 +9,9 @@
 namespace cuetrack {
 
 ReconnectingSource::ReconnectingSource(SourceOpener open, ReconnectPolicy policy, std::string what,
-                                       double nominal_fps)
-    : open_(std::move(open)), policy_(policy), what_(std::move(what)), description_(what_), fps_(nominal_fps) {
+                                       double nominal_fps, const Clock& clock)
+    : open_(std::move(open)), policy_(policy), what_(std::move(what)), clock_(clock), description_(what_),
+      fps_(nominal_fps) {
   if (policy_.initial_ms < 1) policy_.initial_ms = 1;
   if (policy_.max_ms < policy_.initial_ms) policy_.max_ms = policy_.initial_ms;
   backoff_ms_ = policy_.initial_ms;
@@ -56,7 +57,7 @@ bool ReconnectingSource::reopen() {
     {
       std::unique_lock lk(mu_);
       const auto wait = std::chrono::milliseconds(backoff_ms_);
-      if (cv_.wait_for(lk, wait, [this] { return interrupted_.load(); })) return false;
+      if (clock_.wait_for(lk, cv_, wait, [this] { return interrupted_.load(); })) return false;
       backoff_ms_ = std::min(policy_.max_ms, backoff_ms_ > policy_.max_ms / 2 ? policy_.max_ms : backoff_ms_ * 2);
     }
     std::string reason;

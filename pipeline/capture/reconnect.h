@@ -20,6 +20,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/clock.h"
 #include "pipeline/capture/source.h"
 
 namespace cuetrack {
@@ -46,8 +47,10 @@ class ReconnectingSource final : public FrameSource {
   // Opens once right away. InputError propagates. SourceLost becomes an
   // InputError when reconnecting is off; with it on, the source starts in
   // "reconnecting" and read() keeps trying. `what` names the feed in
-  // describe() and errors ("v4l2 /dev/video0").
-  ReconnectingSource(SourceOpener open, ReconnectPolicy policy, std::string what, double nominal_fps = 0);
+  // describe() and errors ("v4l2 /dev/video0"). The backoff waits on
+  // `clock` (tests pass a fake one).
+  ReconnectingSource(SourceOpener open, ReconnectPolicy policy, std::string what, double nominal_fps = 0,
+                     const Clock& clock = steady_clock());
   ~ReconnectingSource() override;
 
   // Blocks until a frame arrives, reconnecting as often as needed. Returns
@@ -72,6 +75,7 @@ class ReconnectingSource final : public FrameSource {
   SourceOpener open_;
   ReconnectPolicy policy_;
   std::string what_;
+  const Clock& clock_;
 
   std::unique_ptr<FrameSource> inner_;  // replaced by the reading thread only, under mu_
   mutable std::mutex mu_;

@@ -1,5 +1,6 @@
-// ReconnectingSource against scripted inner sources: backoff timing, frame
-// numbering across reconnects, health(), reconnect off, interrupt().
+// ReconnectingSource against scripted inner sources: backoff timing (on a
+// fake clock: exact waits, no sleeping), frame numbering across reconnects,
+// health(), reconnect off, interrupt().
 #include "pipeline/capture/reconnect.h"
 
 #include <gtest/gtest.h>
@@ -12,15 +13,13 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/fake_clock.h"
 
 using namespace cuetrack;
-using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+using testing_util::FakeClock;
 
 namespace {
-
-double ms_between(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
 
 // Yields `frames` frames numbered 1.. then throws SourceLost (or returns
 // false when `clean_end`).
@@ -50,14 +49,21 @@ class Scripted final : public FrameSource {
 
 // An opener following a script: each entry is the number of frames the
 // opened source yields, or -1 for "open fails".
+// Attempts are stamped with `clock`.
 struct Script {
+  explicit Script(const Clock& c = steady_clock()) : clock(c) {}
+  const Clock& clock;
   std::mutex mu;
   std::deque<int> steps;
   std::vector<Clock::time_point> attempts;
+  std::size_t attempt_count() {
+    std::lock_guard lk(mu);
+    return attempts.size();
+  }
   SourceOpener opener() {
     return [this]() -> std::unique_ptr<FrameSource> {
       std::lock_guard lk(mu);
-      attempts.push_back(Clock::now());
+      attempts.push_back(clock.now());
       if (steps.empty()) throw SourceLost("script: no more steps");
       const int s = steps.front();
       steps.pop_front();
@@ -70,20 +76,32 @@ struct Script {
 }  // namespace
 
 TEST(Reconnect, BackoffDoublesUpToTheMaximum) {
-  Script sc;
+  FakeClock clock;
+  Script sc(clock);
   sc.steps = {1, -1, -1, -1, -1, 2};
-  ReconnectingSource src(sc.opener(), {true, 20, 80}, "test");
+  ReconnectingSource src(sc.opener(), {true, 20, 80}, "test", 0, clock);
   FramePacket p;
   ASSERT_TRUE(src.read(p));
   EXPECT_EQ(src.health().state, "streaming");
-  ASSERT_TRUE(src.read(p));  // lost; 4 refused opens (waits 20, 40, 80, 80) and a good one (wait 80)
-  ASSERT_EQ(sc.attempts.size(), 6u);
-  const double expected[] = {20, 40, 80, 80, 80};
+  bool got = false;
+  std::thread reader([&] { got = src.read(p); });  // lost; 4 refused opens and a good one
+  // Each wait is the backoff exactly; the next open comes only once it passed.
+  const Clock::duration expected[] = {20ms, 40ms, 80ms, 80ms, 80ms};
   for (int i = 0; i < 5; ++i) {
-    const double gap = ms_between(sc.attempts[std::size_t(i)], sc.attempts[std::size_t(i) + 1]);
-    EXPECT_GE(gap, expected[i] - 1) << "attempt " << i + 1;
-    EXPECT_LT(gap, expected[i] + 500) << "attempt " << i + 1;
+    const auto wake = clock.next_wakeup();
+    ASSERT_TRUE(wake) << "attempt " << i + 2 << ": the reader never waited";
+    EXPECT_EQ(*wake - clock.now(), expected[i]) << "attempt " << i + 2;
+    EXPECT_EQ(sc.attempt_count(), std::size_t(i) + 1) << "opened again before the wait ended";
+    EXPECT_EQ(src.health().state, "reconnecting");
+    clock.advance_to(*wake - 1ms);
+    EXPECT_EQ(clock.next_wakeup(), wake) << "a wait ended early";
+    clock.advance_to(*wake);
   }
+  reader.join();
+  ASSERT_TRUE(got);
+  ASSERT_EQ(sc.attempts.size(), 6u);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(sc.attempts[std::size_t(i) + 1] - sc.attempts[std::size_t(i)], expected[i]) << "attempt " << i + 2;
   const SourceHealth h = src.health();
   EXPECT_EQ(h.state, "streaming");
   EXPECT_EQ(h.reconnects, 1u);
@@ -173,29 +191,27 @@ TEST(Reconnect, FirstOpenFailure) {
   }
 }
 
-TEST(Reconnect, InterruptEndsABackoffWaitPromptly) {
-  Script sc;
+TEST(Reconnect, InterruptEndsABackoffWait) {
+  FakeClock clock;
+  Script sc(clock);
   sc.steps = {1};  // then every open fails
-  ReconnectingSource src(sc.opener(), {true, 10000, 10000}, "test");
+  ReconnectingSource src(sc.opener(), {true, 10000, 10000}, "test", 0, clock);
   FramePacket p;
   ASSERT_TRUE(src.read(p));
   std::atomic<bool> returned{false};
   bool result = true;
-  Clock::time_point t_interrupt;
   std::thread reader([&] {
     result = src.read(p);  // lost, then waits 10 s before retrying
     returned = true;
   });
-  // Wait until the reader is in its backoff.
-  for (int i = 0; i < 200 && src.health().state != "reconnecting"; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const auto wake = clock.next_wakeup();
+  ASSERT_TRUE(wake);
+  EXPECT_EQ(*wake - clock.now(), 10s);
   EXPECT_EQ(src.health().state, "reconnecting");
-  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  clock.advance(9s);  // the clock never reaches the retry: only interrupt() can end the wait
   EXPECT_FALSE(returned.load());
-  t_interrupt = Clock::now();
   src.interrupt();
   reader.join();
-  EXPECT_LT(ms_between(t_interrupt, Clock::now()), 500);
   EXPECT_FALSE(result);
   EXPECT_EQ(src.health().state, "ended");
   EXPECT_FALSE(src.read(p));
