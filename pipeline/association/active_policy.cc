@@ -130,6 +130,43 @@ double ActivePolicy::quantile(double s) const {
   return (double(lo - sorted_.begin()) + 0.5 * double(hi - lo)) / double(sorted_.size());
 }
 
+// Layout: head, previous frame, window size n, n scores (ring order), box count m, 4 m box values.
+void ActivePolicy::save_state(std::vector<double>& out) const {
+  out.insert(out.end(), {double(head_), double(prev_frame_), double(ring_.size())});
+  out.insert(out.end(), ring_.begin(), ring_.end());
+  out.push_back(double(prev_.size()));
+  for (const Box& b : prev_) out.insert(out.end(), {b.x, b.y, b.w, b.h});
+}
+
+void ActivePolicy::restore_state(const double* d, std::size_t n) {
+  auto bad = [&](const std::string& what) { throw InputError(path_ + ": restored Active policy state: " + what); };
+  std::size_t pos = 0;
+  auto count = [&](double hi) {
+    if (pos >= n) bad("truncated");
+    const double v = d[pos++];
+    if (!(v >= 0 && v <= hi) || v != std::floor(v)) bad("a count is out of range");
+    return std::size_t(v);
+  };
+  if (n < 3) bad("truncated");
+  const std::size_t head = count(double(window_));
+  if (!(d[pos] >= -1 && d[pos] <= 2e9) || d[pos] != std::floor(d[pos])) bad("bad previous frame");
+  const int prev_frame = int(d[pos++]);
+  const std::size_t m = count(double(window_));
+  if (n - pos < m || (m < window_ && head != 0) || (m == window_ && head >= window_)) bad("bad score window");
+  std::vector<double> ring(d + pos, d + pos + m);
+  pos += m;
+  const std::size_t boxes = count(1e6);
+  if ((n - pos) / 4 < boxes || n - pos != 4 * boxes) bad("bad box list");
+  std::vector<Box> prev(boxes);
+  for (Box& b : prev) b = Box{d[pos], d[pos + 1], d[pos + 2], d[pos + 3]}, pos += 4;
+  ring_ = std::move(ring);
+  head_ = head;
+  sorted_ = ring_;
+  std::sort(sorted_.begin(), sorted_.end());
+  prev_ = std::move(prev);
+  prev_frame_ = prev_frame;
+}
+
 void ActivePolicy::begin_frame(const std::vector<Detection>& dets, int height, int frame) {
   const std::size_t n = dets.size();
   if (frame != prev_frame_ + 1) prev_.clear();  // support_prev: the previous frame only

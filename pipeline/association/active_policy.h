@@ -51,6 +51,11 @@ class ActivePolicy {
   const Features& features(std::size_t j) const { return feat_[j]; }
   // Forget the source (score window, previous frame).
   void reset();
+  // The online state (score window, previous frame's boxes) appended to
+  // `out`, and back (identities across restarts: tracker_snapshot.h).
+  // restore_state throws InputError when the values do not fit.
+  void save_state(std::vector<double>& out) const;
+  void restore_state(const double* data, std::size_t n);
 
   const std::string& family() const { return family_; }
   const std::string& path() const { return path_; }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/error.h"
 #include "pipeline/association/lifecycle_common.h"
 
 namespace cuetrack {
@@ -241,6 +242,35 @@ void BaselineTracker::finish(FramePacket& last) {
     spare_.push_back(std::move(t));
   }
   live_.clear();
+}
+
+
+TrackerSnapshot BaselineTracker::snapshot() const {
+  TrackerSnapshot s;
+  s.lifecycle = "baseline";
+  fill_snapshot_clock(s, clock_, next_id_, next_public_id_);
+  s.targets.reserve(live_.size());
+  for (const auto& t : live_) {
+    s.targets.push_back(snapshot_target(*t, int(t->status)));
+    sim_->save_target(t->id, s.targets.back().extra);
+  }
+  return s;
+}
+
+void BaselineTracker::restore(const TrackerSnapshot& s) {
+  check_restore(s, "baseline", clock_, live_.size());
+  for (const TargetSnapshot& ts : s.targets)
+    if (ts.state != int(TargetStatus::Tentative) && ts.state != int(TargetStatus::Confirmed))
+      throw InputError(s.source + ": snapshot target " + std::to_string(ts.id) + ": state " + std::to_string(ts.state) +
+                       " is not a baseline status");
+  restore_clock(s, clock_, next_id_, next_public_id_);
+  for (const TargetSnapshot& ts : s.targets) {
+    std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
+    restore_target(ts, *t);
+    t->status = TargetStatus(ts.state);
+    sim_->restore_target(*t, ts.extra.data(), ts.extra.size());
+    live_.push_back(std::move(t));
+  }
 }
 
 }  // namespace cuetrack

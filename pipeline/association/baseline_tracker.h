@@ -25,6 +25,9 @@ class BaselineTracker final : public Tracker {
 
   void update(FramePacket& p) override;
   void finish(FramePacket& last) override;
+  // Targets keep their TargetStatus as the snapshot state; extra: the similarity's state.
+  TrackerSnapshot snapshot() const override;
+  void restore(const TrackerSnapshot& s) override;
 
   // Introspection for tests and diagnostics.
   std::size_t live_targets() const { return live_.size(); }

@@ -1,5 +1,6 @@
 #include "pipeline/association/lifecycle_common.h"
 
+#include <algorithm>
 #include <string>
 
 #include "core/error.h"
@@ -61,6 +62,29 @@ std::unique_ptr<Target> take_target(std::vector<std::unique_ptr<Target>>& spare,
   std::unique_ptr<Target> t = std::move(spare.back());
   spare.pop_back();
   return t;
+}
+
+void fill_snapshot_clock(TrackerSnapshot& s, const FrameClock& clock, int next_id, int next_public_id) {
+  s.next_id = next_id;
+  s.next_public_id = next_public_id;
+  s.last_frame = clock.last_frame;
+  s.frames_seen = clock.frames_seen;
+}
+
+void check_restore(const TrackerSnapshot& s, const char* lifecycle, const FrameClock& clock, std::size_t live) {
+  if (s.lifecycle != lifecycle && !s.targets.empty())
+    throw InputError(s.source + ": a snapshot of the " + s.lifecycle + " lifecycle cannot restore targets into the " +
+                     lifecycle + " one");
+  if (clock.frames_seen > 0 || live > 0) throw InputError(s.source + ": restore() after the tracker has run");
+}
+
+void restore_clock(const TrackerSnapshot& s, FrameClock& clock, int& next_id, int& next_public_id) {
+  next_id = std::max(next_id, s.next_id);
+  const long reserve = s.final ? 0 : s.id_reserve;
+  next_public_id = int(std::min<long>(std::max<long>(next_public_id, s.next_public_id + reserve), 1L << 30));
+  clock.segment = 0;
+  clock.last_frame = s.last_frame;
+  clock.frames_seen = long(s.frames_seen);
 }
 
 }  // namespace cuetrack

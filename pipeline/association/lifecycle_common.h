@@ -7,6 +7,7 @@
 #include <memory>
 #include <vector>
 
+#include "pipeline/association/tracker_snapshot.h"
 #include "pipeline/frame.h"
 #include "pipeline/scoring/kalman.h"
 #include "pipeline/scoring/similarity.h"
@@ -49,5 +50,14 @@ int report_id(Target& t, TrackState s, int& next_public_id);
 // The target's end: a TrackEnd in p.ended when it was ever reported Tracked
 // (a target that never got there ends silently), and the similarity forgets it.
 void end_target(const Target& t, Similarity& sim, FramePacket& p);
+
+// Identities across restarts (Tracker::snapshot / restore): the counters
+// and the clock into a snapshot; the checks before a restore (the lifecycle,
+// a tracker that has not run yet: InputError naming the snapshot's source);
+// the counters and the clock back (ids only rise; a restore skips
+// s.id_reserve public ids after a snapshot that is not final).
+void fill_snapshot_clock(TrackerSnapshot& s, const FrameClock& clock, int next_id, int next_public_id);
+void check_restore(const TrackerSnapshot& s, const char* lifecycle, const FrameClock& clock, std::size_t live);
+void restore_clock(const TrackerSnapshot& s, FrameClock& clock, int& next_id, int& next_public_id);
 
 }  // namespace cuetrack

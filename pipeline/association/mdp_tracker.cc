@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/error.h"
 
 namespace cuetrack {
 namespace {
@@ -465,6 +466,55 @@ void MdpTracker::finish(FramePacket& last) {
     spare_.push_back(std::move(s.t));
   }
   live_.clear();
+}
+
+namespace {
+constexpr std::size_t kSlotValues = 8;  // box (4), active_hits, prob_sum, unsupported, lost_frames
+}
+
+TrackerSnapshot MdpTracker::snapshot() const {
+  TrackerSnapshot s;
+  s.lifecycle = "mdp";
+  fill_snapshot_clock(s, clock_, next_id_, next_public_id_);
+  if (policy_) policy_->save_state(s.extra);
+  s.targets.reserve(live_.size());
+  for (const Slot& sl : live_) {
+    TargetSnapshot ts = snapshot_target(*sl.t, int(sl.state));
+    ts.extra = {sl.box.x, sl.box.y, sl.box.w, sl.box.h, double(sl.active_hits), sl.prob_sum, double(sl.unsupported),
+                double(sl.lost_frames)};
+    sim_->save_target(sl.t->id, ts.extra);
+    s.targets.push_back(std::move(ts));
+  }
+  return s;
+}
+
+void MdpTracker::restore(const TrackerSnapshot& s) {
+  check_restore(s, "mdp", clock_, live_.size());
+  auto bad = [&](int id, const std::string& what) {
+    throw InputError(s.source + ": snapshot target " + std::to_string(id) + ": " + what);
+  };
+  for (const TargetSnapshot& ts : s.targets) {
+    if (ts.state < int(MdpState::Active) || ts.state > int(MdpState::Lost)) bad(ts.id, "state is not Active, Tracked or Lost");
+    if (ts.extra.size() < kSlotValues) bad(ts.id, "its MDP state is missing");
+    for (std::size_t k = 4; k < kSlotValues; ++k)
+      if (k != 5 && !(ts.extra[k] >= 0 && ts.extra[k] <= 1e9 && ts.extra[k] == std::floor(ts.extra[k])))
+        bad(ts.id, "an MDP counter is out of range");
+  }
+  if (s.lifecycle == "mdp" && policy_ && !s.extra.empty()) policy_->restore_state(s.extra.data(), s.extra.size());
+  restore_clock(s, clock_, next_id_, next_public_id_);
+  for (const TargetSnapshot& ts : s.targets) {
+    Slot sl;
+    sl.t = take_target(spare_, std::size_t(cfg_.history_length));
+    restore_target(ts, *sl.t);
+    sl.state = MdpState(ts.state);
+    sl.t->status = sl.state == MdpState::Active ? TargetStatus::Tentative : TargetStatus::Confirmed;
+    const std::vector<double>& x = ts.extra;
+    sl.box = sl.pred = Box{x[0], x[1], x[2], x[3]};
+    sl.active_hits = int(x[4]), sl.prob_sum = x[5], sl.unsupported = int(x[6]), sl.lost_frames = int(x[7]);
+    sim_->restore_target(*sl.t, x.data() + kSlotValues, x.size() - kSlotValues);
+    live_.push_back(std::move(sl));
+  }
+  prev_flow_frame_ = 0;
 }
 
 }  // namespace cuetrack

@@ -61,6 +61,11 @@ class MdpTracker final : public Tracker {
 
   void update(FramePacket& p) override;
   void finish(FramePacket& last) override;
+  // State: the MdpState; target extra: the reported box, the Active hits and policy sum, the
+  // unsupported and Lost frame counts, then the similarity's state; tracker extra: the Active
+  // policy's online state. The optical flow starts over (its first frame has no previous image).
+  TrackerSnapshot snapshot() const override;
+  void restore(const TrackerSnapshot& s) override;
 
   // Introspection for tests and diagnostics.
   // The state of a reported (public) id; Inactive for ended or unknown ids.

@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 
+#include "pipeline/association/tracker_snapshot.h"
 #include "pipeline/frame.h"
 
 namespace cuetrack {
@@ -145,6 +146,18 @@ class Tracker {
   // End of stream: every remaining track ends, appended to last.ended
   // (`last` is the packet of the last frame, already passed to update()).
   virtual void finish(FramePacket& last) = 0;
+
+  // Identities across restarts (tracker_snapshot.h; docs/faults.md). The
+  // state after the last update(): live targets with their histories and
+  // lifecycle state, the id counters, the frame clock. Cheap enough to take
+  // between two frames (copies, no I/O); source and config are the caller's.
+  virtual TrackerSnapshot snapshot() const = 0;
+  // Before the first update(): go on from `s` as if its frames had run here.
+  // The next packet must be segment 0 with a frame above s.last_frame (the
+  // daemon offsets a restarted source's numbers). The id counters only rise
+  // (a snapshot without targets restores ids alone). Throws InputError when
+  // `s` is another lifecycle's, or its extra state does not fit this tracker.
+  virtual void restore(const TrackerSnapshot& s) = 0;
 };
 
 // similarity: learned — the model file (learned_model, or the one that

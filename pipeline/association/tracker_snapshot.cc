@@ -21,7 +21,9 @@ namespace {
 
 constexpr char kMagic[8] = {'C', 'T', 'S', 'N', 'A', 'P', '\r', '\n'};
 constexpr std::size_t kHeader = 8 + 4 + 4 + 4;
-constexpr std::uint32_t kMaxTargets = 100000, kMaxHistory = 100000, kMaxFeature = 65536, kMaxName = 4096;
+constexpr std::uint32_t kMaxTargets = 100000, kMaxHistory = 100000, kMaxFeature = 65536, kMaxName = 4096,
+                        kMaxExtra = 1u << 22;
+constexpr int kMaxReserve = 1 << 24;
 
 std::uint32_t crc32(std::string_view data) {
   static const std::array<std::uint32_t, 256> table = [] {
@@ -57,6 +59,10 @@ class Writer {
   void floats(const std::vector<float>& v) {
     u32(std::uint32_t(v.size()));
     for (float f : v) raw(f);
+  }
+  void doubles(const std::vector<double>& v) {
+    u32(std::uint32_t(v.size()));
+    for (double d : v) f64(d);
   }
   void box(const Box& b) { f64(b.x), f64(b.y), f64(b.w), f64(b.h); }
   std::string out;
@@ -109,6 +115,12 @@ class Reader {
     }
     return v;
   }
+  std::vector<double> doubles(const char* what) {
+    const std::uint32_t n = count(what, kMaxExtra, 8);
+    std::vector<double> v(n);
+    for (auto& d : v) d = f64(what);
+    return v;
+  }
   Box box(const char* what) {
     Box b;
     b.x = f64(what), b.y = f64(what), b.w = f64(what), b.h = f64(what);
@@ -128,6 +140,7 @@ class Reader {
 TargetSnapshot snapshot_target(const Target& t, int state) {
   TargetSnapshot s;
   s.id = t.id;
+  s.public_id = t.public_id;
   s.state = state;
   s.kalman = t.kalman;
   s.predicted = t.predicted;
@@ -144,6 +157,7 @@ TargetSnapshot snapshot_target(const Target& t, int state) {
 
 void restore_target(const TargetSnapshot& s, Target& t) {
   t.id = s.id;
+  t.public_id = s.public_id;
   t.kalman = s.kalman;
   t.predicted = s.predicted;
   t.history.clear();
@@ -160,12 +174,19 @@ std::string encode_snapshot(const TrackerSnapshot& s) {
   Writer w;
   w.str(s.source);
   w.str(s.lifecycle);
+  w.str(s.config);
   w.raw<std::int64_t>(s.saved_unix_ms);
+  w.u32(s.final ? 1u : 0u);
   w.i32(s.next_id);
+  w.i32(s.next_public_id);
+  w.i32(s.id_reserve);
   w.i32(s.last_frame);
+  w.raw<std::int64_t>(s.frames_seen);
+  w.doubles(s.extra);
   w.u32(std::uint32_t(s.targets.size()));
   for (const TargetSnapshot& t : s.targets) {
     w.i32(t.id);
+    w.i32(t.public_id);
     w.i32(t.state);
     for (int v : {t.birth_frame, t.last_seen_frame, t.hits, t.hit_streak, t.time_since_update, t.age,
                   t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames})
@@ -175,6 +196,7 @@ std::string encode_snapshot(const TrackerSnapshot& s) {
     for (int i = 0; i < 64; ++i) w.f64(t.kalman.cov(i / 8, i % 8));
     w.box(t.predicted);
     w.floats(t.feature);
+    w.doubles(t.extra);
     w.u32(std::uint32_t(t.history.size()));
     for (const TargetObservation& o : t.history) {
       w.i32(o.frame);
@@ -218,20 +240,37 @@ TrackerSnapshot decode_snapshot(std::string_view bytes, const std::string& name)
   s.source = r.str("source name");
   s.lifecycle = r.str("lifecycle");
   if (s.lifecycle != "baseline" && s.lifecycle != "mdp") r.fail("unknown lifecycle '" + s.lifecycle + "'");
+  s.config = r.str("config");
   s.saved_unix_ms = r.raw<std::int64_t>("save time");
+  const auto flags = r.raw<std::uint32_t>("flags");
+  if (flags > 1) r.fail("unknown flags " + std::to_string(flags));
+  s.final = flags & 1;
   s.next_id = r.i32("next id");
+  s.next_public_id = r.i32("next public id");
+  s.id_reserve = r.i32("id reserve");
   s.last_frame = r.i32("last frame");
+  s.frames_seen = r.raw<std::int64_t>("frames seen");
   if (s.next_id < 1) r.fail("next id " + std::to_string(s.next_id) + " is not >= 1");
+  if (s.next_public_id < 1) r.fail("next public id " + std::to_string(s.next_public_id) + " is not >= 1");
+  if (s.id_reserve < 0 || s.id_reserve > kMaxReserve)
+    r.fail("id reserve " + std::to_string(s.id_reserve) + " is not in 0.." + std::to_string(kMaxReserve));
   if (s.last_frame < 0) r.fail("last frame " + std::to_string(s.last_frame) + " is negative");
-  // A target takes at least 2 + 9 + 1 + 72 + 4 words and two counts.
-  const std::uint32_t n = r.count("target count", kMaxTargets, 11 * 4 + 77 * 8 + 8);
-  std::set<int> ids;
+  if (s.frames_seen < 0) r.fail("frames seen " + std::to_string(s.frames_seen) + " is negative");
+  s.extra = r.doubles("tracker extra");
+  // A target takes at least 3 + 9 + 1 + 72 + 4 words and three counts.
+  const std::uint32_t n = r.count("target count", kMaxTargets, 12 * 4 + 77 * 8 + 12);
+  std::set<int> ids, public_ids;
   s.targets.resize(n);
   for (TargetSnapshot& t : s.targets) {
     t.id = r.i32("target id");
     if (t.id < 1 || t.id >= s.next_id)
       r.fail("target id " + std::to_string(t.id) + " is not in 1.." + std::to_string(s.next_id - 1));
     if (!ids.insert(t.id).second) r.fail("target id " + std::to_string(t.id) + " occurs twice");
+    t.public_id = r.i32("public id");
+    if (t.public_id < 0 || t.public_id >= s.next_public_id)
+      r.fail("public id " + std::to_string(t.public_id) + " is not in 0.." + std::to_string(s.next_public_id - 1));
+    if (t.public_id > 0 && !public_ids.insert(t.public_id).second)
+      r.fail("public id " + std::to_string(t.public_id) + " occurs twice");
     t.state = r.i32("target state");
     if (t.state < 0 || t.state > 15) r.fail("target state " + std::to_string(t.state) + " is out of range");
     for (int* v : {&t.birth_frame, &t.last_seen_frame, &t.hits, &t.hit_streak, &t.time_since_update, &t.age,
@@ -247,6 +286,7 @@ TrackerSnapshot decode_snapshot(std::string_view bytes, const std::string& name)
     if (!(t.kalman.mean(3) > 0)) r.fail("target " + std::to_string(t.id) + ": Kalman height is not positive");
     t.predicted = r.box("predicted box");
     t.feature = r.floats("target feature");
+    t.extra = r.doubles("target extra");
     const std::uint32_t m = r.count("history length", kMaxHistory, 4 + 5 * 8 + 4);
     t.history.resize(m);
     int prev = -1;

@@ -455,6 +455,70 @@ void LearnedSimilarity::on_target_removed(int id) {
   s.by_id.erase(it);
 }
 
+// Layout: n, then per observation frame, cx, cy, h, feature size, feature, kGridDim grid cells.
+void LearnedSimilarity::save_target(int id, std::vector<double>& out) const {
+  const Impl& s = *impl_;
+  const int slot = s.find(id);
+  if (slot < 0) {
+    out.push_back(0);
+    return;
+  }
+  const Slot& sl = s.slots[std::size_t(slot)];
+  out.push_back(sl.n);
+  for (int k = 0; k < sl.n; ++k) {
+    const Obs& o = sl.obs[std::size_t(k)];
+    out.insert(out.end(), {double(o.frame), o.cx, o.cy, o.h, o.has_app ? double(o.app.size()) : -1.0});
+    if (o.has_app) out.insert(out.end(), o.app.begin(), o.app.end());
+    out.insert(out.end(), o.grid, o.grid + kGridDim);
+  }
+}
+
+void LearnedSimilarity::restore_target(const Target& t, const double* d, std::size_t n) {
+  Impl& s = *impl_;
+  auto bad = [&](const char* what) {
+    throw InputError("learned similarity: restored state of target " + std::to_string(t.id) + ": " + what);
+  };
+  std::size_t pos = 0;
+  auto next = [&] {
+    if (pos >= n) bad("truncated");
+    return d[pos++];
+  };
+  const double steps = next();
+  const int cap = s.p.window + 1;
+  if (!(steps >= 0 && steps <= 1000000) || steps != std::floor(steps)) bad("bad observation count");
+  std::vector<Obs> obs(static_cast<std::size_t>(cap));
+  int kept = 0;
+  const int total = int(steps);
+  for (int k = 0; k < total; ++k) {
+    Obs o;
+    o.frame = int(next());
+    o.cx = next(), o.cy = next(), o.h = next();
+    const double na = next();
+    if (!(na >= -1 && na <= 65536) || na != std::floor(na)) bad("bad feature size");
+    o.has_app = na >= 0;
+    for (int a = 0; a < int(na); ++a) o.app.push_back(float(next()));
+    for (float& g : o.grid) g = float(next());
+    if (total - k <= cap) obs[std::size_t(kept++)] = std::move(o);  // a shorter window keeps the newest
+  }
+  if (pos != n) bad("trailing values");
+  if (s.find(t.id) >= 0) bad("the target exists already");
+  int slot;
+  if (!s.free_slots.empty()) {
+    slot = s.free_slots.back();
+    s.free_slots.pop_back();
+  } else {
+    slot = int(s.slots.size());
+    s.slots.emplace_back();
+  }
+  Slot& sl = s.slots[std::size_t(slot)];
+  sl.id = t.id;
+  sl.obs = std::move(obs);
+  sl.n = kept;
+  sl.cache[0].valid = sl.cache[1].valid = false;
+  auto it = std::lower_bound(s.by_id.begin(), s.by_id.end(), std::make_pair(t.id, -1));
+  s.by_id.insert(it, {t.id, slot});
+}
+
 double LearnedSimilarity::accept_cost() const { return 1.0 - impl_->p.min_prob; }
 
 void LearnedSimilarity::score(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,

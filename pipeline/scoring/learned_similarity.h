@@ -55,6 +55,9 @@ class LearnedSimilarity final : public Similarity {
   void on_target_created(const Target& t, const Detection& det) override;
   void on_target_updated(const Target& t, const Detection* det) override;
   void on_target_removed(int id) override;
+  // The target's observation window: frame, centre, height, feature and occupancy grid of each step.
+  void save_target(int id, std::vector<double>& out) const override;
+  void restore_target(const Target& t, const double* data, std::size_t n) override;
 
   const LearnedModel& model() const;
   const LearnedModel* model_no_appearance() const;

@@ -53,6 +53,13 @@ class Similarity {
   // The target died; its id is never used again.
   virtual void on_target_removed(int id) {}
 
+  // Identities across restarts (pipeline/association/tracker_snapshot.h):
+  // appends what the similarity keeps for target `id` to `out`, and takes
+  // it back for a restored target (in place of on_target_created). Throws
+  // InputError when `data` does not fit. Default: no per-target state.
+  virtual void save_target(int id, std::vector<double>& out) const {}
+  virtual void restore_target(const Target& t, const double* data, std::size_t n) {}
+
  private:
   std::vector<char> candidate_;  // score_candidates' mask, reused
 };
