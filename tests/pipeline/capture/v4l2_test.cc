@@ -19,7 +19,7 @@
 #include "pipeline/capture/v4l2_sim.h"
 
 using namespace cuetrack;
-using Clock = std::chrono::steady_clock;
+using Steady = std::chrono::steady_clock;
 
 namespace {
 
@@ -56,7 +56,7 @@ SimScene solid_by_sequence() {
   };
 }
 
-double elapsed_ms(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double elapsed_ms(Steady::time_point t0) { return std::chrono::duration<double, std::milli>(Steady::now() - t0).count(); }
 
 }  // namespace
 
@@ -235,12 +235,12 @@ TEST(V4l2, TimestampsComeFromTheDriverAndIncrease) {
   auto dev = std::make_shared<SimulatedV4l2Device>(c);
   V4l2Source src(opts("auto", 160, 120, 30), dev);
   FramePacket p;
-  const auto t0 = Clock::now();
+  const auto t0 = Steady::now();
   std::int64_t prev = 0;
   for (int i = 0; i < 10; ++i) {
     ASSERT_TRUE(src.read(p));
     const std::int64_t now =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Steady::now().time_since_epoch()).count();
     EXPECT_LE(p.capture_steady_ns, now);
     EXPECT_GT(p.capture_steady_ns, prev);
     EXPECT_GT(p.capture_unix_ns, 1'600'000'000'000'000'000LL);
@@ -319,7 +319,7 @@ TEST(V4l2, StalledDeviceTimesOut) {
   FramePacket p;
   ASSERT_TRUE(src.read(p));
   dev->stall(true);
-  const auto t0 = Clock::now();
+  const auto t0 = Steady::now();
   try {
     src.read(p);
     FAIL();
@@ -340,7 +340,7 @@ TEST(V4l2, InterruptEndsABlockedRead) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     src.interrupt();
   });
-  const auto t0 = Clock::now();
+  const auto t0 = Steady::now();
   FramePacket p;
   EXPECT_FALSE(src.read(p));
   EXPECT_LT(elapsed_ms(t0), 1000);
@@ -468,7 +468,7 @@ TEST(V4l2, InterruptDuringReconnect) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     src->interrupt();
   });
-  const auto t0 = Clock::now();
+  const auto t0 = Steady::now();
   EXPECT_FALSE(src->read(p));
   EXPECT_LT(elapsed_ms(t0), 1500);
   t.join();
@@ -571,7 +571,7 @@ TEST(V4l2, SimulatedCameraThroughOpenSource) {
   EXPECT_DOUBLE_EQ(src->fps(), 15);
   EXPECT_NE(src->describe().find("simulated camera (bars)"), std::string::npos) << src->describe();
   FramePacket p;
-  const auto t0 = Clock::now();
+  const auto t0 = Steady::now();
   for (int i = 1; i <= 4; ++i) {
     ASSERT_TRUE(src->read(p));
     EXPECT_EQ(p.frame, i);
