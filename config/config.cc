@@ -419,6 +419,7 @@ void validate_config(const Config& cfg) {
     }
   }
   validate_options("log", cfg.log);
+  validate_options("state", cfg.state);
   validate(cfg.server);
   validate(cfg.http);
   validate(cfg.mqtt);
@@ -457,6 +458,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   read_mqtt(top.child("mqtt"), cfg.mqtt);
   read_options(top.child("output"), cfg.output);
   read_options(top.child("log"), cfg.log);
+  read_options(top.child("state"), cfg.state);
   read_feeds(static_cast<const YAML::Node&>(root)["feeds"], ctx, cfg);
   top.ignore("feeds");
   top.done();

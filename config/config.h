@@ -42,6 +42,24 @@ struct LogConfig {
   bool operator==(const LogConfig&) const = default;
 };
 
+// Identities across restarts (docs/faults.md, "kill -9 with restore"): each
+// live feed snapshots its tracker under the state directory and restores a
+// recent snapshot at start. The directory: cuetrackd --state-dir, else
+// `dir`, else $STATE_DIRECTORY (systemd's StateDirectory=), else none.
+struct StateConfig {
+  std::string dir;
+  double interval_s = 2;
+  double max_age_s = 5;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("dir", dir, "state directory for tracker snapshots (\"\" = $STATE_DIRECTORY or none; \"none\" = off)");
+    v.field("interval_s", interval_s, closed(0.05, 3600), "seconds between two snapshots of a live feed");
+    v.field("max_age_s", max_age_s, closed(0, 86400), "a live feed restores its targets from a snapshot at most this old");
+  }
+  bool operator==(const StateConfig&) const = default;
+};
+
 // Everything one feed's pipeline needs.
 struct FeedConfig {
   SourceConfig source;
@@ -68,6 +86,7 @@ struct Config {
   HttpConfig http;
   MqttConfig mqtt;
   LogConfig log;
+  StateConfig state;
   // `feeds:` entries, each the top-level sections overridden by its own
   // keys. Empty when the file has no `feeds:` list.
   std::vector<FeedConfig> feeds;

@@ -56,7 +56,7 @@ std::string resolve_detections(FeedConfig& cfg) {
   return what;
 }
 
-std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<FrameSink*> sinks) {
+std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<FrameSink*> sinks, const StageHook& hook) {
   FeedConfig cfg = in;
   resolve_model_paths(cfg);  // callers may have changed paths after loading
   validate_feed(cfg);
@@ -75,6 +75,7 @@ std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<Frame
             .path;
   st.tracker = make_tracker(cfg.tracker);
   st.sinks = std::move(sinks);
+  if (hook) hook(st);
   return std::make_unique<Pipeline>(cfg.pipeline, std::move(st));
 }
 

@@ -3,6 +3,7 @@
 // same input and config.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -17,8 +18,13 @@ namespace cuetrack {
 // (kind "file") when present. Returns a description of what was chosen.
 std::string resolve_detections(FeedConfig& cfg);
 
+// Runs on the built stages before the pipeline takes them (the daemon wraps
+// source and tracker to restore and snapshot a feed: daemon/tracker_state.h).
+using StageHook = std::function<void(PipelineStages&)>;
+
 // Opens the source and builds every stage. Throws InputError.
-std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks);
+std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks,
+                                         const StageHook& hook = {});
 
 // The human summary: frames, Hz, per-stage p50/p95/p99 latency.
 void print_summary(std::ostream& out, const RunSummary& s);

@@ -7,6 +7,8 @@
 //
 // Signals: SIGTERM/SIGINT drain every pipeline and flush outputs, then exit;
 // SIGHUP reloads the config (a broken file is refused, the old one kept).
+// Live feeds snapshot their trackers under --state-dir (else state.dir, else
+// $STATE_DIRECTORY) and restore them at start (docs/faults.md).
 #include <atomic>
 #include <csignal>
 #include <iostream>
@@ -35,6 +37,8 @@ int main(int argc, char** argv) {
   app.add_option("--check-config", check, "validate this config file and exit");
   app.add_option("--wait-for-clients", opt.wait_for_clients, "hold the feeds until this many clients are connected");
   app.add_option("--wait-timeout", opt.wait_timeout_s, "seconds to wait for those clients (then start anyway)");
+  app.add_option("--state-dir", opt.state_dir,
+                 "tracker snapshots of live feeds go here (default: state.dir, else $STATE_DIRECTORY; docs/faults.md)");
   CLI11_PARSE(app, argc, argv);
 
   // Logs go to stderr (journald keeps them under systemd); stdout stays free.

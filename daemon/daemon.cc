@@ -14,6 +14,7 @@
 #include "daemon/fps_gauge.h"
 #include "daemon/relay_sink.h"
 #include "daemon/stream_sink.h"
+#include "daemon/tracker_state.h"
 #include "net/messages.h"
 #include "net/http_server.h"
 #include "net/mqtt_publisher.h"
@@ -57,7 +58,18 @@ Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config
   spdlog::info("serving tracks on {}:{}", cfg_.server.host, server_->port());
   start_mqtt();
   start_http();
+  resolve_state();
   started_ = std::chrono::steady_clock::now();
+}
+
+void Daemon::resolve_state() {
+  std::string why;
+  const std::string dir = resolve_state_dir(opt_.state_dir, cfg_.state, &why);
+  if (dir.empty()) spdlog::info("tracker snapshots: off ({})", why);
+  else if (dir != state_dir_)
+    spdlog::info("tracker snapshots of live feeds: every {} s under {} ({}); restored when at most {} s old",
+                 cfg_.state.interval_s, dir, why, cfg_.state.max_age_s);
+  state_dir_ = dir;
 }
 
 void Daemon::start_http() {
@@ -111,7 +123,7 @@ std::unique_ptr<Daemon::Feed> Daemon::launch(const FeedConfig& declared) {
   }
   // Opening a source can take long (a camera, a stream): do it on the
   // feed's own thread so other feeds start regardless.
-  f->thread = std::thread([f, what] {
+  f->thread = std::thread([f, what, state_dir = state_dir_, state = cfg_.state] {
     try {
       std::unique_ptr<MotResultWriter> writer;
       std::vector<FrameSink*> sinks{&f->relay};
@@ -120,7 +132,9 @@ std::unique_ptr<Daemon::Feed> Daemon::launch(const FeedConfig& declared) {
         sinks.push_back(writer.get());
       }
       {
-        auto p = build_pipeline(f->cfg, sinks);
+        auto p = build_pipeline(f->cfg, sinks, [&](PipelineStages& st) {
+          prepare_feed_state(st, f->cfg, state_dir, state, f->stop);
+        });
         std::lock_guard lk(f->mu);
         f->pipeline = std::move(p);
         f->fps.start(std::chrono::steady_clock::now());
@@ -221,7 +235,10 @@ bool Daemon::apply_reload() {
   if (mqtt_changed) sum.changed.push_back("mqtt");
   if (http_changed) sum.changed.push_back("http");
   if (next.log != cfg_.log) sum.changed.push_back("log");
+  const bool state_changed = next.state != cfg_.state;
+  if (state_changed) sum.changed.push_back("state");
   cfg_ = std::move(next);
+  if (state_changed) resolve_state();  // for the feeds started from now on
   spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
   if (mqtt_changed || http_changed) {
     retarget(!mqtt_changed, !http_changed);  // nothing reaches what is replaced

@@ -27,6 +27,7 @@ class Daemon {
     std::string config_path;
     int wait_for_clients = 0;   // hold the feeds until this many stream clients are connected
     double wait_timeout_s = 30;
+    std::string state_dir;  // --state-dir: tracker snapshots (daemon/tracker_state.h); "" = state.dir, $STATE_DIRECTORY
   };
 
   // Loads and validates the config; binds the servers. Throws InputError.
@@ -57,9 +58,11 @@ class Daemon {
   void log_status(double dt);
   void sample_fps();
   void publish_source_states();
+  void resolve_state();
 
   Options opt_;
   Config cfg_;
+  std::string state_dir_;  // "" = no snapshots
   std::unique_ptr<class TrackServer> server_;
   std::unique_ptr<class StreamSink> stream_;
   std::unique_ptr<class MqttPublisher> mqtt_;  // when mqtt.enabled

@@ -264,12 +264,22 @@ void BaselineTracker::restore(const TrackerSnapshot& s) {
       throw InputError(s.source + ": snapshot target " + std::to_string(ts.id) + ": state " + std::to_string(ts.state) +
                        " is not a baseline status");
   restore_clock(s, clock_, next_id_, next_public_id_);
-  for (const TargetSnapshot& ts : s.targets) {
-    std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
-    restore_target(ts, *t);
-    t->status = TargetStatus(ts.state);
-    sim_->restore_target(*t, ts.extra.data(), ts.extra.size());
-    live_.push_back(std::move(t));
+  try {
+    for (const TargetSnapshot& ts : s.targets) {
+      std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
+      restore_target(ts, *t);
+      t->status = TargetStatus(ts.state);
+      live_.push_back(std::move(t));
+      sim_->restore_target(*live_.back(), ts.extra.data(), ts.extra.size());
+    }
+  } catch (...) {  // all or nothing: back to a fresh tracker (the ids stay raised)
+    for (auto& t : live_) {
+      sim_->on_target_removed(t->id);
+      spare_.push_back(std::move(t));
+    }
+    live_.clear();
+    clock_ = FrameClock{};
+    throw;
   }
 }
 

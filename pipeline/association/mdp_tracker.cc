@@ -502,17 +502,28 @@ void MdpTracker::restore(const TrackerSnapshot& s) {
   }
   if (s.lifecycle == "mdp" && policy_ && !s.extra.empty()) policy_->restore_state(s.extra.data(), s.extra.size());
   restore_clock(s, clock_, next_id_, next_public_id_);
-  for (const TargetSnapshot& ts : s.targets) {
-    Slot sl;
-    sl.t = take_target(spare_, std::size_t(cfg_.history_length));
-    restore_target(ts, *sl.t);
-    sl.state = MdpState(ts.state);
-    sl.t->status = sl.state == MdpState::Active ? TargetStatus::Tentative : TargetStatus::Confirmed;
-    const std::vector<double>& x = ts.extra;
-    sl.box = sl.pred = Box{x[0], x[1], x[2], x[3]};
-    sl.active_hits = int(x[4]), sl.prob_sum = x[5], sl.unsupported = int(x[6]), sl.lost_frames = int(x[7]);
-    sim_->restore_target(*sl.t, x.data() + kSlotValues, x.size() - kSlotValues);
-    live_.push_back(std::move(sl));
+  try {
+    for (const TargetSnapshot& ts : s.targets) {
+      Slot sl;
+      sl.t = take_target(spare_, std::size_t(cfg_.history_length));
+      restore_target(ts, *sl.t);
+      sl.state = MdpState(ts.state);
+      sl.t->status = sl.state == MdpState::Active ? TargetStatus::Tentative : TargetStatus::Confirmed;
+      const std::vector<double>& x = ts.extra;
+      sl.box = sl.pred = Box{x[0], x[1], x[2], x[3]};
+      sl.active_hits = int(x[4]), sl.prob_sum = x[5], sl.unsupported = int(x[6]), sl.lost_frames = int(x[7]);
+      live_.push_back(std::move(sl));
+      sim_->restore_target(*live_.back().t, x.data() + kSlotValues, x.size() - kSlotValues);
+    }
+  } catch (...) {  // all or nothing: back to a fresh tracker (the ids stay raised)
+    for (Slot& sl : live_) {
+      sim_->on_target_removed(sl.t->id);
+      spare_.push_back(std::move(sl.t));
+    }
+    live_.clear();
+    clock_ = FrameClock{};
+    if (policy_) policy_->reset();
+    throw;
   }
   prev_flow_frame_ = 0;
 }

@@ -304,8 +304,9 @@ TrackerSnapshot decode_snapshot(std::string_view bytes, const std::string& name)
   return s;
 }
 
-void write_snapshot_file(const std::string& path, const TrackerSnapshot& s) {
-  const std::string bytes = encode_snapshot(s);
+void write_snapshot_file(const std::string& path, const TrackerSnapshot& s) { write_snapshot_bytes(path, encode_snapshot(s)); }
+
+void write_snapshot_bytes(const std::string& path, const std::string& bytes) {
   const std::string tmp = path + ".tmp";
   auto fail = [&](const std::string& what, const std::string& p) {
     throw InputError(p + ": " + what + ": " + std::strerror(errno));

@@ -81,6 +81,8 @@ TrackerSnapshot decode_snapshot(std::string_view bytes, const std::string& name)
 // Atomically replaces `path`: writes PATH.tmp, fsyncs it, renames it over
 // PATH and fsyncs the directory. Throws InputError naming the path.
 void write_snapshot_file(const std::string& path, const TrackerSnapshot& s);
+// The same with bytes already encoded.
+void write_snapshot_bytes(const std::string& path, const std::string& bytes);
 // Reads and decodes; InputError names the file (absent: "no such file").
 TrackerSnapshot read_snapshot_file(const std::string& path);
 

@@ -11,8 +11,8 @@ cuetrack_add_test(integration_load_test SERIAL
   LIBS cuetrack_net nlohmann_json::nlohmann_json Boost::headers)
 add_dependencies(integration_load_test cuetrackd)
 # Faults (docs/faults.md): a feed moved away, a truncated det.txt, a full
-# disk, SIGTERM mid-stream.
+# disk, SIGTERM mid-stream, kill -9 / SIGTERM with restore, bad snapshots.
 cuetrack_add_test(integration_faults_test
   SOURCES faults_test.cc
-  LIBS cuetrack_core cuetrack_net nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc)
+  LIBS cuetrack_core cuetrack_net cuetrack_association nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc)
 add_dependencies(integration_faults_test cuetrack cuetrackd)

@@ -6,9 +6,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <regex>
 #include <set>
+#include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -16,6 +19,7 @@
 
 #include "core/mot_format.h"
 #include "net/messages.h"
+#include "pipeline/association/tracker_snapshot.h"
 #include "tests/integration/process.h"
 
 namespace fs = std::filesystem;
@@ -340,4 +344,213 @@ TEST(Faults, LoopingFileReplaysIndefinitelyWithNewIdsEachPass) {
     EXPECT_EQ(ended_at_wrap[s], prev) << "the people of pass " << s - 1 << " end at the wrap";
   }
   EXPECT_EQ(d.err().find("increasing frame numbers"), std::string::npos) << d.err();
+}
+
+// Identities across restarts (daemon/tracker_state.h). The live-paced feed:
+// the simulated V4L2 camera (kind v4l2, paced at 30 fps, so the daemon runs
+// it as a live feed), its scene given by a det file of two people walking
+// slowly right, so a restart that goes on after the snapshot's last frame
+// sees them where they were.
+namespace {
+
+void write_walk_det(const fs::path& file, int frames) {
+  std::ofstream det(file);
+  for (int f = 1; f <= frames; ++f)
+    for (int k = 0; k < 2; ++k) det << f << ",-1," << 10 + f * 0.1 + k * 150 << "," << 60 + k * 40 << ",30,80,0.9,-1,-1,-1\n";
+}
+
+// `feeds` lines (each "  - source: {name: NAME, ...}") share the camera, the det file and the state section.
+std::string live_config(const fs::path& dir, const std::string& state, const std::vector<std::string>& names = {"cam"}) {
+  std::ostringstream c;
+  c << "detector: {kind: file, det_file: " << (dir / "det.txt").string() << "}\nserver: {port: 0}\nhttp: {enabled: false}\n"
+    << "state: {dir: " << (dir / "state").string() << ", " << state << "}\nfeeds:\n";
+  for (const auto& n : names) c << "  - source: {name: " << n << ", uri: 'sim:bars', kind: v4l2, width: 320, height: 240}\n";
+  return c.str();
+}
+
+struct Seen {
+  int frames = 0, first_frame = 0, last_frame = 0, max_id = 0;
+  std::set<int> last_ids;  // ids tracked in the last frame
+  std::set<int> ids;       // every id tracked
+};
+
+// Frame messages of `source` until `enough` says so or the stream ends.
+Seen read_frames(LineClient& c, const std::string& source, const std::function<bool(const Seen&)>& enough) {
+  Seen s;
+  while (!enough(s)) {
+    auto line = c.next(20);
+    if (!line) break;
+    const auto j = nlohmann::json::parse(*line);
+    if (j["type"] != "frame" || j["source"] != source) continue;
+    const int f = j["frame"];
+    if (s.frames++ == 0) s.first_frame = f;
+    s.last_frame = f;
+    s.last_ids.clear();
+    for (const auto& t : j["tracks"])
+      if (t["state"] == "tracked") {
+        const int id = t["id"];
+        s.last_ids.insert(id);
+        s.ids.insert(id);
+        s.max_id = std::max(s.max_id, id);
+      }
+  }
+  return s;
+}
+
+// "frames go on after N" in a restore line of `log`, or -1.
+int restored_after(const std::string& log) {
+  std::smatch m;
+  const std::regex re("restored 2 target\\(s\\) from [^ ]+ \\([0-9.]+ s old[^)]*\\); frames go on after ([0-9]+)");
+  return std::regex_search(log, m, re) ? std::stoi(m[1]) : -1;
+}
+
+}  // namespace
+
+// kill -9 mid-stream: the restart restores the last periodic snapshot (at
+// most interval_s old): the two people keep their ids, the frame numbers go
+// on after the snapshot's last frame, and no id is given again.
+TEST(Faults, KillNineRestartRestoresTheLastSnapshotAndIdsContinue) {
+  const fs::path dir = scratch("kill9");
+  write_walk_det(dir / "det.txt", 3000);
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << live_config(dir, "interval_s: 0.3, max_age_s: 10");
+  fs::create_directories(dir / "1");
+  fs::create_directories(dir / "2");
+  Seen before;
+  {
+    Process d = start_daemon(dir / "1", cfg);
+    LineClient c = stream_client(d);
+    ASSERT_TRUE(c.connected()) << d.err();
+    before = read_frames(c, "cam", [](const Seen& s) { return s.frames >= 45 && s.last_ids.size() == 2; });
+    ASSERT_EQ(before.last_ids.size(), 2u) << d.err();
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));  // a snapshot or two with both people
+    d.signal(SIGKILL);
+    EXPECT_EQ(d.wait(10), -SIGKILL);
+  }
+  ASSERT_TRUE(fs::exists(dir / "state" / "cam.snapshot"));
+  Process d = start_daemon(dir / "2", cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << d.err();
+  const Seen after = read_frames(c, "cam", [](const Seen& s) { return s.frames >= 15; });
+  const std::string log = d.err();
+  const int n = restored_after(log);
+  ASSERT_GT(n, 0) << log;
+  EXPECT_GT(after.first_frame, n) << "frame numbers go on after the snapshot's";
+  EXPECT_EQ(after.ids, before.last_ids) << "the same two people under the same ids\n" << log;
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait(20), 0) << d.err();
+}
+
+// SIGTERM drains and writes a final snapshot after the last frame: the
+// restart goes on exactly after it with the same ids. A snapshot older than
+// state.max_age_s restores no target, but the ids go on above the old ones.
+TEST(Faults, SigtermSnapshotRestoresOnRestartAndATooOldOneKeepsOnlyTheIds) {
+  const fs::path dir = scratch("sigterm_restore");
+  write_walk_det(dir / "det.txt", 3000);
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << live_config(dir, "interval_s: 2, max_age_s: 10");
+  for (const char* k : {"1", "2", "3"}) fs::create_directories(dir / k);
+  auto run = [&](const char* k, const std::function<bool(const Seen&)>& enough, std::string* log) {
+    Process d = start_daemon(dir / k, cfg);
+    LineClient c = stream_client(d);
+    EXPECT_TRUE(c.connected()) << d.err();
+    Seen s = read_frames(c, "cam", enough);
+    d.signal(SIGTERM);
+    const Seen rest = read_frames(c, "cam", [](const Seen&) { return false; });  // the drain, to the end
+    if (rest.frames > 0) s.last_frame = rest.last_frame, s.last_ids = rest.last_ids;
+    EXPECT_EQ(d.wait(20), 0) << d.err();
+    *log = d.err();
+    return s;
+  };
+  std::string log1, log2, log3;
+  const Seen a = run("1", [](const Seen& s) { return s.frames >= 30 && s.last_ids.size() == 2; }, &log1);
+  ASSERT_EQ(a.last_ids.size(), 2u) << log1;
+  const Seen b = run("2", [](const Seen& s) { return s.frames >= 15; }, &log2);
+  EXPECT_EQ(restored_after(log2), a.last_frame) << log2;
+  // The first frame after the final snapshot's (a live feed may drop a frame or two on a busy machine).
+  EXPECT_GT(b.first_frame, a.last_frame);
+  EXPECT_LE(b.first_frame, a.last_frame + 30);
+  EXPECT_EQ(b.ids, a.last_ids) << log2;
+
+  std::ofstream(cfg, std::ios::trunc) << live_config(dir, "interval_s: 2, max_age_s: 0.2");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const Seen c = run("3", [](const Seen& s) { return s.frames >= 15 && s.last_ids.size() == 2; }, &log3);
+  EXPECT_NE(log3.find("cam.snapshot too old"), std::string::npos) << log3;
+  EXPECT_NE(log3.find("its targets start fresh, new ids from " + std::to_string(b.max_id + 1)), std::string::npos)
+      << log3;
+  EXPECT_LT(c.first_frame, 30) << "no offset: the frame numbers start over";
+  ASSERT_FALSE(c.ids.empty());
+  EXPECT_GT(*c.ids.begin(), b.max_id) << "ids never go back";
+}
+
+// A corrupt, truncated, foreign or other version's snapshot: a warning
+// naming the file and the fault, the file kept as .refused, the feed starts
+// fresh (ids from 1) and the daemon runs on. A feed whose snapshots cannot
+// be written says so once and tracks on.
+TEST(Faults, CorruptTruncatedOrForeignSnapshotIsRefusedAndTheFeedStartsFresh) {
+  const fs::path dir = scratch("bad_snapshot");
+  write_walk_det(dir / "det.txt", 3000);
+  fs::create_directories(dir / "state");
+  const std::string good = [] {
+    cuetrack::TrackerSnapshot s;
+    s.source = "elsewhere";
+    s.lifecycle = "mdp";
+    s.next_id = s.next_public_id = 5;
+    return cuetrack::encode_snapshot(s);
+  }();
+  std::string flipped = good;
+  flipped[flipped.size() - 3] ^= 0x40;
+  std::string v1 = good;
+  v1[8] = 1;
+  const std::map<std::string, std::pair<std::string, std::string>> files = {
+      {"corrupt", {flipped, "checksum mismatch (the file is corrupt)"}},
+      {"truncated", {good.substr(0, good.size() / 2), "truncated"}},
+      {"json", {"{\"next_id\": 5, \"targets\": []}\n", "not a cuetrack tracker snapshot"}},
+      {"other", {good, "a snapshot of feed 'elsewhere', not of 'other'"}},
+      {"old", {v1, "snapshot version 1, this build reads version 2"}},
+  };
+  std::vector<std::string> names;
+  for (const auto& [name, f] : files) {
+    std::ofstream(dir / "state" / (name + ".snapshot"), std::ios::binary) << f.first;
+    names.push_back(name);
+  }
+  // A feed whose snapshots cannot be written (their temporary file is taken by a directory) tracks on.
+  fs::create_directories(dir / "state" / "blocked.snapshot.tmp");
+  names.push_back("blocked");
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << live_config(dir, "interval_s: 0.5", names);
+  Process d = start_daemon(dir, cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << d.err();
+  std::map<std::string, std::set<int>> ids;
+  for (int lines = 0; lines < 2000; ++lines) {
+    auto line = c.next(20);
+    ASSERT_TRUE(line) << d.err();
+    const auto j = nlohmann::json::parse(*line);
+    if (j["type"] != "frame") continue;
+    for (const auto& t : j["tracks"])
+      if (t["state"] == "tracked") ids[j["source"]].insert(t["id"].get<int>());
+    bool all = true;
+    for (const auto& n : names) all = all && ids[n].size() == 2;
+    if (all) break;
+  }
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait(20), 0) << d.err();
+  const std::string log = d.err();
+  const std::string blocked = "feed 'blocked': cannot write its snapshot: " + (dir / "state" / "blocked.snapshot.tmp").string() +
+                              ": cannot create: Is a directory";
+  EXPECT_NE(log.find(blocked), std::string::npos) << log;
+  EXPECT_EQ(log.find(blocked), log.rfind(blocked)) << "one line, not one per snapshot";
+  EXPECT_EQ(ids["blocked"], (std::set<int>{1, 2}));
+  for (const auto& [name, f] : files) {
+    const std::string path = (dir / "state" / (name + ".snapshot")).string();
+    EXPECT_NE(log.find("feed '" + name + "': snapshot refused, starting fresh: " + path + ": "), std::string::npos)
+        << name << "\n" << log;
+    EXPECT_NE(log.find(f.second), std::string::npos) << name << ": " << f.second << "\n" << log;
+    EXPECT_EQ(ids[name], (std::set<int>{1, 2})) << name << " starts fresh";
+    EXPECT_EQ(testing_util::read_file(path + ".refused"), f.first) << "kept as it was";
+    const std::string now = testing_util::read_file(path);
+    EXPECT_EQ(now.substr(0, 8), "CTSNAP\r\n") << name << ": a valid snapshot replaces it at the drain";
+    EXPECT_NE(now, f.first) << name;
+  }
 }
