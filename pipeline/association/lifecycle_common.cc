@@ -1,6 +1,7 @@
 #include "pipeline/association/lifecycle_common.h"
 
 #include <algorithm>
+#include <limits>
 #include <string>
 
 #include "core/error.h"
@@ -81,7 +82,8 @@ void check_restore(const TrackerSnapshot& s, const char* lifecycle, const FrameC
 void restore_clock(const TrackerSnapshot& s, FrameClock& clock, int& next_id, int& next_public_id) {
   next_id = std::max(next_id, s.next_id);
   const long reserve = s.final ? 0 : s.id_reserve;
-  next_public_id = int(std::min<long>(std::max<long>(next_public_id, s.next_public_id + reserve), 1L << 30));
+  const long want = std::min<long>(long(s.next_public_id) + reserve, std::numeric_limits<int>::max());
+  next_public_id = std::max(next_public_id, int(want));
   clock.segment = 0;
   clock.last_frame = s.last_frame;
   clock.frames_seen = long(s.frames_seen);

@@ -491,7 +491,9 @@ void LearnedSimilarity::restore_target(const Target& t, const double* d, std::si
   const int total = int(steps);
   for (int k = 0; k < total; ++k) {
     Obs o;
-    o.frame = int(next());
+    const double frame = next();
+    if (!(frame >= 0 && frame <= 2e9)) bad("bad observation frame");
+    o.frame = int(frame);
     o.cx = next(), o.cy = next(), o.h = next();
     const double na = next();
     if (!(na >= -1 && na <= 65536) || na != std::floor(na)) bad("bad feature size");

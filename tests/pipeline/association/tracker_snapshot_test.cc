@@ -205,6 +205,26 @@ TEST(TrackerSnapshot, CommittedSeedsDecodeOrFailAsTheirNamesSay) {
   EXPECT_EQ(fin.targets.at(0).public_id, 1);
   EXPECT_EQ(two.targets[0].extra.size(), 8u);
   EXPECT_EQ(two.extra.size(), 6u);
+  // What decodes restores into both trackers, or is refused naming the fault (as the fuzzer checks).
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    TrackerSnapshot s;
+    try {
+      s = decode_snapshot(bytes(entry.path().filename().string().c_str()), "seed");
+    } catch (const InputError&) {
+      continue;
+    }
+    for (const char* lifecycle : {"baseline", "mdp"}) {
+      TrackerConfig c;
+      c.lifecycle = lifecycle;
+      auto t = make_tracker(c);
+      try {
+        t->restore(s);
+        EXPECT_EQ(t->snapshot().targets.size(), s.targets.size()) << entry.path();
+      } catch (const InputError& e) {
+        EXPECT_TRUE(t->snapshot().targets.empty()) << entry.path() << ": " << e.what();
+      }
+    }
+  }
   EXPECT_NE(error_of(bytes("id_above_next.snapshot")).find("target id 9 is not in 1..8"), std::string::npos);
   EXPECT_NE(error_of(bytes("foreign.json")).find("not a cuetrack tracker snapshot"), std::string::npos);
   EXPECT_NE(error_of(bytes("header_only.snapshot")).find("truncated"), std::string::npos);
@@ -373,6 +393,28 @@ TEST(TrackerRestore, BadSnapshotsAreRefusedNamingTheFault) {
   bad = s;
   bad.extra.resize(2);
   EXPECT_NE(error(*make_tracker(mdp), bad).find("restored Active policy state: truncated"), std::string::npos);
+  // The learned similarity's state, cut or garbled: refused, and the tracker is left fresh.
+  TrackerConfig learned = mdp;
+  learned.similarity = "learned";
+  learned.learned_model_dir = std::string(CUETRACK_SOURCE_DIR) + "/models";
+  learned.learned_model_no_appearance = learned.learned_model_dir + "/target_MI.ctw";
+  if (fs::exists(learned.learned_model_no_appearance)) {
+    auto lt = make_tracker(learned);
+    lt->update(p);
+    TrackerSnapshot ls = lt->snapshot();
+    ls.source = "cam";
+    ASSERT_GT(ls.targets.at(0).extra.size(), 8u + 1);
+    bad = ls;
+    bad.targets[0].extra.pop_back();
+    auto fresh = make_tracker(learned);
+    EXPECT_NE(error(*fresh, bad).find("learned similarity: restored state of target 1: truncated"), std::string::npos);
+    EXPECT_TRUE(fresh->snapshot().targets.empty());
+    EXPECT_EQ(fresh->snapshot().frames_seen, 0);
+    bad = ls;
+    bad.targets[0].extra[9] = 1e300;  // the first observation's frame
+    EXPECT_NE(error(*make_tracker(learned), bad).find("bad observation frame"), std::string::npos);
+    EXPECT_EQ(error(*make_tracker(learned), ls), "");
+  }
   TrackerSnapshot b = s;
   b.lifecycle = "baseline";
   b.targets[0].state = 7;
