@@ -81,6 +81,17 @@ class FrameOffsetSource final : public FrameSource {
   int offset_;
 };
 
+// Features of another size than the extractor's would fail the first
+// match (blend_feature): such a snapshot restores ids only.
+std::string feature_size_fault(const TrackerSnapshot& s, std::size_t dim) {
+  for (const TargetSnapshot& t : s.targets) {
+    bool ok = t.feature.empty() || t.feature.size() == dim;
+    for (const TargetObservation& o : t.history) ok = ok && (o.feature.empty() || o.feature.size() == dim);
+    if (!ok) return "inconsistent: target " + std::to_string(t.id) + " has features of another size than " + std::to_string(dim);
+  }
+  return "";
+}
+
 }  // namespace
 
 std::string resolve_state_dir(const std::string& flag, const StateConfig& cfg, std::string* why) {
@@ -128,11 +139,12 @@ std::string snapshot_path(const std::string& dir, const std::string& feed) {
   return (fs::path(dir) / (name + ".snapshot")).string();
 }
 
-std::string state_fingerprint(const FeedConfig& c) {
+std::string state_fingerprint(const FeedConfig& c, std::size_t feature_dim) {
   std::string s = "lifecycle=" + c.tracker.lifecycle + " similarity=" + c.tracker.similarity;
   if (c.tracker.similarity == "learned") s += ":" + learned_model_path(c.tracker);
   s += " features=" + c.features.kind;
   if (c.features.kind == "cnn") s += ":" + c.features.model;
+  s += " dim=" + std::to_string(feature_dim);
   if (c.tracker.lifecycle == "mdp") s += " family=" + c.detector.family;
   return s;
 }
@@ -248,7 +260,8 @@ void prepare_feed_state(PipelineStages& st, const FeedConfig& cfg, const std::st
     return;
   }
   const std::string path = snapshot_path(state_dir, name);
-  const std::string fingerprint = state_fingerprint(cfg);
+  const std::size_t dim = st.features ? st.features->dimension() : 0;
+  const std::string fingerprint = state_fingerprint(cfg, dim);
   int offset = 0;
   if (fs::exists(path, ec)) {
     std::optional<TrackerSnapshot> s;
@@ -267,6 +280,7 @@ void prepare_feed_state(PipelineStages& st, const FeedConfig& cfg, const std::st
       if (age_s > state.max_age_s) why = fmt::format("too old ({:.1f} s, state.max_age_s {})", age_s, state.max_age_s);
       else if (age_s < -1.0) why = fmt::format("from the future ({:.1f} s ahead: the clock changed?)", -age_s);
       else if (s->config != fingerprint) why = "of another configuration (" + s->config + "; now " + fingerprint + ")";
+      else if (const std::string f = feature_size_fault(*s, dim); !f.empty()) why = f;
       if (why.empty()) {
         try {
           st.tracker->restore(*s);

@@ -40,9 +40,10 @@ std::string resolve_state_dir(const std::string& flag, const StateConfig& cfg, s
 // a name that had any gets a hash of itself appended (no two feeds share a file).
 std::string snapshot_path(const std::string& dir, const std::string& feed);
 
-// What the targets' state depends on beyond the lifecycle: a snapshot
+// What the targets' state depends on beyond the lifecycle (similarity,
+// features and their dimension `feature_dim`, detector family): a snapshot
 // restores targets only into the same fingerprint (ids into any).
-std::string state_fingerprint(const FeedConfig& cfg);
+std::string state_fingerprint(const FeedConfig& cfg, std::size_t feature_dim);
 
 // Writes one feed's snapshots on its own thread.
 class SnapshotWriter {
