@@ -554,3 +554,35 @@ TEST(Faults, CorruptTruncatedOrForeignSnapshotIsRefusedAndTheFeedStartsFresh) {
     EXPECT_NE(now, f.first) << name;
   }
 }
+
+// A SIGHUP that changes a live feed's tracker settings restarts it: the old
+// pipeline's drain writes its final snapshot, the new one restores it (same
+// lifecycle, similarity, features and family): the people keep their ids.
+TEST(Faults, ReloadThatRestartsALiveFeedRestoresItsTargets) {
+  const fs::path dir = scratch("reload_restore");
+  write_walk_det(dir / "det.txt", 3000);
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << live_config(dir, "interval_s: 2");
+  Process d = start_daemon(dir, cfg);
+  LineClient c = stream_client(d);
+  ASSERT_TRUE(c.connected()) << d.err();
+  const Seen before = read_frames(c, "cam", [](const Seen& s) { return s.frames >= 30 && s.last_ids.size() == 2; });
+  ASSERT_EQ(before.last_ids.size(), 2u) << d.err();
+  std::ofstream(cfg, std::ios::trunc) << live_config(dir, "interval_s: 2") << "    tracker: {max_age: 20}\n";
+  d.signal(SIGHUP);
+  bool reloaded = false;
+  while (auto line = c.next(20)) {
+    const auto j = nlohmann::json::parse(*line);
+    if (j["type"] == "reload") {
+      reloaded = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(reloaded) << d.err();
+  const Seen after = read_frames(c, "cam", [](const Seen& s) { return s.frames >= 15; });
+  EXPECT_EQ(after.ids, before.last_ids) << d.err();
+  EXPECT_GT(after.first_frame, before.last_frame);
+  EXPECT_NE(d.err().find("feed 'cam': restored 2 target(s)"), std::string::npos) << d.err();
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait(20), 0) << d.err();
+}
