@@ -31,7 +31,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
-# The CNN's inference library (pipeline/features/xnnpack_cnn.h): ONNX's reader and XNNPACK.
+# The CNN's inference library (pipeline/nn/xnnpack_cnn.h): ONNX's reader and XNNPACK.
 find_package(Protobuf REQUIRED)
 find_package(ONNX REQUIRED)
 find_library(XNNPACK_LIBRARY XNNPACK REQUIRED)

@@ -10,6 +10,7 @@ if(CUETRACK_TSAN)
   target_link_libraries(cuetrack_frame INTERFACE cuetrack_tsan_opencv)
 endif()
 
+add_subdirectory(nn)
 add_subdirectory(capture)
 add_subdirectory(detection)
 add_subdirectory(features)

@@ -14,8 +14,8 @@
 
 #include "core/error.h"
 #include "core/tsan.h"
-#include "pipeline/features/native_cnn.h"
-#include "pipeline/features/xnnpack_cnn.h"
+#include "pipeline/nn/native_cnn.h"
+#include "pipeline/nn/xnnpack_cnn.h"
 
 namespace cuetrack {
 

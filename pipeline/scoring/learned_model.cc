@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
 
 namespace cuetrack {
 

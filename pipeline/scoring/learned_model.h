@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "pipeline/scoring/lstm.h"
+#include "pipeline/nn/lstm.h"
 
 namespace cuetrack {
 

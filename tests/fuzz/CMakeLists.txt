@@ -37,5 +37,4 @@ cuetrack_add_fuzzer(watch_fuzz SOURCES watch_fuzz.cc LIBS cuetrack_net)
 cuetrack_add_fuzzer(snapshot_fuzz SOURCES snapshot_fuzz.cc LIBS cuetrack_association)
 # The CNN loaders (a model file named in the config): ONNX's reader and the
 # graph checks of the native engine and of the XNNPACK path, without OpenCV.
-cuetrack_add_fuzzer(native_cnn_fuzz SOURCES native_cnn_fuzz.cc ${CMAKE_SOURCE_DIR}/pipeline/features/native_cnn.cc
-  ${CMAKE_SOURCE_DIR}/pipeline/features/xnnpack_cnn.cc LIBS onnx_proto xnnpack::xnnpack)
+cuetrack_add_fuzzer(native_cnn_fuzz SOURCES native_cnn_fuzz.cc LIBS cuetrack_nn)

@@ -1,6 +1,6 @@
 """Writes the seed corpus of native_cnn_fuzz (tests/fuzz/corpus/native_cnn_fuzz/):
 small ONNX graphs for a 1 x 3 x 16 x 8 input in the forms the native CNN
-engine reads (pipeline/features/native_cnn.h), plus one it refuses.
+engine reads (pipeline/nn/native_cnn.h), plus one it refuses.
 
     /usr/bin/python3 tests/fuzz/make_native_cnn_seeds.py
 """

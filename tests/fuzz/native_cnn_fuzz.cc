@@ -1,7 +1,7 @@
 // Fuzzes the CNN loaders (a model file named in the config, features.model,
 // is outside input): ONNX's reader (libonnx) and the graph checks of the
-// native engine (pipeline/features/native_cnn.h) and of the XNNPACK path
-// (pipeline/features/xnnpack_cnn.h), on the same bytes.
+// native engine (pipeline/nn/native_cnn.h) and of the XNNPACK path
+// (pipeline/nn/xnnpack_cnn.h), on the same bytes.
 //
 // Contract: NativeCnn::load and XnnpackCnn::load never throw and never crash
 // on any bytes: they return a model, or null with the reason in *why
@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "pipeline/features/native_cnn.h"
-#include "pipeline/features/xnnpack_cnn.h"
+#include "pipeline/nn/native_cnn.h"
+#include "pipeline/nn/xnnpack_cnn.h"
 #include "tests/fuzz/fuzz_check.h"
 
 using namespace cuetrack;

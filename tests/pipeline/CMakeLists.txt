@@ -1,3 +1,4 @@
+add_subdirectory(nn)
 add_subdirectory(capture)
 add_subdirectory(detection)
 add_subdirectory(features)

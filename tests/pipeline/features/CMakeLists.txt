@@ -5,5 +5,3 @@ cuetrack_add_test(cnn_features_test SOURCES cnn_appearance_test.cc
 add_test(NAME cnn_golden_cuenet_s2 COMMAND cnn_features_test --gtest_filter=*Golden*)
 set_tests_properties(cnn_golden_cuenet_s2 PROPERTIES TIMEOUT 300
   ENVIRONMENT "CUETRACK_MODELS_DIR=${CMAKE_SOURCE_DIR}/models/cuenet-s2")
-cuetrack_add_test(native_cnn_test SOURCES native_cnn_test.cc LIBS cuetrack_features cuetrack_scoring onnx_proto)
-cuetrack_add_test(xnnpack_cnn_test SOURCES xnnpack_cnn_test.cc LIBS cuetrack_features cuetrack_scoring onnx_proto)

@@ -19,7 +19,7 @@
 #include "core/error.h"
 #include "pipeline/features/appearance.h"
 #include "pipeline/features/cnn_appearance.h"
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
 
 using namespace cuetrack;
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
 
 namespace cuetrack::testing {
 

@@ -17,10 +17,10 @@
 
 #include "core/error.h"
 #include "pipeline/association/tracker.h"
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
+#include "pipeline/nn/lstm.h"
 #include "pipeline/scoring/learned_model.h"
 #include "pipeline/scoring/learned_similarity.h"
-#include "pipeline/scoring/lstm.h"
 #include "tests/pipeline/scoring/learned_fixture.h"
 
 namespace cuetrack {

@@ -1,5 +1,5 @@
 """Writes data/native_ops.onnx, the fixture of native_cnn_test.cc: one graph with
-every op and attribute form the native CNN engine (pipeline/features/native_cnn.h)
+every op and attribute form the native CNN engine (pipeline/nn/native_cnn.h)
 implements, in the forms the project's CNNs do not use (synthetic weights, seed 0,
 no data): input 2 x 3 x 17 x 9 (odd sizes),
   BatchNormalization -> Conv 3->20, kernel 3x2, strides (2, 1), pads (1, 0, 0, 1) -> Relu
@@ -11,7 +11,7 @@ no data): input 2 x 3 x 17 x 9 (odd sizes),
 cannot import this Gemm form, so the expected output comes from torch:
 data/native_ops_io.ctw holds `input` (2, 3, 17, 9) and `output` (2, 7).
 
-    /usr/bin/python3 tests/pipeline/features/make_native_fixture.py
+    /usr/bin/python3 tests/pipeline/nn/make_native_fixture.py
 """
 import os
 

@@ -1,11 +1,11 @@
-#include "pipeline/scoring/lstm.h"
+#include "pipeline/nn/lstm.h"
 
 #include <atomic>
 
 #include <Eigen/Core>
 
 #include "core/error.h"
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
 
 namespace cuetrack {
 namespace {

@@ -1,4 +1,4 @@
-#include "pipeline/features/xnnpack_cnn.h"
+#include "pipeline/nn/xnnpack_cnn.h"
 
 #include <algorithm>
 #include <climits>

@@ -1,4 +1,4 @@
-// The native CNN engine (pipeline/features/native_cnn.h, features.engine):
+// The native CNN engine (pipeline/nn/native_cnn.h, features.engine):
 // equal to cv::dnn on the project's two committed CNNs, and to torch on a
 // fixture with every op form it implements (data/native_ops.onnx and its
 // expected output data/native_ops_io.ctw, make_native_fixture.py; OpenCV
@@ -18,8 +18,8 @@
 
 #include "core/error.h"
 #include "pipeline/features/cnn_appearance.h"
-#include "pipeline/features/native_cnn.h"
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
+#include "pipeline/nn/native_cnn.h"
 
 using namespace cuetrack;
 
@@ -27,7 +27,7 @@ namespace {
 
 const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
                                                                 : std::string(CUETRACK_SOURCE_DIR) + "/models";
-const std::string kFixture = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/features/data/native_ops.onnx";
+const std::string kFixture = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/nn/data/native_ops.onnx";
 const std::string kOsnet = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
 
 std::vector<char> bytes_of(const std::string& path) {
@@ -81,7 +81,7 @@ void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, dou
 }  // namespace
 
 TEST(NativeCnn, EveryOpFormMatchesTorchWithEveryKernel) {
-  const CtwFile io = CtwFile::load(std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/features/data/native_ops_io.ctw");
+  const CtwFile io = CtwFile::load(std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/nn/data/native_ops_io.ctw");
   const CtwTensor& in = io.get("input", {2, 3, 17, 9});
   const CtwTensor& want = io.get("output", {2, 7});
   double scale = 0;

@@ -1,4 +1,4 @@
-// The XNNPACK path (pipeline/features/xnnpack_cnn.h, features.engine): equal to
+// The XNNPACK path (pipeline/nn/xnnpack_cnn.h, features.engine): equal to
 // torch on a fixture with every op form it implements beyond the project's CNNs
 // (data/xnnpack_ops.onnx and data/xnnpack_ops_io.ctw, make_xnnpack_fixture.py;
 // OpenCV cannot import it) and on the native engine's fixture; equal to cv::dnn
@@ -19,8 +19,8 @@
 
 #include "core/error.h"
 #include "pipeline/features/cnn_appearance.h"
-#include "pipeline/features/xnnpack_cnn.h"
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
+#include "pipeline/nn/xnnpack_cnn.h"
 
 using namespace cuetrack;
 
@@ -28,7 +28,7 @@ namespace {
 
 const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
                                                                 : std::string(CUETRACK_SOURCE_DIR) + "/models";
-const std::string kData = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/features/data/";
+const std::string kData = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/nn/data/";
 const std::string kOsnet = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
 
 std::vector<char> bytes_of(const std::string& path) {

@@ -1,4 +1,4 @@
-#include "pipeline/features/native_cnn.h"
+#include "pipeline/nn/native_cnn.h"
 
 #include <algorithm>
 #include <atomic>

@@ -1,5 +1,5 @@
 """Writes data/xnnpack_ops.onnx, the fixture of xnnpack_cnn_test.cc: one graph with
-the op forms the XNNPACK path (pipeline/features/xnnpack_cnn.h) implements beyond
+the op forms the XNNPACK path (pipeline/nn/xnnpack_cnn.h) implements beyond
 the project's plain CNNs (synthetic weights, seed 0, no data): input 2 x 3 x 19 x 11,
   BatchNormalization (unfolded: on the input) -> Conv 3->12 3x3 stride 2 pads (1,0,1,1)
   -> BatchNormalization (folded into the Conv) -> Clip(0, 6) -> MaxPool 3x3 stride 2 pad 1
@@ -14,7 +14,7 @@ the project's plain CNNs (synthetic weights, seed 0, no data): input 2 x 3 x 19 
 The expected output comes from torch (float64), on the same weights:
 data/xnnpack_ops_io.ctw holds `input` (2, 3, 19, 11) and `output` (2, 5).
 
-    /usr/bin/python3 tests/pipeline/features/make_xnnpack_fixture.py
+    /usr/bin/python3 tests/pipeline/nn/make_xnnpack_fixture.py
 """
 import os
 import sys

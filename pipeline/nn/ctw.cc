@@ -1,4 +1,4 @@
-#include "pipeline/scoring/ctw.h"
+#include "pipeline/nn/ctw.h"
 
 #include <bit>
 #include <cstring>
