@@ -21,16 +21,6 @@
 namespace cuetrack {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-std::int64_t steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-}
-
 // Runs a stage's work so that a thread waiting inside it for its own parallel
 // loops (the CNN's crops, OpenCV's optical flow) runs only their tasks, never
 // another frame's stage: a serial stage then takes its own time, not that
@@ -39,12 +29,6 @@ template <class F>
 void isolated(F&& f) {
   tbb::this_task_arena::isolate(std::forward<F>(f));
 }
-
-// Releases `key` however the stage returns (core/tsan.h).
-struct ReleaseOnExit {
-  const void* key;
-  ~ReleaseOnExit() { tsan_release(key); }
-};
 
 // Reads a live source on its own thread; keeps the newest `capacity` frames.
 class LiveQueue {
@@ -63,6 +47,8 @@ class LiveQueue {
     thread_.join();
   }
   // Blocks until a frame is ready or the source ended; false at the end.
+  // `stop` is a flag nobody notifies (a signal handler sets it): it is
+  // polled every 50 ms of real time, on any clock, as a stop must be seen.
   bool pop(FramePacket& p, const std::atomic<bool>& stop) {
     std::unique_lock lk(mu_);
     while (q_.empty() && !ended_ && !stop.load()) cv_.wait_for(lk, std::chrono::milliseconds(50));
@@ -138,18 +124,56 @@ PipelineSnapshot Pipeline::snapshot() const {
 }
 
 namespace {
+
 // ThreadSanitizer keys (core/tsan.h), used by address only, never read: the
 // start and the end of every run's stage bodies (Pipeline::run).
 const char kRunStart = 0;
 const char kRunEnd = 0;
+
+// TSan cannot see oneTBB's hand-overs (core/tsan.h). Every stage body runs
+// inside one of these, so the hand-overs are told in this one place:
+//   - the body starts after the run's setup on the calling thread (the
+//     closures and the locals they capture: kRunStart) and ends before that
+//     thread goes on, however the run ends, a throwing stage included
+//     (kRunEnd);
+//   - a serial stage acquires its own key (its state across frames, and
+//     what the caller set up) and releases it however it returns; the
+//     parallel stage only acquires (its bodies run side by side: releasing
+//     would hide a race between two of them);
+//   - the packet comes from the stage before (acquire) and goes on to the
+//     next one (pass_on, a release).
+class StageScope {
+ public:
+  StageScope(const void* key, bool serial, FramePacket* p) : key_(key), serial_(serial) {
+    tsan_acquire(&kRunStart);
+    tsan_acquire(key_);
+    if (p) tsan_acquire(p);
+  }
+  ~StageScope() {
+    if (serial_) tsan_release(key_);
+    tsan_release(&kRunEnd);
+  }
+  StageScope(const StageScope&) = delete;
+  StageScope& operator=(const StageScope&) = delete;
+  static FramePacket* pass_on(FramePacket* p) {
+    tsan_release(p);
+    return p;
+  }
+
+ private:
+  const void* key_;
+  bool serial_;
+};
+
 }  // namespace
 
 RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   RunSummary sum;
+  const Clock& clock = *st_.clock;
   std::unique_ptr<LiveQueue> live;
   if (st_.source->live()) live = std::make_unique<LiveQueue>(*st_.source, std::size_t(cfg_.live_queue), &dropped_);
   const std::string& source_name = st_.name;
-  const auto t0 = Clock::now();
+  const auto t0 = clock.now();
   int last_frame = 0;
   // Segments (FramePacket::segment): the input stage renumbers them from 0
   // and starts a new one where the source bumped its own or where a frame
@@ -159,21 +183,22 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   bool src_started = false;
   int track_segment = 0, track_last_frame = 0;
 
-  // TSan cannot see oneTBB's handoffs (core/tsan.h): each serial stage
-  // acquires its own key (its state across frames, and what the caller set
-  // up) and every stage passes the packet on with a release on it.
+  // Each serial stage's TSan key (StageScope); the parallel stage's key
+  // stands for the caller's setup only.
   const void* const k_input = st_.source.get();
   const void* const k_detect = st_.detector.get();
-  const void* const k_features = this;  // the caller's setup only: parallel stage
+  const void* const k_features = this;
   const void* const k_track = st_.tracker.get();
   const void* const k_output = &sum;
   for (const void* k : {k_input, k_detect, k_features, k_track, k_output}) tsan_release(k);
-  // Every stage body starts after this thread's setup (the closures and the
-  // locals they capture: kRunStart) and ends before this thread goes on,
-  // however the run ends, a throwing stage included (kRunEnd).
-  struct StageScope {
-    StageScope() { tsan_acquire(&kRunStart); }
-    ~StageScope() { tsan_release(&kRunEnd); }
+
+  // Stage timing, for every stage but capture (timed by the input stage:
+  // a live frame's time counts from its grab) and association (the rest of
+  // the tracker's update beside its own scoring time).
+  auto timed = [&clock](FramePacket& p, Stage s, auto&& body) {
+    const auto t = clock.now();
+    body();
+    p.stage_ms[int(s)] = clock.ms_since(t);
   };
 
   // The packets between the input and the output stage. A stage that throws
@@ -202,15 +227,13 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   in_flight.packets.reserve(std::size_t(cfg_.max_in_flight));
 
   auto input = [&](tbb::flow_control& fc) -> FramePacket* {
-    const StageScope scope;
-    tsan_acquire(k_input);
-    const ReleaseOnExit done{k_input};
+    const StageScope scope(k_input, true, nullptr);
     if (stop.load()) {
       fc.stop();
       return nullptr;
     }
     auto p = std::make_unique<FramePacket>();
-    const auto t = Clock::now();
+    const auto t = clock.now();
     bool ok;
     if (live) {
       ok = live->pop(*p, stop);
@@ -230,61 +253,56 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     p->segment = segment;
     // Live frames: from the moment the frame was grabbed, queue wait included.
     p->stage_ms[int(Stage::Capture)] =
-        live ? double(steady_ns() - p->capture_steady_ns) / 1e6 : ms_since(t);
+        live ? double(clock.now_ns() - p->capture_steady_ns) / 1e6 : clock.ms_since(t);
     in_flight.add(p.get());
-    tsan_release(p.get());
-    return p.release();
+    return StageScope::pass_on(p.release());
   };
   auto detect = [&](FramePacket* p) -> FramePacket* {
-    const StageScope scope;
-    tsan_acquire(k_detect), tsan_acquire(p);
-    const auto t = Clock::now();
-    isolated([&] { p->detections = st_.detector->detect(p->image, p->frame); });
-    p->stage_ms[int(Stage::Detection)] = ms_since(t);
-    tsan_release(k_detect), tsan_release(p);
-    return p;
+    const StageScope scope(k_detect, true, p);
+    timed(*p, Stage::Detection, [&] { isolated([&] { p->detections = st_.detector->detect(p->image, p->frame); }); });
+    return StageScope::pass_on(p);
   };
   auto features = [&](FramePacket* p) -> FramePacket* {
-    const StageScope scope;
-    tsan_acquire(k_features), tsan_acquire(p);
-    const auto t = Clock::now();
-    if (st_.features && p->has_pixels()) isolated([&] { st_.features->extract(p->image, p->detections); });
-    p->stage_ms[int(Stage::Features)] = ms_since(t);
-    tsan_release(p);
-    return p;
+    const StageScope scope(k_features, false, p);
+    timed(*p, Stage::Features, [&] {
+      if (st_.features && p->has_pixels()) isolated([&] { st_.features->extract(p->image, p->detections); });
+    });
+    return StageScope::pass_on(p);
   };
   auto track = [&](FramePacket* p) -> FramePacket* {
-    const StageScope scope;
-    tsan_acquire(k_track), tsan_acquire(p);
-    isolated([&] {  // records scoring and association times itself
-      if (p->segment != track_segment) {
-        // The previous segment's targets end now, reported with this packet.
-        FramePacket wrap;
-        wrap.source = p->source;
-        wrap.frame = track_last_frame;
-        wrap.segment = track_segment;
-        st_.tracker->finish(wrap);
-        track_segment = p->segment;
-        st_.tracker->update(*p);
-        p->ended.insert(p->ended.begin(), wrap.ended.begin(), wrap.ended.end());
-      } else {
-        st_.tracker->update(*p);
-      }
+    const StageScope scope(k_track, true, p);
+    p->stage_ms[int(Stage::Scoring)] = 0;
+    timed(*p, Stage::Association, [&] {
+      isolated([&] {
+        if (p->segment != track_segment) {
+          // The previous segment's targets end now, reported with this packet.
+          FramePacket wrap;
+          wrap.source = p->source;
+          wrap.frame = track_last_frame;
+          wrap.segment = track_segment;
+          st_.tracker->finish(wrap);
+          track_segment = p->segment;
+          st_.tracker->update(*p);
+          p->ended.insert(p->ended.begin(), wrap.ended.begin(), wrap.ended.end());
+        } else {
+          st_.tracker->update(*p);
+        }
+      });
     });
+    // The tracker booked its scoring time; association is the rest.
+    double& assoc = p->stage_ms[int(Stage::Association)];
+    assoc = std::max(0.0, assoc - p->stage_ms[int(Stage::Scoring)]);
     track_last_frame = p->frame;
-    tsan_release(k_track), tsan_release(p);
-    return p;
+    return StageScope::pass_on(p);
   };
   auto output = [&](FramePacket* p) {
-    const StageScope scope;
-    tsan_acquire(k_output), tsan_acquire(p);
-    const ReleaseOnExit done{k_output};
+    const StageScope scope(k_output, true, p);
     in_flight.remove(p);
     std::unique_ptr<FramePacket> own(p);
-    const auto t = Clock::now();
-    own->stage_ms[int(Stage::Output)] = 0;
-    for (FrameSink* s : st_.sinks) s->consume(*own);
-    own->stage_ms[int(Stage::Output)] = ms_since(t);
+    own->stage_ms[int(Stage::Output)] = 0;  // what the sinks see
+    timed(*own, Stage::Output, [&] {
+      for (FrameSink* s : st_.sinks) s->consume(*own);
+    });
     sum.latency.add(*own);
     last_frame = own->frame;
     ++sum.frames;
@@ -325,7 +343,7 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   for (FrameSink* s : st_.sinks) s->finish(source_name, last_frame, sum.frames, last.ended);
 
   sum.last_frame = last_frame;
-  sum.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  sum.seconds = std::chrono::duration<double>(clock.now() - t0).count();
   sum.hz = sum.seconds > 0 ? sum.frames / sum.seconds : 0;
   if (live) sum.dropped = live->dropped();
   return sum;

@@ -10,7 +10,10 @@
 //     queue of `live_queue` frames; when it is full the oldest frame is
 //     dropped and counted, so the pipeline always works on recent frames.
 // Every packet records the milliseconds spent in each stage; "capture"
-// includes the time a live frame waited in the queue.
+// includes the time a live frame waited in the queue. The runner times every
+// stage itself, on PipelineStages::clock (the tracker only books its scoring
+// share: association is the rest of its update()), and tells ThreadSanitizer
+// about oneTBB's hand-overs between stages (core/tsan.h) in the same place.
 #pragma once
 
 #include <atomic>
@@ -20,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "core/clock.h"
 #include "core/options.h"
 #include "pipeline/capture/source.h"
 #include "pipeline/latency_stats.h"
@@ -53,6 +57,10 @@ struct PipelineStages {
   std::unique_ptr<AppearanceExtractor> features;  // may be null (appearance off)
   std::unique_ptr<Tracker> tracker;
   std::vector<FrameSink*> sinks;  // not owned; called in order from the output stage
+  // Stage times and live frames' queue wait are measured on this clock; a
+  // live source stamps capture_steady_ns on the same one (the real sources:
+  // the steady clock). Tests pass a fake clock (tests/support/fake_clock.h).
+  const Clock* clock = &steady_clock();
 };
 
 struct RunSummary {

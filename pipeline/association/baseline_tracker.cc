@@ -105,7 +105,6 @@ void BaselineTracker::absorb(Target& t, const Detection& d, int frame) {
 }
 
 void BaselineTracker::update(FramePacket& p) {
-  const auto t_start = Clock::now();
   double scoring_ms = 0;
   // Frames without a packet (a gap in the numbering) still advance the motion model.
   const int prev_frame = clock_.last_frame;
@@ -231,9 +230,7 @@ void BaselineTracker::update(FramePacket& p) {
     p.tracks.push_back(out);
   }
 
-  const double total_ms = ms_since(t_start);
-  p.stage_ms[int(Stage::Scoring)] = scoring_ms;
-  p.stage_ms[int(Stage::Association)] = std::max(0.0, total_ms - scoring_ms);
+  p.stage_ms[int(Stage::Scoring)] = scoring_ms;  // the caller books the rest as association
 }
 
 void BaselineTracker::finish(FramePacket& last) {

@@ -222,7 +222,6 @@ void MdpTracker::absorb(Target& t, const Detection& d, int frame) {
 }
 
 void MdpTracker::update(FramePacket& p) {
-  const auto t_start = Clock::now();
   double scoring_ms = 0;
   const int steps = clock_.advance(p);
   p.tracks.clear();
@@ -455,9 +454,7 @@ void MdpTracker::update(FramePacket& p) {
     prev_flow_frame_ = 0;
   }
 
-  const double total_ms = ms_since(t_start);
-  p.stage_ms[int(Stage::Scoring)] = scoring_ms;
-  p.stage_ms[int(Stage::Association)] = std::max(0.0, total_ms - scoring_ms);
+  p.stage_ms[int(Stage::Scoring)] = scoring_ms;  // the caller books the rest as association
 }
 
 void MdpTracker::finish(FramePacket& last) {

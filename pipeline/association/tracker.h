@@ -137,8 +137,9 @@ class Tracker {
   virtual ~Tracker();
   // One frame, in increasing frame order, from one thread at a time. Reads
   // p.detections (filtered by the detector stage; `feature` filled when the
-  // frame has pixels); replaces p.tracks and p.ended; records the time spent
-  // into p.stage_ms[Scoring] and p.stage_ms[Association]. Throws InputError
+  // frame has pixels); replaces p.tracks and p.ended; records its scoring
+  // time into p.stage_ms[Scoring] (the caller times the whole update: the
+  // pipeline runner books the rest as association). Throws InputError
   // when frame numbers do not increase within a segment (p.segment); a new
   // segment starts them over, after the caller ended every target with
   // finish() (Pipeline does; ids keep growing).

@@ -1,6 +1,7 @@
+# tracker_golden_test: golden replays of the committed golden/scene_det.txt through the runner.
 cuetrack_add_test(association_test
-  SOURCES tracker_test.cc alloc_test.cc lifecycle_common_test.cc
-  LIBS cuetrack_association)
+  SOURCES tracker_test.cc tracker_golden_test.cc alloc_test.cc lifecycle_common_test.cc
+  LIBS cuetrack_association cuetrack_pipeline)
 # The tracker snapshot format (identities across restarts).
 cuetrack_add_test(tracker_snapshot_test SOURCES tracker_snapshot_test.cc LIBS cuetrack_association)
 # The MDP lifecycle and its optical-flow tracker (docs/mdp.md).

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <functional>
 #include <map>
 #include <set>
@@ -59,9 +60,11 @@ inline ReplayOutput replay(const std::string& seq_dir, const TrackerConfig& cfg,
     p.frame = f;
     p.detections = by_frame[std::size_t(f)];
     if (prepare) prepare(p);
+    const auto t0 = std::chrono::steady_clock::now();
     tracker->update(p);
+    const double update_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     out.scoring_ms += p.stage_ms[int(Stage::Scoring)];
-    out.association_ms += p.stage_ms[int(Stage::Association)];
+    out.association_ms += std::max(0.0, update_ms - p.stage_ms[int(Stage::Scoring)]);
     for (const TrackOutput& t : p.tracks) {
       out.max_id = std::max(out.max_id, t.id);
       if (t.state == TrackState::Tracked) out.rows.push_back({f, t.id, t.box});
