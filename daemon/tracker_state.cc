@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Steady = std::chrono::steady_clock;
 
 // This thread's CPU time: what a snapshot costs, whatever else the machine runs.
 double thread_cpu_ms() {
@@ -43,7 +43,7 @@ class SnapshottingTracker final : public Tracker {
       : inner_(std::move(inner)), writer_(std::move(writer)), stop_(stop) {}
   void update(FramePacket& p) override {
     inner_->update(p);
-    p.stage_ms[int(Stage::Association)] += writer_->after_update(*inner_);  // the copy is the tracker stage's time
+    writer_->after_update(*inner_);  // inside update(): the runner times it with the tracker stage
   }
   void finish(FramePacket& last) override {
     if (stop_.load()) writer_->write_final(*inner_);
@@ -154,7 +154,7 @@ SnapshotWriter::SnapshotWriter(std::string path, std::string source, std::string
       source_(std::move(source)),
       fingerprint_(std::move(fingerprint)),
       interval_s_(interval_s),
-      next_(Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(interval_s))) {
+      next_(Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(interval_s))) {
   thread_ = std::thread([this] { loop(); });
 }
 
@@ -187,10 +187,10 @@ TrackerSnapshot SnapshotWriter::take(const Tracker& t, bool final) {
 }
 
 double SnapshotWriter::after_update(const Tracker& t) {
-  const auto now = Clock::now();
+  const auto now = Steady::now();
   if (now < next_) return 0;
   const double cpu0 = thread_cpu_ms();
-  next_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(interval_s_));
+  next_ = now + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(interval_s_));
   TrackerSnapshot s = take(t, false);
   {
     std::lock_guard lk(mu_);
@@ -201,7 +201,7 @@ double SnapshotWriter::after_update(const Tracker& t) {
   ++taken_;
   copy_ms_sum_ += cpu;
   copy_ms_max_ = std::max(copy_ms_max_, cpu);
-  return std::chrono::duration<double, std::milli>(Clock::now() - now).count();
+  return std::chrono::duration<double, std::milli>(Steady::now() - now).count();
 }
 
 void SnapshotWriter::write_final(const Tracker& t) {
