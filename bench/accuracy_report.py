@@ -2,7 +2,8 @@
 """Accuracy report: every tracker configuration (the ROWS table) on the held-out sequences.
 
     bench/accuracy_report.py [BUILD_DIR] [--out docs/accuracy.md] [--models models] [--rows r1,r2,...]
-                             [--seqs s1,s2,...] [--speed-repeats N] [--speed-frames N] [--keep DIR]
+                             [--seqs s1,s2,...] [--set KEY=VALUE]... [--speed-repeats N] [--speed-frames N]
+                             [--keep DIR]
 
 Runs the product path for every row and every held-out sequence:
     BUILD_DIR/bin/cuetrack track SEQ --config ROW-KIND.yaml --out RES/ROW/SEQ.txt --threads 2 --quiet
@@ -166,12 +167,21 @@ def main():
     ap.add_argument("--speed-frames", type=int, default=0, help="frames of each speed run (0: the whole video)")
     ap.add_argument("--keep", default="", help="keep configs and results in this folder")
     ap.add_argument("--cuetrack", default="", help="the cuetrack binary (default BUILD_DIR/bin/cuetrack)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a tracker key added to every row (repeatable; a measurement of one key, e.g."
+                         " mdp_templates=10: give --out another file)")
     a = ap.parse_args()
     cuetrack = cuetrack_binary(a, "accuracy_report")
+    extra = {}
+    for kv in a.set:
+        k, eq, v = kv.partition("=")
+        if not eq or not k or not v:
+            sys.exit("accuracy_report: --set %s: expected KEY=VALUE (a tracker key)" % kv)
+        extra[k] = v
     models = os.path.abspath(a.models)
     data = data_dir()
     gt_root = os.path.join(data, "mot")
-    rows = [r for r in ROWS if not a.rows or r[0] in a.rows.split(",")]
+    rows = [(n, l, t, dict(k, **extra)) for (n, l, t, k) in ROWS if not a.rows or n in a.rows.split(",")]
     unknown = set(a.rows.split(",")) - {r[0] for r in ROWS} if a.rows else set()
     if unknown:
         sys.exit("accuracy_report: --rows: unknown row %s (known: %s)" % (", ".join(sorted(unknown)),
@@ -293,6 +303,8 @@ def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
         args += " --rows %s" % a.rows
     if a.seqs:
         args += " --seqs %s" % a.seqs
+    for kv in a.set:
+        args += " --set %s" % kv
     if a.speed_repeats != 3:
         args += " --speed-repeats %d" % a.speed_repeats
     if a.speed_frames:

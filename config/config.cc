@@ -301,6 +301,7 @@ void read_tracker(Section s, TrackerConfig& c) {
   s.get("mdp_flow_max_fb_error", c.mdp_flow_max_fb_error);
   s.get("mdp_flow_min_reliable", c.mdp_flow_min_reliable);
   s.get("mdp_flow_max_scale_change", c.mdp_flow_max_scale_change);
+  s.get("mdp_templates", c.mdp_templates);
   s.done();
 }
 

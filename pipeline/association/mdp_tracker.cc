@@ -32,6 +32,11 @@ double inside_fraction(const Box& b, int W, int H) {
   return w * h / (b.w * b.h);
 }
 
+static_assert(kMdpTemplates == 10, "tracker.cc validates tracker.mdp_templates in [1, 10]");
+
+// Frame f's place in a ring of n frames.
+int ring_index(int frame, int n) { return ((frame % n) + n) % n; }
+
 int scaled_max_lost(const TrackerConfig& c) {
   if (!(c.mdp_max_lost_fps > 0 && c.learned_fps > 0)) return c.mdp_max_lost;
   return std::max(1, int(std::lround(c.mdp_max_lost * c.learned_fps / c.mdp_max_lost_fps)));
@@ -198,6 +203,66 @@ void MdpTracker::solve_group(double unmatched_cost) {
   }
 }
 
+void MdpTracker::add_template(Slot& s, int frame, const Box& box) {
+  if (s.n_tpl == kMdpTemplates) {
+    std::move(s.tpl.begin() + 1, s.tpl.end(), s.tpl.begin());
+    --s.n_tpl;
+  }
+  s.tpl[std::size_t(s.n_tpl++)] = Template{frame, box};
+}
+
+FlowFrame* MdpTracker::ring_frame(int frame) {
+  if (frame <= 0) return nullptr;
+  const auto k = std::size_t(ring_index(frame, ring_size()));
+  FlowFrame& f = ring_[k];
+  if (ring_frame_[k] != frame || f.empty() || f.width() != cur_.width() ||
+      f.height() != cur_.height())
+    return nullptr;
+  return &f;
+}
+
+void MdpTracker::follow_templates(Slot& s, int frame) {
+  if (cfg_.mdp_templates <= 1) {
+    // One template: the previous frame and the box reported there (flow-followed or not).
+    FlowFrame* prev = ring_frame(frame - 1);
+    if (!prev) return;
+    prev->ensure_pyramid(flow_.params());
+    const FlowResult r = flow_.track(*prev, cur_, s.box);
+    if (r.ok && usable_box(r.box)) {
+      s.pred = r.box;
+      s.flow_ok = true;
+    }
+    return;
+  }
+  // MDP's templates: the newest mdp_templates whose frame the ring still holds; the anchor is the newest.
+  int first = std::max(0, s.n_tpl - cfg_.mdp_templates);
+  while (first < s.n_tpl && ring_frame(s.tpl[std::size_t(first)].frame) == nullptr) ++first;
+  if (first == s.n_tpl) return;  // none: the flow fails
+  const Template& anchor = s.tpl[std::size_t(s.n_tpl - 1)];
+  FlowFrame* af = ring_frame(anchor.frame);
+  if (!af) return;
+  af->ensure_pyramid(flow_.params());
+  const FlowResult ra = flow_.track(*af, cur_, anchor.box);
+  if (!ra.ok || !usable_box(ra.box)) return;
+  double agreement = std::exp(-ra.median_fb / kMdpFbFactor);
+  int used = 1;
+  for (int k = first; k < s.n_tpl - 1; ++k) {
+    const Template& tp = s.tpl[std::size_t(k)];
+    FlowFrame* f = ring_frame(tp.frame);
+    if (!f) continue;
+    ++used;
+    f->ensure_pyramid(flow_.params());
+    const FlowResult r = flow_.track(*f, cur_, tp.box);
+    if (r.ok && usable_box(r.box)) agreement += std::exp(-r.median_fb / kMdpFbFactor) * iou(r.box, ra.box);
+  }
+  if (agreement < kMdpTemplateOverlap * used) {
+    ++template_rejects_;
+    return;
+  }
+  s.pred = ra.box;
+  s.flow_ok = true;
+}
+
 Target& MdpTracker::spawn(const Detection& d, int frame) {
   std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
   init_target(*t, next_id_++, d, frame, kf_, cfg_.feature_momentum);
@@ -206,6 +271,7 @@ Target& MdpTracker::spawn(const Detection& d, int frame) {
   s.t = std::move(t);
   s.state = MdpState::Active;
   s.box = s.pred = d.box;
+  add_template(s, frame, d.box);
   s.active_hits = 1;
   live_.push_back(std::move(s));
   return *live_.back().t;
@@ -241,8 +307,7 @@ void MdpTracker::update(FramePacket& p) {
   bool have_flow = false;
   if (p.has_pixels()) {
     cur_.set_image(p.image);
-    have_flow = prev_flow_frame_ > 0 && prev_flow_frame_ == p.frame - 1 && !prev_.empty() &&
-                prev_.width() == cur_.width() && prev_.height() == cur_.height();
+    have_flow = ring_frame(p.frame - 1) != nullptr;
   }
   const int max_unsupported = p.has_pixels() ? cfg_.mdp_max_unsupported : cfg_.mdp_max_unsupported_no_pixels;
 
@@ -281,16 +346,8 @@ void MdpTracker::update(FramePacket& p) {
       group_idx_.push_back(int(i));
     }
     if (pass == 1 && !group_.empty()) {
-      prev_.ensure_pyramid(flow_.params());
       cur_.ensure_pyramid(flow_.params());
-      for (int i : group_idx_) {
-        Slot& s = live_[std::size_t(i)];
-        const FlowResult r = flow_.track(prev_, cur_, s.box);
-        if (r.ok && usable_box(r.box)) {
-          s.pred = r.box;
-          s.flow_ok = true;
-        }
-      }
+      for (int i : group_idx_) follow_templates(live_[std::size_t(i)], p.frame);
     }
     if (group_.empty() || dets.empty()) continue;
     const auto t0 = Clock::now();
@@ -316,6 +373,7 @@ void MdpTracker::update(FramePacket& p) {
     const Detection* d = di >= 0 ? &dets[std::size_t(di)] : nullptr;
     if (d) absorb(t, *d, p.frame);
     const Box corrected = d ? (cfg_.report_filtered_box ? t.kalman.box() : d->box) : Box{};
+    if (d) add_template(s, p.frame, d->box);
     switch (s.state) {
       case MdpState::Active:
         if (!d) {
@@ -446,12 +504,13 @@ void MdpTracker::update(FramePacket& p) {
     p.tracks.push_back(out);
   }
 
-  // 6. This frame's pyramid becomes the previous one (buffers swap, no copy).
+  // 6. This frame's grey image (and pyramid, if built) goes into the ring, in place of the frame
+  //    kMdpTemplates back (buffers swap, no copy): the previous frame for the flow, and the
+  //    templates' frames.
   if (p.has_pixels()) {
-    prev_.swap(cur_);
-    prev_flow_frame_ = p.frame;
-  } else {
-    prev_flow_frame_ = 0;
+    const int k = ring_index(p.frame, ring_size());
+    ring_[std::size_t(k)].swap(cur_);
+    ring_frame_[std::size_t(k)] = p.frame;
   }
 
   p.stage_ms[int(Stage::Scoring)] = scoring_ms;  // the caller books the rest as association
@@ -522,7 +581,7 @@ void MdpTracker::restore(const TrackerSnapshot& s) {
     if (policy_) policy_->reset();
     throw;
   }
-  prev_flow_frame_ = 0;
+  ring_frame_.fill(0);  // no frame of before the restore is followed from
 }
 
 }  // namespace cuetrack

@@ -14,10 +14,11 @@
 //            best (Kalman first; where geometry is ambiguous, two
 //            detections on one box or one on two, the similarity weighs in;
 //            when none overlaps, the median-flow single-object tracker
-//            follows it from its last box, and the flow box may still find
-//            its detection); -> Lost when the flow fails or no detection
-//            supports it for more than mdp_max_unsupported frames (no
-//            pixels: Kalman stands in for the flow,
+//            follows it from its last box, or with mdp_templates > 1 from
+//            its templates, MDP's way (below), and the flow box may still
+//            find its detection); -> Lost when the flow fails
+//            or no detection supports it for more than mdp_max_unsupported
+//            frames (no pixels: Kalman stands in for the flow,
 //            mdp_max_unsupported_no_pixels).
 //   Lost     every unclaimed detection in MDP's search region (a few target
 //            widths around the predicted centre, similar height) is scored
@@ -35,6 +36,7 @@
 // keys and the measured figures.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -51,6 +53,21 @@
 namespace cuetrack {
 
 enum class MdpState : int { Active = 0, Tracked, Lost, Inactive };
+
+// MDP's Tracked-state reference values (Xiang et al. 2015), with
+// tracker.mdp_templates > 1 (up to kMdpTemplates): a target keeps its boxes of
+// the last frames in which a detection supported it (its templates; the
+// tracker keeps the frames). Without a detection, each template is followed by
+// the median flow from its frame to the current one; the newest is the
+// anchor, whose flow box the target takes. The flow holds when the anchor's
+// does and the templates agree: the mean over the templates of
+// exp(-median FB error / kMdpFbFactor) * IoU(template's flow box, anchor's)
+// (0 for a template whose flow failed) reaches kMdpTemplateOverlap. With
+// mdp_templates 1 (the default) the flow runs from the previous frame's box.
+// docs/mdp.md.
+inline constexpr int kMdpTemplates = 10;
+inline constexpr double kMdpFbFactor = 30.0;
+inline constexpr double kMdpTemplateOverlap = 0.8;
 const char* mdp_state_name(MdpState s);
 
 class MdpTracker final : public Tracker {
@@ -78,6 +95,8 @@ class MdpTracker final : public Tracker {
   int max_lost_frames() const { return max_lost_; }  // mdp_max_lost scaled by the frame rate
   // Frames in which a Tracked target was moved by the optical flow (not Kalman).
   long flow_tracked() const { return flow_tracked_; }
+  // Frames in which the anchor's flow held but the templates disagreed (-> Lost).
+  long template_rejects() const { return template_rejects_; }
 
   // The Active -> Tracked | Inactive decision from the target's detections so far
   // (t.history, newest last; the last `hits` of them in consecutive frames, birth included)
@@ -86,8 +105,14 @@ class MdpTracker final : public Tracker {
   ActiveDecision decide_active(const Target& t, int hits, double policy_prob = 1.0) const;
 
  private:
+  struct Template {
+    int frame = 0;  // a frame whose pyramid ring_ may still hold
+    Box box;        // the target's box there (a detection supported it)
+  };
   struct Slot {
     std::unique_ptr<Target> t;
+    std::array<Template, kMdpTemplates> tpl{};  // newest last
+    int n_tpl = 0;
     MdpState state = MdpState::Active;
     Box box;           // the box reported (and tracked from) at the last frame
     Box pred;          // this frame's prediction (flow or Kalman)
@@ -109,6 +134,13 @@ class MdpTracker final : public Tracker {
   // The Lost pass: candidates in the search region, scored by the similarity.
   void lost_cost(const std::vector<Detection>& dets);
   Target& spawn(const Detection& d, int frame);
+  static void add_template(Slot& s, int frame, const Box& box);
+  // The ring frame holding `frame`'s pixels at this frame's size, or null.
+  FlowFrame* ring_frame(int frame);
+  // Frames the ring keeps: the templates' (mdp_templates > 1), else the previous one alone.
+  int ring_size() const { return cfg_.mdp_templates > 1 ? kMdpTemplates : 1; }
+  // Pass 1: follows s from its templates to cur_ (MDP's rule above); sets s.pred, s.flow_ok.
+  void follow_templates(Slot& s, int frame);
   void absorb(Target& t, const Detection& d, int frame);
 
   TrackerConfig cfg_;
@@ -117,8 +149,11 @@ class MdpTracker final : public Tracker {
   std::optional<ActivePolicy> policy_;  // cfg.mdp_active_policy ("" = none)
   AssignmentSolver solver_;
   MedianFlowTracker flow_;
-  FlowFrame prev_, cur_;
-  int prev_flow_frame_ = 0;  // frame number of prev_ (0: none)
+  FlowFrame cur_;
+  // The grey frames (pyramids built on demand) of the last ring_size() frames with pixels,
+  // frame f at f % ring_size(); ring_frame_ holds the frame number (0: none).
+  std::array<FlowFrame, kMdpTemplates> ring_;
+  std::array<int, kMdpTemplates> ring_frame_{};
 
   std::vector<Slot> live_;                      // creation order: deterministic output order
   std::vector<std::unique_ptr<Target>> spare_;  // ended targets, reused
@@ -127,6 +162,7 @@ class MdpTracker final : public Tracker {
   int max_lost_ = 0;  // mdp_max_lost at this source's frame rate
   FrameClock clock_;
   long flow_tracked_ = 0;
+  long template_rejects_ = 0;
 
   // Per-frame buffers, reused.
   std::vector<const Target*> group_;

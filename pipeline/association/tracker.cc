@@ -87,6 +87,7 @@ void validate_mdp(const TrackerConfig& c) {
   in_range("mdp_birth_max_iou", c.mdp_birth_max_iou, 0.0, 1.0);
   if (!(c.mdp_birth_max_iou > 0)) bad("mdp_birth_max_iou", "must be > 0, got " + str(c.mdp_birth_max_iou));
   int_range("mdp_flow_grid", c.mdp_flow_grid, 2, 50);
+  int_range("mdp_templates", c.mdp_templates, 1, 10);  // kMdpTemplates (mdp_tracker.h)
   int_range("mdp_flow_window", c.mdp_flow_window, 3, 101);
   int_range("mdp_flow_levels", c.mdp_flow_levels, 0, 8);
   positive("mdp_flow_max_fb_error", c.mdp_flow_max_fb_error);

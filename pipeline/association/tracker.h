@@ -122,6 +122,9 @@ struct TrackerConfig {
   double mdp_flow_max_fb_error = 2.0;     // forward-backward error (pixels) above which a point is dropped, > 0
   double mdp_flow_min_reliable = 0.25;    // flow fails below this fraction of reliable points, (0, 1]
   double mdp_flow_max_scale_change = 1.3; // flow fails when the box scales by more than this (or 1/this) in a frame, >= 1
+  // Templates a Tracked target without a detection is followed from, [1, 10]: 1, from the previous
+  // frame's box; MDP's 10 (its agreement rule, mdp_tracker.h) measured lower on the image sequences (docs/mdp.md).
+  int mdp_templates = 1;
 
   bool operator==(const TrackerConfig&) const = default;
 };

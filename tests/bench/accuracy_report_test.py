@@ -7,6 +7,7 @@ the hand-crafted similarity and the full model on one short sequence with images
 """
 import os
 import re
+import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
@@ -85,6 +86,18 @@ def main():
         check("(768x576, 30 frames)" in gen, "speed line: not 30 frames")
         for st in ar.STAGES:
             check(table_row(gen, st) is not None, "speed table: no %s row" % st)
+    # --set adds a tracker key to every row and the command line names it; a malformed one is refused.
+    out2 = os.path.join(work, "accuracy-set.md")
+    run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack, "--out", out2,
+         "--keep", os.path.join(work, "keep-set"), "--rows", "mdp_handcrafted", "--seqs", "MOT17-10-DPM",
+         "--speed-repeats", "0", "--set", "mdp_templates=10"], env={"CUETRACK_DATA": data})
+    gen2 = open(out2).read()
+    check("--set mdp_templates=10" in gen2, "the report's command line does not name --set")
+    check("mdp_templates: 10" in gen2, "the row's tracker keys do not show the key set")
+    bad = subprocess.run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack,
+                          "--out", out2, "--set", "mdp_templates"], capture_output=True, text=True)
+    check(bad.returncode != 0 and "--set mdp_templates: expected KEY=VALUE" in bad.stderr,
+          "a malformed --set: %d %r" % (bad.returncode, bad.stderr))
     print("ok: %s" % out)
 
 

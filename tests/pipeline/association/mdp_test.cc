@@ -80,6 +80,8 @@ TEST(MdpConfig, ValidatesItsKeysByName) {
   expect_bad([](TrackerConfig& c) { c.mdp_flow_max_fb_error = 0; }, "mdp_flow_max_fb_error");
   expect_bad([](TrackerConfig& c) { c.mdp_flow_min_reliable = 0; }, "mdp_flow_min_reliable");
   expect_bad([](TrackerConfig& c) { c.mdp_flow_max_scale_change = 0.9; }, "mdp_flow_max_scale_change");
+  expect_bad([](TrackerConfig& c) { c.mdp_templates = 0; }, "mdp_templates");
+  expect_bad([](TrackerConfig& c) { c.mdp_templates = 11; }, "mdp_templates");
   expect_bad([](TrackerConfig& c) { c.lifecycle = "mdpx"; }, "lifecycle");
   // The baseline does not read the MDP keys.
   TrackerConfig b;
@@ -355,6 +357,62 @@ TEST(MdpFlow, OpticalFlowCarriesATrackedTargetThroughMissedDetections) {
     }
   }
   EXPECT_EQ(tr->flow_tracked(), 3);
+}
+
+// tracker.mdp_templates 10 (MDP's templates): a rigid patch keeps every template in agreement, so the
+// flow carries it as with one template.
+TEST(MdpFlow, TemplatesCarryATrackedTargetThroughMissedDetections) {
+  std::vector<Mover> ms = {Mover{texture(40, 100, 5), 100, 150, 4, 1}};
+  ms[0].no_det_from = 12;
+  ms[0].no_det_to = 14;
+  TrackerConfig c = mdp_cfg();
+  c.mdp_max_unsupported = 3;
+  c.mdp_templates = 10;
+  auto tr = make_mdp(c);
+  for (int f = 1; f <= 18; ++f) {
+    FramePacket p = step(*tr, f, detect(ms, f), render(ms, f));
+    if (f < 3) continue;
+    ASSERT_EQ(p.tracks.size(), 1u) << f;
+    EXPECT_EQ(p.tracks[0].id, 1);
+    EXPECT_EQ(p.tracks[0].state, TrackState::Tracked) << f;
+    if (f >= 12 && f <= 14) {
+      EXPECT_NEAR(p.tracks[0].box.cx(), ms[0].box(f).cx(), 1.5) << f;
+      EXPECT_NEAR(p.tracks[0].box.cy(), ms[0].box(f).cy(), 1.5) << f;
+    }
+  }
+  EXPECT_EQ(tr->flow_tracked(), 3);
+  EXPECT_EQ(tr->template_rejects(), 0);
+}
+
+// The target's look changes one frame before its detection is missed (on a textured background, so
+// that its outline does not carry the flow): the anchor (the newest template) still follows it, the
+// older templates do not, so with MDP's templates they disagree and the target is Lost; with one
+// template the flow from the previous frame carries it.
+TEST(MdpFlow, TemplatesThatDisagreeLoseTheTarget) {
+  const cv::Mat bg = texture(640, 480, 77);
+  for (int templates : {10, 1}) {
+    std::vector<Mover> ms = {Mover{texture(40, 100, 5), 100, 150, 2, 0}};
+    ms[0].no_det_from = 9;
+    ms[0].no_det_to = 9;
+    TrackerConfig c = mdp_cfg();
+    c.mdp_templates = templates;
+    auto tr = make_mdp(c);
+    for (int f = 1; f <= 9; ++f) {
+      if (f == 8) ms[0].patch = texture(40, 100, 11);
+      cv::Mat img = bg.clone();
+      const Box b = ms[0].box(f);
+      ms[0].patch.copyTo(img(cv::Rect(int(std::lround(b.x)), int(std::lround(b.y)), ms[0].patch.cols, ms[0].patch.rows)));
+      step(*tr, f, detect(ms, f), img);
+    }
+    if (templates == 10) {
+      EXPECT_EQ(tr->state_of(1), MdpState::Lost);
+      EXPECT_EQ(tr->template_rejects(), 1);
+      EXPECT_EQ(tr->flow_tracked(), 0);
+    } else {
+      EXPECT_EQ(tr->state_of(1), MdpState::Tracked);
+      EXPECT_EQ(tr->flow_tracked(), 1);
+    }
+  }
 }
 
 TEST(MdpFlow, FlowFailureOnAVanishedPatchLosesTheTargetAtOnce) {
