@@ -49,7 +49,7 @@ struct LogConfig {
 struct StateConfig {
   std::string dir;
   double interval_s = 2;
-  double max_age_s = 5;
+  double max_age_s = 10;  // the interval, the unit's RestartSec=2 after a crash and a start, with room
 
   template <class V>
   void visit(V& v) {
