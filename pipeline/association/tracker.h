@@ -107,14 +107,14 @@ struct TrackerConfig {
   // scored by the similarity; the Hungarian minimises total cost, an unmatched target costing
   // the similarity's acceptance threshold (learned: 1 - learned_min_prob).
   double mdp_search_widths = 1.0;            // > 0 (MDP's 3 measured worse on the training sequences)
-  double mdp_search_growth = 0.0;            // >= 0, widths per extra frame Lost
+  double mdp_search_growth = 0.05;           // >= 0, widths per extra frame Lost
   double mdp_search_min_height_ratio = 0.6;  // (0, 1]
   // Tracked targets where geometry is ambiguous: pairs with IoU(Kalman box, detection) >=
   // mdp_ambiguity_min_iou link targets and detections; in a group of more than one target or
   // detection the cost is (1 - w)(1 - IoU) + w * similarity cost (the similarity may forbid a
   // pair), w = mdp_ambiguity_weight. 0: IoU alone everywhere (pairs >= mdp_track_min_iou).
   double mdp_ambiguity_min_iou = 0.3;  // (0, 1]
-  double mdp_ambiguity_weight = 0.0;   // [0, 1] (0.25-0.75 measured worse on the training sequences)
+  double mdp_ambiguity_weight = 0.25;  // [0, 1] (chosen on the training sequences)
   double mdp_birth_max_iou = 0.5;   // an unexplained detection overlapping a Tracked target more than this starts nothing, (0, 1]
   int mdp_flow_grid = 10;           // optical flow: grid points per box side, [2, 50]
   int mdp_flow_window = 15;         // Lucas-Kanade window side (pixels), [3, 101]
