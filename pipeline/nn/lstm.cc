@@ -1,11 +1,10 @@
 #include "pipeline/nn/lstm.h"
 
-#include <atomic>
-
 #include <Eigen/Core>
 
 #include "core/error.h"
 #include "pipeline/nn/ctw.h"
+#include "pipeline/nn/isa.h"
 
 namespace cuetrack {
 namespace {
@@ -159,41 +158,16 @@ __attribute__((target("avx512f"))) void matmul_avx512(const float* w, int out, i
   for (; r + 4 <= out; r += 4) rows512<4>(w, in, x, n, r, out, y, acc);
   for (; r < out; ++r) rows512<1>(w, in, x, n, r, out, y, acc);
 }
-
-bool cpu_has_avx512() {
-  static const bool ok = __builtin_cpu_supports("avx512f");
-  return ok;
-}
-
-bool cpu_has_avx2() {
-  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return ok;
-}
 #endif
-
-std::atomic<bool> g_force_portable{false};
-std::atomic<int> g_max_isa{2};  // 2: AVX-512 allowed, 1: AVX2 at most, 0: portable
 
 }  // namespace
 
-void force_portable_gemm(bool on) { g_force_portable = on; }
-void limit_gemm_isa(int level) { g_max_isa = level; }
-
-std::string gemm_kernel_name() {
-#ifdef CUETRACK_HAVE_AVX2_KERNEL
-  if (!g_force_portable && g_max_isa >= 2 && cpu_has_avx512()) return "avx512";
-  if (!g_force_portable && g_max_isa >= 1 && cpu_has_avx2()) return "avx2";
-#endif
-  return "portable";
-}
-
-
 void gemm_rowmajor(const float* w, int out, int in, const float* x, int n, float* y, bool acc) {
 #ifdef CUETRACK_HAVE_AVX2_KERNEL
-  if (!g_force_portable.load(std::memory_order_relaxed)) {
-    const int isa = g_max_isa.load(std::memory_order_relaxed);
-    if (isa >= 2 && cpu_has_avx512()) return matmul_avx512(w, out, in, x, n, y, acc);
-    if (isa >= 1 && cpu_has_avx2()) return matmul_avx2(w, out, in, x, n, y, acc);
+  switch (kernel_isa()) {
+    case 2: return matmul_avx512(w, out, in, x, n, y, acc);
+    case 1: return matmul_avx2(w, out, in, x, n, y, acc);
+    default: break;
   }
 #endif
   CMapR W(w, out, in);

@@ -14,16 +14,8 @@ namespace cuetrack {
 class CtwFile;
 
 // y (out x n) = W x (accumulate: y += W x); W out x in row-major, x in x n column-major.
-// AVX-512 or AVX2+FMA kernels when the CPU has them (checked once at run time), Eigen
-// otherwise; no allocation.
+// AVX-512 or AVX2+FMA kernels as kernel_isa() says (isa.h), Eigen otherwise; no allocation.
 void gemm_rowmajor(const float* w, int out, int in, const float* x, int n, float* y, bool accumulate);
-
-// Tests and benchmarks: force the portable (Eigen) kernel, or go back to the automatic choice.
-void force_portable_gemm(bool on);
-// Caps the kernel: 2 = AVX-512 when the CPU has it (default), 1 = AVX2 at most, 0 = portable.
-void limit_gemm_isa(int level);
-// The kernel in use: "avx512", "avx2" or "portable".
-std::string gemm_kernel_name();
 
 struct DenseLayer {
   int in = 0, out = 0;

@@ -1,15 +1,16 @@
 #include "pipeline/nn/native_cnn.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <climits>
 #include <cstring>
 #include <map>
 #include <stdexcept>
 
 #include <onnx/onnx_pb.h>
+
+#include "pipeline/nn/isa.h"
+#include "pipeline/nn/onnx_graph.h"
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define CUETRACK_NATIVE_CNN_X86 1
@@ -20,134 +21,12 @@ namespace cuetrack {
 namespace {
 
 // Any graph the engine does not run throws Unsupported (caught by load()).
-// Names in the messages come from the file: control bytes (a NUL would cut
-// the message short, even to nothing) are written as \xNN.
-std::string printable(const std::string& s) {
-  std::string r;
-  for (const unsigned char c : s) {
-    if (c >= 0x20 && c != 0x7f) {
-      r += char(c);
-    } else {
-      static const char* hex = "0123456789abcdef";
-      r += "\\x";
-      r += hex[c >> 4];
-      r += hex[c & 15];
-    }
-  }
-  return r;
-}
-
-struct Unsupported : std::runtime_error {
-  explicit Unsupported(const std::string& why) : std::runtime_error(printable(why)) {}
-};
-
-struct Tensor {
-  std::string name;
-  std::vector<std::int64_t> dims;
-  std::int64_t dtype = 0;
-  std::vector<float> data;
-  std::size_t count() const {
-    std::size_t n = 1;
-    for (auto d : dims) n *= std::size_t(d);
-    return n;
-  }
-};
-
-struct Attr {
-  std::string name;
-  std::int64_t i = 0;
-  float f = 0;
-  std::string s;
-  std::vector<std::int64_t> ints;
-  std::vector<float> floats;
-  bool has_tensor = false;
-};
-
-struct Node {
-  std::string op;
-  std::vector<std::string> in, out;
-  std::vector<Attr> attrs;
-  const Attr* attr(const std::string& n) const {
-    for (const auto& a : attrs)
-      if (a.name == n) return &a;
-    return nullptr;
-  }
-};
-
-
-// ---------------------------------------------------------------- ONNX
-// The file is read with ONNX's own library (onnx::ModelProto, libonnx-dev);
-// these copy what the engine uses out of its messages.
-Tensor from_proto(const onnx::TensorProto& p) {
-  Tensor t;
-  t.name = p.name();
-  t.dtype = p.data_type();
-  if (p.data_location() == onnx::TensorProto::EXTERNAL) throw Unsupported("tensor '" + t.name + "' with external data");
-  std::size_t n = 1;
-  for (const auto d : p.dims()) {
-    if (d < 0 || d > (1 << 24)) throw Unsupported("tensor '" + t.name + "' has a bad dimension");
-    t.dims.push_back(d);
-    n *= std::size_t(d);
-    if (n > (std::size_t(1) << 28)) throw Unsupported("tensor '" + t.name + "' is too large");
-  }
-  if (t.dtype != 1) return t;  // not float: kept without data (an op that needs it is unsupported)
-  if (!p.raw_data().empty() || p.float_data_size() == 0) {
-    if (p.raw_data().size() != n * 4) throw Unsupported("tensor '" + t.name + "': raw_data size does not match");
-    t.data.resize(n);
-    if (n) std::memcpy(t.data.data(), p.raw_data().data(), n * 4);
-  } else {
-    if (std::size_t(p.float_data_size()) != n) throw Unsupported("tensor '" + t.name + "': data size does not match its shape");
-    t.data.assign(p.float_data().begin(), p.float_data().end());
-  }
-  return t;
-}
-
-Node from_proto(const onnx::NodeProto& p) {
-  if (!p.domain().empty() && p.domain() != "ai.onnx") throw Unsupported("op domain '" + p.domain() + "'");
-  Node n;
-  n.op = p.op_type();
-  n.in.assign(p.input().begin(), p.input().end());
-  n.out.assign(p.output().begin(), p.output().end());
-  for (const auto& a : p.attribute()) {
-    Attr x;
-    x.name = a.name();
-    x.i = a.i();
-    x.f = a.f();
-    x.s = a.s();
-    x.ints.assign(a.ints().begin(), a.ints().end());
-    x.floats.assign(a.floats().begin(), a.floats().end());
-    x.has_tensor = a.has_t();
-    n.attrs.push_back(std::move(x));
-  }
-  return n;
-}
+using onnx_graph::attr;
+using onnx_graph::iattr;
+using onnx_graph::Tensor;
+using onnx_graph::Unsupported;
 
 // ---------------------------------------------------------------- kernels
-std::atomic<int> g_max_isa{2};
-
-bool has_avx512() {
-#ifdef CUETRACK_NATIVE_CNN_X86
-  static const bool ok = __builtin_cpu_supports("avx512f");
-  return ok;
-#else
-  return false;
-#endif
-}
-bool has_avx2() {
-#ifdef CUETRACK_NATIVE_CNN_X86
-  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return ok;
-#else
-  return false;
-#endif
-}
-int isa() {
-  const int cap = g_max_isa.load(std::memory_order_relaxed);
-  if (cap >= 2 && has_avx512()) return 2;
-  if (cap >= 1 && has_avx2()) return 1;
-  return 0;
-}
-
 constexpr int kPad = 16;  // channel padding of activations (a multiple of every vector width used)
 int padc(int c) { return (c + kPad - 1) / kPad * kPad; }
 
@@ -273,7 +152,7 @@ CUETRACK_CONV_KERNEL(avx2, "avx2,fma", __m256, 8, _mm256_loadu_ps, _mm256_storeu
 
 void conv(const ConvJob& j) {
 #ifdef CUETRACK_NATIVE_CNN_X86
-  switch (isa()) {
+  switch (kernel_isa()) {
     case 2: return conv_avx512(j);
     case 1: return conv_avx2(j);
     default: break;
@@ -336,34 +215,18 @@ std::size_t NativeCnn::output_size() const {
 }
 std::size_t NativeCnn::scratch_size() const { return g_->scratch; }
 
-std::string NativeCnn::kernel_name() {
-  switch (isa()) {
-    case 2: return "avx512";
-    case 1: return "avx2";
-    default: return "portable";
-  }
-}
-void NativeCnn::limit_isa(int level) { g_max_isa = level; }
-
 std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int channels, int height, int width,
                                            std::string* why) {
-  try {
-    if (bytes.size() > std::size_t(INT_MAX)) throw Unsupported("the file is larger than 2 GB");
+  return onnx_graph::read_or_null(why, [&]() -> std::unique_ptr<NativeCnn> {
     onnx::ModelProto model;
-    if (!model.ParseFromArray(bytes.data(), int(bytes.size()))) throw Unsupported("not an ONNX model (protobuf parse failed)");
-    const bool has_graph = model.has_graph();
-    std::vector<Node> nodes;
+    onnx_graph::parse_model(bytes, model);
+    const auto& nodes = model.graph().node();
+    for (const auto& n : nodes) onnx_graph::check_domain(n);
     std::map<std::string, Tensor> inits;
     std::vector<std::string> inputs, outputs;
-    for (const auto& n : model.graph().node()) nodes.push_back(from_proto(n));
-    for (const auto& t : model.graph().initializer()) {
-      Tensor x = from_proto(t);
-      std::string name = x.name;
-      inits[name] = std::move(x);
-    }
+    for (const auto& t : model.graph().initializer()) inits[t.name()] = onnx_graph::read_tensor(t);
     for (const auto& i : model.graph().input()) inputs.push_back(i.name());
     for (const auto& o : model.graph().output()) outputs.push_back(o.name());
-    if (!has_graph || nodes.empty()) throw Unsupported("no graph");
 
     auto g = std::make_unique<Graph>();
     g->in_c = channels, g->in_h = height, g->in_w = width;
@@ -381,7 +244,7 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
     // Uses of each name, for fusing a Relu into its producer.
     std::map<std::string, int> uses;
     for (const auto& n : nodes)
-      for (const auto& i : n.in) ++uses[i];
+      for (const auto& i : n.input()) ++uses[i];
     for (const auto& o : outputs) ++uses[o];
 
     auto value = [&](const std::string& name) -> int {
@@ -399,36 +262,32 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
       g->values.push_back(v);
       return ids[name] = int(g->values.size()) - 1;
     };
-    auto ival = [](const Node& n, const char* a, std::int64_t def) {
-      const Attr* x = n.attr(a);
-      return x ? x->i : def;
-    };
 
-    for (const Node& n : nodes) {
-      if (n.out.size() != 1) throw Unsupported(n.op + " with " + std::to_string(n.out.size()) + " outputs");
+    for (const onnx::NodeProto& n : nodes) {
+      if (n.output_size() != 1) throw Unsupported(n.op_type() + " with " + std::to_string(n.output_size()) + " outputs");
       Graph::Step s;
-      const std::string& out = n.out[0];
-      if (n.op == "Relu") {
-        if (n.in.size() != 1) throw Unsupported("Relu needs 1 input");
-        const int x = value(n.in[0]);
+      const std::string& out = n.output(0);
+      if (n.op_type() == "Relu") {
+        if (n.input_size() != 1) throw Unsupported("Relu needs 1 input");
+        const int x = value(n.input(0));
         // Fuse into the producer when it is the only use of the producer's output.
-        if (!g->steps.empty() && g->steps.back().out == x && uses[n.in[0]] == 1 && g->steps.back().op != Graph::Op::kFlatten) {
+        if (!g->steps.empty() && g->steps.back().out == x && uses[n.input(0)] == 1 && g->steps.back().op != Graph::Op::kFlatten) {
           g->steps.back().relu = true;
           ids[out] = x;
           continue;
         }
         s.op = Graph::Op::kRelu, s.in0 = x;
         s.out = add_value(out, g->values[std::size_t(x)]);
-      } else if (n.op == "Add") {
-        if (n.in.size() != 2) throw Unsupported("Add needs 2 inputs");
-        const int a = value(n.in[0]), b = value(n.in[1]);
+      } else if (n.op_type() == "Add") {
+        if (n.input_size() != 2) throw Unsupported("Add needs 2 inputs");
+        const int a = value(n.input(0)), b = value(n.input(1));
         const auto &va = g->values[std::size_t(a)], &vb = g->values[std::size_t(b)];
         if (va.c != vb.c || va.h != vb.h || va.w != vb.w || va.cs != vb.cs || va.flat != vb.flat)
           throw Unsupported("Add of different shapes (broadcasting)");
         // Fuse into the conv that produced one side, when the Add is that output's only use.
         if (!g->steps.empty()) {
           Graph::Step& last = g->steps.back();
-          const bool a_last = last.out == a && uses[n.in[0]] == 1, b_last = last.out == b && uses[n.in[1]] == 1;
+          const bool a_last = last.out == a && uses[n.input(0)] == 1, b_last = last.out == b && uses[n.input(1)] == 1;
           if (last.op == Graph::Op::kConv && last.residual < 0 && !last.relu && a != b && (a_last || b_last)) {
             last.residual = a_last ? b : a;
             ids[out] = last.out;
@@ -437,50 +296,50 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
         }
         s.op = Graph::Op::kAdd, s.in0 = a, s.in1 = b;
         s.out = add_value(out, va);
-      } else if (n.op == "BatchNormalization") {
-        if (n.in.size() != 5) throw Unsupported("BatchNormalization needs 5 inputs");
-        if (ival(n, "training_mode", 0) != 0) throw Unsupported("BatchNormalization in training mode");
-        const int x = value(n.in[0]);
+      } else if (n.op_type() == "BatchNormalization") {
+        if (n.input_size() != 5) throw Unsupported("BatchNormalization needs 5 inputs");
+        if (iattr(n, "training_mode", 0) != 0) throw Unsupported("BatchNormalization in training mode");
+        const int x = value(n.input(0));
         const auto& v = g->values[std::size_t(x)];
         if (v.flat) throw Unsupported("BatchNormalization of a flat tensor");
-        const Tensor &sc = init(n.in[1]), &bi = init(n.in[2]), &mu = init(n.in[3]), &var = init(n.in[4]);
+        const Tensor &sc = init(n.input(1)), &bi = init(n.input(2)), &mu = init(n.input(3)), &var = init(n.input(4));
         for (const Tensor* t : {&sc, &bi, &mu, &var})
           if (t->count() != std::size_t(v.c)) throw Unsupported("BatchNormalization parameter of the wrong size");
-        const Attr* e = n.attr("epsilon");
-        const double eps = e ? e->f : 1e-5;
+        const auto* e = attr(n, "epsilon");
+        const double eps = e ? e->f() : 1e-5;
         s.op = Graph::Op::kAffine, s.in0 = x;
         s.w.assign(std::size_t(v.cs), 0.f), s.b.assign(std::size_t(v.cs), 0.f);
         for (int c = 0; c < v.c; ++c) {
-          const double k = double(sc.data[std::size_t(c)]) / std::sqrt(double(var.data[std::size_t(c)]) + eps);
+          const double k = double(sc.f[std::size_t(c)]) / std::sqrt(double(var.f[std::size_t(c)]) + eps);
           s.w[std::size_t(c)] = float(k);
-          s.b[std::size_t(c)] = float(double(bi.data[std::size_t(c)]) - double(mu.data[std::size_t(c)]) * k);
+          s.b[std::size_t(c)] = float(double(bi.f[std::size_t(c)]) - double(mu.f[std::size_t(c)]) * k);
         }
         s.out = add_value(out, v);
-      } else if (n.op == "Conv") {
-        if (n.in.size() < 2 || n.in.size() > 3) throw Unsupported("Conv needs 2 or 3 inputs");
-        const int x = value(n.in[0]);
+      } else if (n.op_type() == "Conv") {
+        if (n.input_size() < 2 || n.input_size() > 3) throw Unsupported("Conv needs 2 or 3 inputs");
+        const int x = value(n.input(0));
         const auto v = g->values[std::size_t(x)];
         if (v.flat) throw Unsupported("Conv of a flat tensor");
-        const Tensor& w = init(n.in[1]);
+        const Tensor& w = init(n.input(1));
         if (w.dims.size() != 4) throw Unsupported("Conv that is not 2-D");
         const int co = int(w.dims[0]), ci = int(w.dims[1]), kh = int(w.dims[2]), kw = int(w.dims[3]);
-        if (ival(n, "group", 1) != 1) throw Unsupported("grouped Conv");
+        if (iattr(n, "group", 1) != 1) throw Unsupported("grouped Conv");
         if (ci != v.c) throw Unsupported("Conv weight does not match its input channels");
-        if (const Attr* a = n.attr("auto_pad"); a && !a->s.empty() && a->s != "NOTSET") throw Unsupported("Conv auto_pad");
-        if (const Attr* a = n.attr("dilations"))
-          for (auto d : a->ints)
+        if (const auto* a = attr(n, "auto_pad"); a && !a->s().empty() && a->s() != "NOTSET") throw Unsupported("Conv auto_pad");
+        if (const auto* a = attr(n, "dilations"))
+          for (auto d : a->ints())
             if (d != 1) throw Unsupported("dilated Conv");
-        if (const Attr* a = n.attr("kernel_shape"); a && (a->ints.size() != 2 || a->ints[0] != kh || a->ints[1] != kw))
+        if (const auto* a = attr(n, "kernel_shape"); a && (a->ints().size() != 2 || a->ints()[0] != kh || a->ints()[1] != kw))
           throw Unsupported("Conv kernel_shape does not match the weight");
         auto small = [](std::int64_t v) { return int(std::clamp<std::int64_t>(v, -1, 1 << 20)); };
         int sh = 1, sw = 1, pt = 0, pl = 0, pb = 0, pr = 0;
-        if (const Attr* a = n.attr("strides")) {
-          if (a->ints.size() != 2) throw Unsupported("Conv strides");
-          sh = small(a->ints[0]), sw = small(a->ints[1]);
+        if (const auto* a = attr(n, "strides")) {
+          if (a->ints().size() != 2) throw Unsupported("Conv strides");
+          sh = small(a->ints()[0]), sw = small(a->ints()[1]);
         }
-        if (const Attr* a = n.attr("pads")) {
-          if (a->ints.size() != 4) throw Unsupported("Conv pads");
-          pt = small(a->ints[0]), pl = small(a->ints[1]), pb = small(a->ints[2]), pr = small(a->ints[3]);
+        if (const auto* a = attr(n, "pads")) {
+          if (a->ints().size() != 4) throw Unsupported("Conv pads");
+          pt = small(a->ints()[0]), pl = small(a->ints()[1]), pb = small(a->ints()[2]), pr = small(a->ints()[3]);
         }
         auto in_range = [](int v, int lo, int hi) { return v >= lo && v <= hi; };
         if (!in_range(sh, 1, 1024) || !in_range(sw, 1, 1024) || !in_range(pt, 0, 1024) || !in_range(pl, 0, 1024) ||
@@ -501,27 +360,27 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
             for (int y = 0; y < kh; ++y)
               for (int z = 0; z < kw; ++z)
                 s.w[((std::size_t(y) * kw + z) * ci + b) * o.cs + a] =
-                    w.data[((std::size_t(a) * ci + b) * kh + y) * kw + z];
+                    w.f[((std::size_t(a) * ci + b) * kh + y) * kw + z];
         s.b.assign(std::size_t(o.cs), 0.f);
-        if (n.in.size() == 3 && !n.in[2].empty()) {
-          const Tensor& b = init(n.in[2]);
+        if (n.input_size() == 3 && !n.input(2).empty()) {
+          const Tensor& b = init(n.input(2));
           if (b.count() != std::size_t(co)) throw Unsupported("Conv bias of the wrong size");
-          std::copy(b.data.begin(), b.data.end(), s.b.begin());
+          std::copy(b.f.begin(), b.f.end(), s.b.begin());
         }
         if (g->zeros.size() < std::size_t(ci)) g->zeros.assign(std::size_t(ci), 0.f);
         s.out = add_value(out, o);
-      } else if (n.op == "GlobalAveragePool") {
-        if (n.in.size() != 1) throw Unsupported("GlobalAveragePool needs 1 input");
-        const int x = value(n.in[0]);
+      } else if (n.op_type() == "GlobalAveragePool") {
+        if (n.input_size() != 1) throw Unsupported("GlobalAveragePool needs 1 input");
+        const int x = value(n.input(0));
         Graph::Value o = g->values[std::size_t(x)];
         if (o.flat) throw Unsupported("GlobalAveragePool of a flat tensor");
         o.h = o.w = 1;
         s.op = Graph::Op::kGap, s.in0 = x;
         s.out = add_value(out, o);
-      } else if (n.op == "Flatten") {
-        if (n.in.size() != 1) throw Unsupported("Flatten needs 1 input");
-        if (ival(n, "axis", 1) != 1) throw Unsupported("Flatten with axis != 1");
-        const int x = value(n.in[0]);
+      } else if (n.op_type() == "Flatten") {
+        if (n.input_size() != 1) throw Unsupported("Flatten needs 1 input");
+        if (iattr(n, "axis", 1) != 1) throw Unsupported("Flatten with axis != 1");
+        const int x = value(n.input(0));
         const auto& v = g->values[std::size_t(x)];
         const std::int64_t flat = std::int64_t(v.c) * v.h * v.w;
         if (flat > (std::int64_t(1) << 26)) throw Unsupported("Flatten of more than 2^26 values");
@@ -530,20 +389,20 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
         o.c = o.cs = int(flat);
         s.op = Graph::Op::kFlatten, s.in0 = x;
         s.out = add_value(out, o);
-      } else if (n.op == "Gemm") {
-        if (n.in.size() < 2 || n.in.size() > 3) throw Unsupported("Gemm needs 2 or 3 inputs");
-        if (ival(n, "transA", 0) != 0) throw Unsupported("Gemm with transA");
-        const int x = value(n.in[0]);
+      } else if (n.op_type() == "Gemm") {
+        if (n.input_size() < 2 || n.input_size() > 3) throw Unsupported("Gemm needs 2 or 3 inputs");
+        if (iattr(n, "transA", 0) != 0) throw Unsupported("Gemm with transA");
+        const int x = value(n.input(0));
         const auto& v = g->values[std::size_t(x)];
         if (!v.flat) throw Unsupported("Gemm of a 4-D tensor");
-        const Tensor& b = init(n.in[1]);
+        const Tensor& b = init(n.input(1));
         if (b.dims.size() != 2) throw Unsupported("Gemm weight is not 2-D");
-        const bool tb = ival(n, "transB", 0) != 0;
+        const bool tb = iattr(n, "transB", 0) != 0;
         const int K = int(tb ? b.dims[1] : b.dims[0]), N = int(tb ? b.dims[0] : b.dims[1]);
         if (K != v.c) throw Unsupported("Gemm weight does not match its input");
-        const Attr* al = n.attr("alpha");
-        const Attr* be = n.attr("beta");
-        const float alpha = al ? al->f : 1.f, beta = be ? be->f : 1.f;
+        const auto* al = attr(n, "alpha");
+        const auto* be = attr(n, "beta");
+        const float alpha = al ? al->f() : 1.f, beta = be ? be->f() : 1.f;
         // A 1 x 1 convolution of a 1 x 1 image: weights packed [k][padded n].
         const int NP = padc(N);
         s.op = Graph::Op::kConv, s.in0 = x;
@@ -551,15 +410,15 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
         s.w.assign(std::size_t(K) * NP, 0.f);
         for (int r = 0; r < N; ++r)
           for (int k = 0; k < K; ++k)
-            s.w[std::size_t(k) * NP + r] = alpha * (tb ? b.data[std::size_t(r) * K + k] : b.data[std::size_t(k) * N + r]);
+            s.w[std::size_t(k) * NP + r] = alpha * (tb ? b.f[std::size_t(r) * K + k] : b.f[std::size_t(k) * N + r]);
         s.b.assign(std::size_t(NP), 0.f);
         if (g->zeros.size() < std::size_t(K)) g->zeros.assign(std::size_t(K), 0.f);
-        if (n.in.size() == 3 && !n.in[2].empty()) {
-          const Tensor& c = init(n.in[2]);
+        if (n.input_size() == 3 && !n.input(2).empty()) {
+          const Tensor& c = init(n.input(2));
           if (c.count() == std::size_t(N))
-            for (int r = 0; r < N; ++r) s.b[std::size_t(r)] = beta * c.data[std::size_t(r)];
+            for (int r = 0; r < N; ++r) s.b[std::size_t(r)] = beta * c.f[std::size_t(r)];
           else if (c.count() == 1)
-            for (int r = 0; r < N; ++r) s.b[std::size_t(r)] = beta * c.data[0];
+            for (int r = 0; r < N; ++r) s.b[std::size_t(r)] = beta * c.f[0];
           else
             throw Unsupported("Gemm bias of the wrong size");
         }
@@ -569,7 +428,7 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
         o.cs = NP;
         s.out = add_value(out, o);
       } else {
-        throw Unsupported("op " + n.op);
+        throw Unsupported("op " + n.op_type());
       }
       g->steps.push_back(std::move(s));
     }
@@ -584,16 +443,7 @@ std::unique_ptr<NativeCnn> NativeCnn::load(const std::vector<char>& bytes, int c
     }
     g->scratch = off;
     return std::unique_ptr<NativeCnn>(new NativeCnn(std::move(g)));
-  } catch (const Unsupported& e) {
-    if (why) *why = e.what();
-    return nullptr;
-  } catch (const std::bad_alloc&) {
-    if (why) *why = "out of memory while reading the graph";
-    return nullptr;
-  } catch (const std::exception& e) {  // e.g. a length_error from a size no check above caught
-    if (why) *why = printable(std::string("cannot read the graph: ") + e.what());
-    return nullptr;
-  }
+  });
 }
 
 void NativeCnn::forward(const float* chw, float* out, float* scratch) const {

@@ -3,14 +3,14 @@
 // features.engine (docs/learned-model.md, "CNN engines").
 //
 // It reads the ONNX file with ONNX's own library (onnx::ModelProto,
-// libonnx-dev: the graph's nodes, attributes and float initializers) and
+// libonnx-dev, through onnx_graph.h: nodes, attributes, float initializers) and
 // runs the graph node by node, in order, on one crop at a time. Supported: BatchNormalization (inference),
 // Conv (2-D, group 1, dilation 1, any kernel / stride / padding, with or
 // without bias), Relu, Add (same shapes), GlobalAveragePool, Flatten and Gemm
 // (a fully connected layer), float32 only. Activations are kept channel-last
 // (H x W x C, C padded to 16) so that a convolution is a direct, register-
-// blocked product over output channels (AVX-512 or AVX2+FMA when the CPU
-// has them, checked at run time; a portable loop otherwise). Anything else
+// blocked product over output channels (AVX-512 or AVX2+FMA as kernel_isa()
+// says, isa.h; a portable loop otherwise). Anything else
 // in the file (another op, an attribute value it does not implement, a
 // shape it cannot infer) makes load() fail with the reason, and the
 // extractor then tries XNNPACK (xnnpack_cnn.h), then cv::dnn.
@@ -38,11 +38,6 @@ class NativeCnn {
   // One crop: chw (channels x height x width, as the ONNX input) -> out (output_size()).
   // scratch: scratch_size() floats.
   void forward(const float* chw, float* out, float* scratch) const;
-
-  // Which kernel runs: "avx512", "avx2" or "portable" (tests, benchmarks).
-  static std::string kernel_name();
-  // Tests: cap the kernel (2 = AVX-512 if present, 1 = AVX2 at most, 0 = portable).
-  static void limit_isa(int level);
 
   struct Graph;
 

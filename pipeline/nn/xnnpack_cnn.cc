@@ -1,7 +1,6 @@
 #include "pipeline/nn/xnnpack_cnn.h"
 
 #include <algorithm>
-#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -13,98 +12,22 @@
 #include <onnx/onnx_pb.h>
 #include <xnnpack.h>
 
+#include "pipeline/nn/onnx_graph.h"
+
 namespace cuetrack {
 namespace {
 
-// Names in the messages come from the file: control bytes (a NUL would cut
-// the message short, even to nothing) are written as \xNN.
-std::string printable(const std::string& s) {
-  std::string r;
-  for (const unsigned char c : s) {
-    if (c >= 0x20 && c != 0x7f) {
-      r += char(c);
-    } else {
-      static const char* hex = "0123456789abcdef";
-      r += "\\x";
-      r += hex[c >> 4];
-      r += hex[c & 15];
-    }
-  }
-  return r;
-}
-
-struct Unsupported : std::runtime_error {
-  explicit Unsupported(const std::string& why) : std::runtime_error(printable(why)) {}
-};
+using onnx_graph::attr;
+using onnx_graph::fattr;
+using onnx_graph::iattr;
+using onnx_graph::ints;
+using onnx_graph::Unsupported;
+using Const = onnx_graph::Tensor;  // an initializer or Constant
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr std::size_t kMaxValue = std::size_t(1) << 26;  // floats in one tensor of one crop
 constexpr std::int64_t kBatch = std::numeric_limits<std::int64_t>::min() / 2;  // the batch size in a Shape
 constexpr std::size_t kMaxTotal = std::size_t(1) << 27;  // floats in all activations of one crop
-
-// An initializer or Constant: float or int64 data in ONNX order.
-struct Const {
-  std::vector<std::int64_t> dims;
-  int dtype = 0;
-  std::vector<float> f;
-  std::vector<std::int64_t> i;
-  std::size_t count() const {
-    std::size_t n = 1;
-    for (auto d : dims) n *= std::size_t(d);
-    return n;
-  }
-};
-
-Const read_tensor(const onnx::TensorProto& t) {
-  Const c;
-  if (t.data_location() == onnx::TensorProto::EXTERNAL) throw Unsupported("tensor '" + t.name() + "' has external data");
-  std::size_t n = 1;
-  for (const auto d : t.dims()) {
-    if (d < 0 || d > (1 << 24)) throw Unsupported("tensor '" + t.name() + "' has a bad dimension");
-    c.dims.push_back(d);
-    n *= std::size_t(d);
-    if (n > (std::size_t(1) << 28)) throw Unsupported("tensor '" + t.name() + "' is too large");
-  }
-  c.dtype = t.data_type();
-  if (c.dtype == onnx::TensorProto::FLOAT) {
-    if (!t.raw_data().empty() || t.float_data_size() == 0) {
-      if (t.raw_data().size() != n * 4) throw Unsupported("tensor '" + t.name() + "': raw_data size does not match");
-      c.f.resize(n);
-      if (n) std::memcpy(c.f.data(), t.raw_data().data(), n * 4);
-    } else {
-      if (std::size_t(t.float_data_size()) != n) throw Unsupported("tensor '" + t.name() + "': data size does not match");
-      c.f.assign(t.float_data().begin(), t.float_data().end());
-    }
-  } else if (c.dtype == onnx::TensorProto::INT64) {
-    if (!t.raw_data().empty() || t.int64_data_size() == 0) {
-      if (t.raw_data().size() != n * 8) throw Unsupported("tensor '" + t.name() + "': raw_data size does not match");
-      c.i.resize(n);
-      if (n) std::memcpy(c.i.data(), t.raw_data().data(), n * 8);
-    } else {
-      if (std::size_t(t.int64_data_size()) != n) throw Unsupported("tensor '" + t.name() + "': data size does not match");
-      c.i.assign(t.int64_data().begin(), t.int64_data().end());
-    }
-  }
-  return c;
-}
-
-const onnx::AttributeProto* attr(const onnx::NodeProto& n, const char* name) {
-  for (const auto& a : n.attribute())
-    if (a.name() == name) return &a;
-  return nullptr;
-}
-std::int64_t iattr(const onnx::NodeProto& n, const char* name, std::int64_t def) {
-  const auto* a = attr(n, name);
-  return a ? a->i() : def;
-}
-float fattr(const onnx::NodeProto& n, const char* name, float def) {
-  const auto* a = attr(n, name);
-  return a ? a->f() : def;
-}
-std::vector<std::int64_t> ints(const onnx::NodeProto& n, const char* name) {
-  const auto* a = attr(n, name);
-  return a ? std::vector<std::int64_t>(a->ints().begin(), a->ints().end()) : std::vector<std::int64_t>{};
-}
 
 void check_status(xnn_status s, const char* what) {
   if (s != xnn_status_success) throw Unsupported(std::string("XNNPACK refused ") + what + " (status " + std::to_string(int(s)) + ")");
@@ -267,18 +190,16 @@ std::size_t XnnpackCnn::output_size() const { return g_->values[std::size_t(g_->
 std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int channels, int height, int width,
                                              std::string* why) {
   using G = Graph;
-  try {
+  return onnx_graph::read_or_null(why, [&]() -> std::unique_ptr<XnnpackCnn> {
     if (!xnnpack_ready()) throw Unsupported("XNNPACK does not run on this CPU");
-    if (bytes.size() > std::size_t(INT_MAX)) throw Unsupported("the file is larger than 2 GB");
     onnx::ModelProto model;
-    if (!model.ParseFromArray(bytes.data(), int(bytes.size()))) throw Unsupported("not an ONNX model (protobuf parse failed)");
-    if (!model.has_graph() || model.graph().node_size() == 0) throw Unsupported("no graph");
+    onnx_graph::parse_model(bytes, model);
     const onnx::GraphProto& graph = model.graph();
     for (const auto& op : model.opset_import())
       if (!op.domain().empty() && op.domain() != "ai.onnx") throw Unsupported("op domain '" + op.domain() + "'");
 
     std::map<std::string, Const> consts;
-    for (const auto& t : graph.initializer()) consts[t.name()] = read_tensor(t);
+    for (const auto& t : graph.initializer()) consts[t.name()] = onnx_graph::read_tensor(t);
 
     auto g = std::make_unique<G>();
     g->in_c = channels, g->in_h = height, g->in_w = width;
@@ -371,7 +292,7 @@ std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int
         if (d.size() != 2) throw Unsupported(n.op_type() + " dilations");
         o.dh = small(d[0]), o.dw = small(d[1]);
       }
-      const std::string ap = attr(n, "auto_pad") ? attr(n, "auto_pad")->s() : "";
+      const std::string ap = onnx_graph::sattr(n, "auto_pad", "");
       if (!ap.empty() && ap != "NOTSET" && ap != "VALID") throw Unsupported(n.op_type() + " auto_pad " + ap);
       if (const auto p = ints(n, "pads"); !p.empty() && ap != "VALID") {
         if (p.size() != 4) throw Unsupported(n.op_type() + " pads");
@@ -427,7 +348,7 @@ std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int
 
     for (const auto& n : graph.node()) {
       const std::string& op = n.op_type();
-      if (!n.domain().empty() && n.domain() != "ai.onnx") throw Unsupported("op domain '" + n.domain() + "'");
+      onnx_graph::check_domain(n);
       if (n.output_size() < 1) throw Unsupported(op + " without an output");
       const std::string& out = n.output(0);
       auto nin = [&](int lo, int hi) {
@@ -438,7 +359,7 @@ std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int
       if (op == "Constant") {
         const auto* a = attr(n, "value");
         if (!a || !a->has_t()) throw Unsupported("Constant without a tensor value");
-        define_const(out, read_tensor(a->t()));
+        define_const(out, onnx_graph::read_tensor(a->t()));
         continue;
       }
       // Shape arithmetic on constants (torch's x.view(x.size(0), -1)): Shape -> Gather -> Unsqueeze -> Concat -> Reshape.
@@ -737,16 +658,7 @@ std::unique_ptr<XnnpackCnn> XnnpackCnn::load(const std::vector<char>& bytes, int
     auto first = g->make(1);
     g->idle[1].push_back(std::move(first));
     return std::unique_ptr<XnnpackCnn>(new XnnpackCnn(std::move(g)));
-  } catch (const Unsupported& e) {
-    if (why) *why = e.what();
-    return nullptr;
-  } catch (const std::bad_alloc&) {
-    if (why) *why = "out of memory while reading the graph";
-    return nullptr;
-  } catch (const std::exception& e) {
-    if (why) *why = printable(std::string("cannot read the graph: ") + e.what());
-    return nullptr;
-  }
+  });
 }
 
 void XnnpackCnn::forward(const float* nchw, std::size_t n, float* out) const {

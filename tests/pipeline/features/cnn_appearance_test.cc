@@ -20,6 +20,7 @@
 #include "pipeline/features/appearance.h"
 #include "pipeline/features/cnn_appearance.h"
 #include "pipeline/nn/ctw.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
 
@@ -51,14 +52,7 @@ FeaturesConfig tiny_cfg(const std::string& engine = "auto") {
   return c;
 }
 
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
+using cuetrack::testing::message_of;
 
 // Expected feature of a crop whose mean colour (B, G, R, 0..255) is `bgr`.
 std::vector<double> expected(const FeaturesConfig& c, cv::Vec3d bgr) {

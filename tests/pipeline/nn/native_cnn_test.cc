@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "pipeline/features/cnn_appearance.h"
 #include "pipeline/nn/ctw.h"
+#include "pipeline/nn/isa.h"
 #include "pipeline/nn/native_cnn.h"
 
 using namespace cuetrack;
@@ -65,7 +66,7 @@ void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, dou
   for (float v : want) scale = std::max(scale, double(std::abs(v)));
   ASSERT_GT(scale, 0) << model;
   for (int level : {2, 1, 0}) {
-    NativeCnn::limit_isa(level);
+    limit_kernel_isa(level);
     CnnAppearanceExtractor nat(cfg_for(model, w, h, batch, "native"));
     ASSERT_EQ(nat.engine(), "native");
     std::vector<float> got;
@@ -73,9 +74,9 @@ void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, dou
     ASSERT_EQ(got.size(), want.size()) << model;
     double worst = 0;
     for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(double(got[i]) - want[i]));
-    EXPECT_LE(worst, 2e-5 * (1 + scale)) << model << " kernel " << NativeCnn::kernel_name() << " max |ref| " << scale;
+    EXPECT_LE(worst, 2e-5 * (1 + scale)) << model << " kernel " << kernel_isa_name() << " max |ref| " << scale;
   }
-  NativeCnn::limit_isa(2);
+  limit_kernel_isa(2);
 }
 
 }  // namespace
@@ -87,16 +88,16 @@ TEST(NativeCnn, EveryOpFormMatchesTorchWithEveryKernel) {
   double scale = 0;
   for (float v : want.data) scale = std::max(scale, double(std::abs(v)));
   for (int level : {2, 1, 0}) {
-    NativeCnn::limit_isa(level);
+    limit_kernel_isa(level);
     CnnAppearanceExtractor nat(cfg_for(kFixture, 9, 17, 2, "native"));
     EXPECT_TRUE(nat.runs_any_batch());
     std::vector<float> got;
     nat.forward_raw(in.data.data(), got);
     ASSERT_EQ(got.size(), want.data.size());
     for (std::size_t i = 0; i < got.size(); ++i)
-      EXPECT_NEAR(got[i], want.data[i], 1e-5 * (1 + scale)) << i << " kernel " << NativeCnn::kernel_name();
+      EXPECT_NEAR(got[i], want.data[i], 1e-5 * (1 + scale)) << i << " kernel " << kernel_isa_name();
   }
-  NativeCnn::limit_isa(2);
+  limit_kernel_isa(2);
   // auto: cv::dnn cannot read it, so the extractor fails as it did before the native engine.
   EXPECT_THROW(CnnAppearanceExtractor(cfg_for(kFixture, 9, 17, 2, "auto")), InputError);
 }

@@ -1,6 +1,6 @@
-// The learned similarity: CTW1 loading and its errors, the float LSTM/FC
-// layers against an independent double reference, the batched and cached
-// LearnedSimilarity against the one-pair reference, its inputs (velocities,
+// The learned similarity: the networks against an independent double
+// reference (tests/pipeline/nn/ holds the CTW1 and LSTM/FC layer tests),
+// the batched and cached LearnedSimilarity against the one-pair reference, its inputs (velocities,
 // occupancy grids), gating, fallback model, state lifecycle, and parity with
 // PyTorch's golden files (models/golden, skipped until they exist).
 #include <gtest/gtest.h>
@@ -22,21 +22,14 @@
 #include "pipeline/scoring/learned_model.h"
 #include "pipeline/scoring/learned_similarity.h"
 #include "tests/pipeline/scoring/learned_fixture.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
 
+using testing::message_of;
 using testing::RandomModelSpec;
 using testing::Vec;
-
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
 
 std::vector<float> rand_vec(std::mt19937& rng, std::size_t n, float lo = -1, float hi = 1) {
   std::uniform_real_distribution<float> u(lo, hi);
@@ -51,108 +44,6 @@ std::vector<float> unit_vec(std::mt19937& rng, std::size_t n) {
   for (float x : v) s += double(x) * x;
   for (auto& x : v) x = float(x / std::sqrt(s));
   return v;
-}
-
-// ---------------------------------------------------------------- CTW1
-
-TEST(Ctw, RoundTripAndShapeChecks) {
-  std::vector<CtwTensor> t(2);
-  t[0] = {"a.weight", {2, 3}, {1, 2, 3, 4, 5, 6}};
-  t[1] = {"a.bias", {2}, {7, 8}};
-  const std::string p = testing::temp_path("rt.ctw");
-  CtwFile::save(p, t);
-  const CtwFile f = CtwFile::load(p);
-  ASSERT_EQ(f.tensors().size(), 2u);
-  EXPECT_EQ(f.get("a.weight", {2, 3}).data[5], 6.f);
-  EXPECT_EQ(f.get("a.weight", {0, 3}).dim(0), 2u);
-  EXPECT_NE(message_of([&] { f.get("a.weight", {3, 2}); }).find("rt.ctw: tensor 'a.weight': expected shape [3, 2], got [2, 3]"),
-            std::string::npos);
-  EXPECT_NE(message_of([&] { f.get("b", {1}); }).find("tensor 'b' is missing"), std::string::npos);
-  EXPECT_NE(message_of([&] { f.get("a.bias", {2, 1}); }).find("expected 2 axes"), std::string::npos);
-}
-
-TEST(Ctw, CorruptFilesThrowInputErrorNamingTheFile) {
-  EXPECT_NE(message_of([] { CtwFile::load("/nonexistent/m.ctw"); }).find("/nonexistent/m.ctw: cannot open"),
-            std::string::npos);
-  const std::string p = testing::temp_path("bad.ctw");
-  {
-    std::ofstream(p, std::ios::binary) << "NOPE1234";
-  }
-  EXPECT_NE(message_of([&] { CtwFile::load(p); }).find("bad magic"), std::string::npos);
-  // A valid file cut at every length: always InputError, never a crash.
-  std::vector<CtwTensor> t(1);
-  t[0] = {"x.weight", {4, 4}, std::vector<float>(16, 1.f)};
-  const std::string good = testing::temp_path("good.ctw");
-  CtwFile::save(good, t);
-  std::ifstream in(good, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  for (std::size_t n = 0; n < bytes.size(); ++n) {
-    {
-      std::ofstream(p, std::ios::binary) << bytes.substr(0, n);
-    }
-    EXPECT_THROW(CtwFile::load(p), InputError) << n;
-  }
-  {
-    std::ofstream(p, std::ios::binary) << bytes << "xx";
-  }
-  EXPECT_NE(message_of([&] { CtwFile::load(p); }).find("trailing bytes"), std::string::npos);
-}
-
-// ---------------------------------------------------------------- layers
-
-TEST(Lstm, MatchesTheDoubleReferenceInBothKernels) {
-  RandomModelSpec s;
-  s.cues = "M";
-  s.H = 13;
-  const auto tensors = testing::random_model_tensors(s);
-  const std::string p = testing::temp_path("lstm.ctw");
-  CtwFile::save(p, tensors);
-  const CtwFile f = CtwFile::load(p);
-  const LstmLayer l = LstmLayer::load(f, "M.lstm", 2, 13);
-  const auto w = testing::index(tensors);
-  std::mt19937 rng(3);
-  const int n = 5, T = 6;  // 5 sequences at once
-  std::vector<std::vector<float>> xs(T);
-  for (auto& x : xs) x = rand_vec(rng, 2 * n, -2, 2);
-  for (int isa : {0, 1, 2}) {
-    limit_gemm_isa(isa);
-    const bool portable = isa == 0;
-    std::vector<float> h(13 * n), c(13 * n), gates(52 * n);
-    for (int t = 0; t < T; ++t) l.step(xs[std::size_t(t)].data(), n, h.data(), c.data(), gates.data(), t == 0);
-    for (int j = 0; j < n; ++j) {
-      std::vector<Vec> seq;
-      for (int t = 0; t < T; ++t) seq.push_back(Vec(xs[std::size_t(t)].begin() + 2 * j, xs[std::size_t(t)].begin() + 2 * j + 2));
-      const Vec ref = testing::ref_lstm(w, "M.lstm", seq).back();
-      for (int i = 0; i < 13; ++i) EXPECT_NEAR(h[std::size_t(j * 13 + i)], ref[std::size_t(i)], 2e-6) << portable;
-    }
-  }
-  limit_gemm_isa(2);
-}
-
-TEST(Gemm, KernelsAgreeOnOddSizes) {
-  std::mt19937 rng(5);
-  for (int out : {1, 3, 4, 7, 33}) {
-    for (int in : {1, 2, 7, 8, 9, 49, 300}) {
-      for (int n : {1, 2, 3, 4, 7}) {
-        const auto w = rand_vec(rng, std::size_t(out * in)), x = rand_vec(rng, std::size_t(in * n));
-        for (int isa : {0, 1, 2}) {
-          limit_gemm_isa(isa);
-          std::vector<float> y(std::size_t(out * n), 1.f), y0(std::size_t(out * n), 7.f);
-          gemm_rowmajor(w.data(), out, in, x.data(), n, y.data(), true);
-          gemm_rowmajor(w.data(), out, in, x.data(), n, y0.data(), false);
-          for (int j = 0; j < n; ++j)
-            for (int r = 0; r < out; ++r) {
-              double ref = 0;
-              for (int k = 0; k < in; ++k) ref += double(w[std::size_t(r * in + k)]) * x[std::size_t(j * in + k)];
-              EXPECT_NEAR(y[std::size_t(j * out + r)], ref + 1, 1e-4) << gemm_kernel_name();
-              EXPECT_NEAR(y0[std::size_t(j * out + r)], ref, 1e-4) << gemm_kernel_name();
-            }
-        }
-        limit_gemm_isa(2);
-      }
-    }
-  }
-  force_portable_gemm(false);
 }
 
 // ---------------------------------------------------------------- model
