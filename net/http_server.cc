@@ -25,6 +25,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "net/asio_listen.h"
 #include "net/http_assets.h"
@@ -40,8 +41,6 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using tcp = asio::ip::tcp;
 using boost::system::error_code;
-using Clock = std::chrono::steady_clock;
-
 constexpr auto kRequestTimeout = std::chrono::seconds(15);
 constexpr std::size_t kHeaderLimit = 16 * 1024;
 constexpr std::size_t kBodyLimit = 64 * 1024;
@@ -196,7 +195,9 @@ struct HttpServerImpl {
   std::vector<std::shared_ptr<const std::string>> last_frame_msg, last_end_msg;  // per feed, for late viewers
   std::thread io_thread;
 
-  HttpServerImpl(const HttpConfig& c, StatusProvider s) : config(c), status(std::move(s)) {}
+  const Clock& clock;  // the viewer's rate limit and its pipeline rate (hz)
+
+  HttpServerImpl(const HttpConfig& c, StatusProvider s, const Clock& k) : config(c), status(std::move(s)), clock(k) {}
 
   void do_accept();
   void encoder_loop();
@@ -284,7 +285,7 @@ std::string ViewerFeed::frame_json(const FramePacket& p) const {
 }
 
 void ViewerFeed::consume(const FramePacket& p) {
-  const auto now = Clock::now();
+  const auto now = server_.clock.now();
   times_[n_times_++ % times_.size()] = now;
   if (!server_.config.enabled || !watched()) {
     trails_.clear();
@@ -733,8 +734,8 @@ void validate(const HttpConfig& c) {
     throw InputError("http.viewer_trail: " + std::to_string(c.viewer_trail) + " is out of range (0..1000)");
 }
 
-HttpServer::HttpServer(const HttpConfig& config, StatusProvider status)
-    : impl_(std::make_unique<Impl>(config, std::move(status))) {
+HttpServer::HttpServer(const HttpConfig& config, StatusProvider status, const Clock& clock)
+    : impl_(std::make_unique<Impl>(config, std::move(status), clock)) {
   validate(config);
   Impl& m = *impl_;
   if (!config.enabled) return;

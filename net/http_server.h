@@ -21,6 +21,7 @@
 #include <memory>
 #include <string>
 
+#include "core/clock.h"
 #include "net/status.h"
 #include "pipeline/output/sink.h"
 
@@ -55,7 +56,9 @@ class HttpServer {
   // Throws InputError naming http.<key> for invalid values, and http.host /
   // http.port when the address cannot be resolved or bound (with the OS
   // reason). `status` may be empty: the status endpoints then answer 503.
-  HttpServer(const HttpConfig& config, StatusProvider status);
+  // The viewer's rate limit (viewer_fps) and the pipeline rate it shows run
+  // on `clock` (tests pass a fake one).
+  HttpServer(const HttpConfig& config, StatusProvider status, const Clock& clock = steady_clock());
   // Closes every connection and joins the threads. The sinks handed out by
   // viewer_sink() die with the server: stop the pipeline first.
   ~HttpServer();

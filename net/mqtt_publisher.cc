@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
 #include <deque>
 #include <map>
@@ -21,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "net/messages.h"
 
@@ -41,8 +43,6 @@
 
 namespace cuetrack {
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 void lib_init() {
   static std::once_flag once;
@@ -194,10 +194,15 @@ struct MqttPublisher::Impl {
   std::int64_t in_hand = 0; // being handed over right now
   Stats st;
 
+  // The reconnect backoff runs on this clock (tests: a fake one); the
+  // shutdown bound is real time whatever it is: a destructor must end.
+  const Clock* clock = &steady_clock();
+  std::condition_variable stop_cv;  // with m: wakes a network thread waiting to reconnect
+
   // --- network thread only ---
   bool session = false;
   int backoff_s = 1;
-  Clock::time_point next_attempt{};
+  Clock::time_point next_attempt{};  // on `clock`
   bool first_attempt = true;
   bool refused = false;  // the broker answered CONNECT with a refusal
 
@@ -273,7 +278,7 @@ struct MqttPublisher::Impl {
                          describe(rc);
     s->session = false;
     s->connected.store(false);
-    s->next_attempt = std::max(s->next_attempt, Clock::now() + std::chrono::seconds(s->cfg.reconnect_min_s));
+    s->next_attempt = std::max(s->next_attempt, s->clock->now() + std::chrono::seconds(s->cfg.reconnect_min_s));
   }
   static void on_publish(mosquitto*, void* self, int) {
     auto* s = static_cast<Impl*>(self);
@@ -356,7 +361,7 @@ struct MqttPublisher::Impl {
     std::lock_guard lk(m);
     if (rc != MOSQ_ERR_SUCCESS)
       st.last_error = "cannot connect to " + cfg.host + ":" + std::to_string(cfg.port) + ": " + describe(rc);
-    next_attempt = Clock::now() + std::chrono::seconds(backoff_s);
+    next_attempt = clock->now() + std::chrono::seconds(backoff_s);
     backoff_s = std::min(backoff_s * 2, cfg.reconnect_max_s);
   }
 
@@ -394,16 +399,17 @@ struct MqttPublisher::Impl {
         std::lock_guard lk(m);
         if (stop) break;
       }
-      int timeout_ms = 1000;
       if (mosquitto_socket(mosq) < 0) {
-        const auto now = Clock::now();
-        if (now >= next_attempt) try_connect();
+        if (clock->now() >= next_attempt) try_connect();
         if (mosquitto_socket(mosq) < 0) {
-          const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(next_attempt - Clock::now()).count();
-          timeout_ms = int(std::clamp<long long>(left, 0, 1000));
+          // No connection, so nothing to poll (the pipeline side only pokes
+          // the wake fd while connected): wait for the next attempt or a stop.
+          std::unique_lock lk(m);
+          clock->wait_until(lk, stop_cv, next_attempt, [this] { return stop; });
+          continue;
         }
       }
-      io_round(timeout_ms);
+      io_round(1000);
       pump();
       flush_writes();
     }
@@ -412,10 +418,11 @@ struct MqttPublisher::Impl {
 
   // Bounded: delivers what is queued, says "offline", disconnects cleanly.
   void shutdown() {
-    const auto deadline = Clock::now() + std::chrono::milliseconds(cfg.shutdown_timeout_ms);
+    using Steady = std::chrono::steady_clock;
+    const auto deadline = Steady::now() + std::chrono::milliseconds(cfg.shutdown_timeout_ms);
     auto left_ms = [&] {
       return int(std::max<long long>(
-          0, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count()));
+          0, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Steady::now()).count()));
     };
     if (!session) return;  // no session: destroying the client is all there is
     pump();
@@ -480,11 +487,12 @@ class MqttSink final : public FrameSink {
 
 }  // namespace
 
-MqttPublisher::MqttPublisher(const MqttConfig& config) : impl_(std::make_unique<Impl>()) {
+MqttPublisher::MqttPublisher(const MqttConfig& config, const Clock& clock) : impl_(std::make_unique<Impl>()) {
   validate(config);
   lib_init();
   Impl& s = *impl_;
   s.cfg = config;
+  s.clock = &clock;
   s.id = config.client_id.empty() ? default_client_id() : config.client_id;
   s.instance = config.instance.empty() ? mqtt_source_level(host_name()) : config.instance;
   s.base = config.topic_prefix + "/" + s.instance;
@@ -516,7 +524,7 @@ MqttPublisher::MqttPublisher(const MqttConfig& config) : impl_(std::make_unique<
   mosquitto_connect_callback_set(s.mosq, &Impl::on_connect);
   mosquitto_disconnect_callback_set(s.mosq, &Impl::on_disconnect);
   mosquitto_publish_callback_set(s.mosq, &Impl::on_publish);
-  s.next_attempt = Clock::now();
+  s.next_attempt = clock.now();
   s.net = std::thread([&s] { s.run(); });
 }
 
@@ -525,6 +533,7 @@ MqttPublisher::~MqttPublisher() {
   {
     std::lock_guard lk(s.m);
     s.stop = true;
+    s.stop_cv.notify_all();
   }
   std::uint64_t one = 1;
   [[maybe_unused]] ssize_t n = ::write(s.wake_fd, &one, sizeof one);

@@ -16,6 +16,7 @@
 #include <memory>
 #include <string>
 
+#include "core/clock.h"
 #include "pipeline/frame.h"
 #include "pipeline/output/sink.h"
 
@@ -71,7 +72,8 @@ class MqttPublisher {
   // background and returns at once; an unreachable broker is not an error
   // (connected() stays false and the publisher keeps retrying with backoff).
   // Throws std::runtime_error when libmosquitto cannot create a client.
-  explicit MqttPublisher(const MqttConfig& config);
+  // The reconnect backoff runs on `clock` (tests pass a fake one).
+  explicit MqttPublisher(const MqttConfig& config, const Clock& clock = steady_clock());
   // Delivers what is queued (up to shutdown_timeout_ms), publishes
   // "offline" (retained) to <prefix>/availability, disconnects cleanly and
   // joins both threads. Sinks must not be used after this.

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "tests/net/http_fake_status.h"
 #include "tests/net/http_test_client.h"
+#include "tests/support/fake_clock.h"
 
 namespace cuetrack {
 namespace {
@@ -373,43 +374,37 @@ TEST(HttpViewer, NothingEncodedWithoutViewersAndLateViewerGetsLatest) {
 TEST(HttpViewer, RateLimitedToViewerFps) {
   HttpConfig c = test_config();
   c.viewer_fps = 5;
-  HttpServer srv(c, [] { return fake_status(); });
+  testing_util::FakeClock clock;  // the rate limit's clock: frames come 5 ms apart on it, exactly
+  HttpServer srv(c, [] { return fake_status(); }, clock);
   FrameSink& sink = srv.viewer_sink("cam1");
   WsClient ws(srv.port());
   ASSERT_TRUE(ws.open());
   ASSERT_TRUE(wait_until([&] { return srv.stats().viewers == 1; }));
-  // The first frame goes out at once. Wait for it before measuring: the first
-  // JPEG starts OpenCV's codecs (0.4 s under TSan, when the test thread
-  // stalled too), which is not the rate under test.
-  int f = 0;
-  sink.consume(packet(++f));
-  auto first = ws.read_viewer();
-  ASSERT_TRUE(first);
-  EXPECT_EQ(nlohmann::json::parse(first->json)["frame"], 1);
-  const auto enc0 = srv.stats().viewer_frames_encoded;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - t0 < 1000ms) {
-    sink.consume(packet(++f));
-    std::this_thread::sleep_for(5ms);
+  // 201 frames over 1 s of the clock (200 a second): the viewer gets one
+  // every 200 ms, the first at once: frames 1, 41, 81, 121, 161 and 201.
+  // After each of those the test lets the encoder take it, so none is
+  // replaced by a later one (a slow encoder's drop is another test).
+  std::uint64_t handed = 0;
+  for (int f = 1; f <= 201; ++f) {
+    sink.consume(packet(f));
+    if ((f - 1) % 40 == 0) {
+      ++handed;
+      ASSERT_TRUE(wait_until([&] { return srv.stats().viewer_frames_encoded == handed; })) << "frame " << f;
+    }
+    clock.advance(5ms);
   }
-  // Offered at 4x the viewer rate or more (~180/s here; a sanitizer build on a
-  // loaded machine ~30/s, still far above it).
-  const int offered = f - 1;
-  ASSERT_GT(offered, 4 * c.viewer_fps);
-  std::this_thread::sleep_for(100ms);
-  const auto enc = srv.stats().viewer_frames_encoded - enc0;
-  EXPECT_GE(enc, 3u);  // 1 s at 5/s after the first: 4 or 5, with slack for a loaded machine
-  EXPECT_LE(enc, 6u);
-  auto a = ws.read_viewer();
-  ASSERT_TRUE(a);
-  auto b = ws.read_viewer();
-  ASSERT_TRUE(b);
-  const auto ja = nlohmann::json::parse(a->json), jb = nlohmann::json::parse(b->json);
-  // The frames in between were never encoded: consecutive viewer frames are a
-  // viewer period (200 ms: offered/5 frames) apart, half of it at least.
-  EXPECT_GE(jb["frame"].get<int>() - ja["frame"].get<int>(), offered / (2 * c.viewer_fps)) << offered << " offered";
-  // The pipeline rate (about `offered` a second), not the viewer rate (5).
-  EXPECT_GT(jb["hz"].get<double>(), 2.0 * c.viewer_fps) << offered << " offered";
+  EXPECT_EQ(srv.stats().viewer_frames_encoded, 6u);
+  EXPECT_EQ(srv.stats().viewer_frames_dropped, 0u);
+  for (int k = 0; k < 6; ++k) {
+    auto m = ws.read_viewer();
+    ASSERT_TRUE(m) << ws.error();
+    const auto j = nlohmann::json::parse(m->json);
+    EXPECT_EQ(j["frame"].get<int>(), 1 + 40 * k);
+    // The pipeline rate (200 a second on the clock), not the viewer rate (5).
+    if (k > 0) {
+      EXPECT_DOUBLE_EQ(j["hz"].get<double>(), 200.0) << "frame " << j["frame"];
+    }
+  }
 }
 
 TEST(HttpViewer, StalledViewerNeverBlocksConsumeNorOtherViewers) {

@@ -34,6 +34,7 @@
 #include "core/error.h"
 #include "net/messages.h"
 #include "net/mqtt_publisher.h"
+#include "tests/support/fake_clock.h"
 
 namespace cuetrack {
 namespace {
@@ -623,8 +624,11 @@ TEST(MqttPublisher, BrokerDownAtStartNeverBlocksAndConnectsLater) {
   Broker broker(free_port());  // not started yet: connection refused
   MqttConfig c = config_for(broker.port(), "late");
   c.max_queued = 100;
+  c.reconnect_min_s = 1;
+  c.reconnect_max_s = 4;
+  testing_util::FakeClock clock;  // the reconnect backoff's: its waits are exact, and pass when advanced
   const auto t0 = Clock::now();
-  MqttPublisher pub(c);
+  MqttPublisher pub(c, clock);
   FrameSink& sink = pub.sink("s");
   for (int f = 1; f <= 3000; ++f) sink.consume(packet("s", f));
   const double ms = ms_since(t0);
@@ -636,7 +640,21 @@ TEST(MqttPublisher, BrokerDownAtStartNeverBlocksAndConnectsLater) {
   EXPECT_EQ(st.published, 0u);
   EXPECT_EQ(st.connects, 0u);
 
+  // Refused attempts back off 1, 2, 4, 4 s (the clock's, however long the
+  // refusal takes); no attempt comes before its time.
+  for (const auto wait : {1s, 2s, 4s, 4s}) {
+    const auto wake = clock.next_wakeup();
+    ASSERT_TRUE(wake) << "the publisher never waited to reconnect: " << pub.stats().last_error;
+    EXPECT_EQ(*wake - clock.now(), wait);
+    EXPECT_FALSE(pub.stats().last_error.empty());
+    clock.advance_to(*wake);
+  }
+  const auto wake = clock.next_wakeup();
+  ASSERT_TRUE(wake);
+  EXPECT_EQ(*wake - clock.now(), 4s);
+  EXPECT_FALSE(pub.connected());
   ASSERT_TRUE(broker.start());
+  clock.advance_to(*wake);  // the next attempt finds the broker
   ASSERT_TRUE(wait_until([&] { return pub.connected(); }, 10s)) << pub.stats().last_error;
   // What was queued goes out: online + running + 99 frames.
   ASSERT_TRUE(wait_until([&] { return pub.stats().published == 101u; }, 5s)) << pub.stats().published;

@@ -25,7 +25,7 @@
 namespace {
 
 using namespace cuetrack;
-using Clock = std::chrono::steady_clock;
+using Steady = std::chrono::steady_clock;
 
 struct Feed {
   std::string name;
@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
     f.status.kind = f.pixels ? "video" : "mot";
     f.status.state = "running";
   }
-  const auto started = Clock::now();
+  const auto started = Steady::now();
   try {
     HttpConfig cfg;
     cfg.port = port;
@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
         std::lock_guard lock(f.mu);
         st.feeds.push_back(f.status);
       }
-      st.uptime_s = std::chrono::duration<double>(Clock::now() - started).count();
+      st.uptime_s = std::chrono::duration<double>(Steady::now() - started).count();
       return st;
     });
     std::printf("PORT %d\n", server.port());
@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
       FrameSink& s0 = server.viewer_sink(feeds[0].name);
       FrameSink& s1 = server.viewer_sink(feeds[1].name);
       const auto period = std::chrono::microseconds(1000000 / fps);
-      auto next = Clock::now();
+      auto next = Steady::now();
       for (int frame = 1; !stop; ++frame) {
         for (int i = 0; i < 2; ++i) {
           FramePacket p = make_frame(feeds[i], frame);
@@ -138,14 +138,14 @@ int main(int argc, char** argv) {
         }
         // Behind after a stall (a loaded machine)? Go on from now rather than
         // catch up in a burst, which the viewer would show as a rate above fps.
-        next = std::max(next + period, Clock::now());
+        next = std::max(next + period, Steady::now());
         std::this_thread::sleep_until(next);
       }
     });
     // Until stdin closes (the test runner went away) or the time is up.
     const auto deadline = started + std::chrono::seconds(seconds);
     for (;;) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Steady::now()).count();
       if (left <= 0) break;
       pollfd pfd{0, POLLIN, 0};
       const int r = ::poll(&pfd, 1, int(std::min<long long>(left, 500)));
