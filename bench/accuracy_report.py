@@ -41,24 +41,25 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SEQS_IMG = ["TUD-Campus", "PETS09-S3MF1"]
 SEQS_BOX = ["MOT17-02-DPM", "MOT17-10-DPM"]
 
-# name, label, paper table, tracker keys (features kind cnn whenever the similarity is learned).
+# name, label, paper table, tracker keys, relative to `tracker:` and dotted by section ("learned.cues")
+# (features kind cnn whenever the similarity is learned).
 ROWS = [
     ("baseline", "Baseline (foundation): hand-crafted similarity, baseline lifecycle, colour histograms", "-",
      {"lifecycle": "baseline", "similarity": "handcrafted"}),
     ("mdp_handcrafted", "MDP lifecycle + hand-crafted similarity, colour histograms", "-",
      {"lifecycle": "mdp", "similarity": "handcrafted"}),
     ("full", "**Full model**: MDP + CNN features + learned A+M+I (target LSTM)", "T2 / T3 'A+M+I'",
-     {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "lstm"}),
-    ("A", "MDP + learned A", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "A"}),
-    ("M", "MDP + learned M", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "M"}),
-    ("I", "MDP + learned I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "I"}),
-    ("AM", "MDP + learned A+M", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AM"}),
-    ("AI", "MDP + learned A+I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AI"}),
-    ("MI", "MDP + learned M+I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "MI"}),
+     {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AMI", "learned.variant": "lstm"}),
+    ("A", "MDP + learned A", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "A"}),
+    ("M", "MDP + learned M", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "M"}),
+    ("I", "MDP + learned I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "I"}),
+    ("AM", "MDP + learned A+M", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AM"}),
+    ("AI", "MDP + learned A+I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AI"}),
+    ("MI", "MDP + learned M+I", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "MI"}),
     ("fcO", "MDP + learned A+M+I, FC instead of the target LSTM O", "T2 Exp 1",
-     {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "fcO"}),
+     {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AMI", "learned.variant": "fcO"}),
     ("fcall", "MDP + learned A+M+I, FC for all RNNs", "T2 Exp 2",
-     {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "fcall"}),
+     {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AMI", "learned.variant": "fcall"}),
 ]
 
 COLS = ["MOTA", "IDF1", "HOTA", "MT", "ML", "FP", "FN", "IDSW", "Frag"]
@@ -73,8 +74,8 @@ def data_dir():
 
 def model_file(models, keys, pixels):
     """The model file a learned row uses on a sequence (as tracker.cc picks it), or None when none fits."""
-    cues = keys.get("learned_cues", "AMI")
-    suffix = "" if keys.get("learned_variant", "lstm") == "lstm" else "_" + keys["learned_variant"]
+    cues = keys.get("learned.cues", "AMI")
+    suffix = "" if keys.get("learned.variant", "lstm") == "lstm" else "_" + keys["learned.variant"]
     if pixels or "A" not in cues:
         name = "target_%s%s.ctw" % (cues, suffix)
     else:
@@ -101,12 +102,32 @@ def yaml_config(keys, pixels, models, max_frames=0):
             pass
     else:
         lines += ["features:", "  kind: histogram"]
-    lines.append("tracker:")
-    for k, v in keys.items():
-        lines.append("  %s: %s" % (k, v))
+    keys = dict(keys)
     if keys.get("similarity") == "learned":
-        lines.append("  learned_model_dir: %s" % models)
+        keys["learned.model_dir"] = models
+    lines.append("tracker:")
+    lines += nested_yaml(keys, "  ")
     return "\n".join(lines) + "\n"
+
+
+def nested_yaml(keys, indent):
+    """YAML lines of dotted keys ({"mdp.max_lost": 20} -> mdp:\n  max_lost: 20), in first-seen order."""
+    tree = {}
+    for k, v in keys.items():
+        node = tree
+        *parents, leaf = k.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = v
+
+    def emit(node, pad):
+        for k, v in node.items():
+            if isinstance(v, dict):
+                yield "%s%s:" % (pad, k)
+                yield from emit(v, pad + "  ")
+            else:
+                yield "%s%s: %s" % (pad, k, v)
+    return list(emit(tree, indent))
 
 
 def run(cmd, log):
@@ -169,7 +190,7 @@ def main():
     ap.add_argument("--cuetrack", default="", help="the cuetrack binary (default BUILD_DIR/bin/cuetrack)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a tracker key added to every row (repeatable; a measurement of one key, e.g."
-                         " mdp_templates=10: give --out another file)")
+                         " mdp.templates=10: give --out another file)")
     a = ap.parse_args()
     cuetrack = cuetrack_binary(a, "accuracy_report")
     extra = {}

@@ -146,7 +146,7 @@ void run(benchmark::State& state, const FeaturesConfig& fc, const TrackerConfig&
 void BM_Baseline(benchmark::State& state) {
   FeaturesConfig fc;  // histogram
   TrackerConfig tc;   // baseline + handcrafted
-  tc.learned_fps = 25;
+  tc.learned.fps = 25;
   run(state, fc, tc);
 }
 
@@ -158,8 +158,8 @@ void BM_FullModel(benchmark::State& state) {
   TrackerConfig tc;
   tc.lifecycle = "mdp";
   tc.similarity = "learned";
-  tc.learned_model_dir = kModels;
-  tc.learned_fps = 25;
+  tc.learned.model_dir = kModels;
+  tc.learned.fps = 25;
   run(state, fc, tc);
 }
 
@@ -182,8 +182,8 @@ void BM_FullModelB16(benchmark::State& state) {
   TrackerConfig tc;
   tc.lifecycle = "mdp";
   tc.similarity = "learned";
-  tc.learned_model_dir = kModels;
-  tc.learned_fps = 25;
+  tc.learned.model_dir = kModels;
+  tc.learned.fps = 25;
   run(state, fc, tc);
 }
 

@@ -6,19 +6,21 @@
 //
 //   tracker_eval [--lifecycle baseline|mdp] [--images] [--min-score S] [key=value ...] SEQ_DIR...
 //
-// key=value: any config key, as in a YAML file; a key without a section is a
-// tracker key (`mdp_max_lost=20`, `similarity=learned`), others are written
+// key=value: any config key path; a path that does not start with a section is
+// a tracker key (`mdp.max_lost=20`, `similarity=learned`), others are written
 // in full (`features.kind=cnn`). --images loads SEQ_DIR/img1/NNNNNN.jpg and
 // fills the detection features with the configured extractor (colour
 // histogram by default, `features.kind=cnn` for the project CNN); the MDP's
-// optical flow then runs. tracker.learned_fps is taken from each sequence's
+// optical flow then runs. tracker.learned.fps is taken from each sequence's
 // seqinfo.ini unless given. Relative model paths resolve as in the product.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -30,20 +32,37 @@
 
 namespace {
 
-// key=value pairs as a YAML document ({section: {key: value}}).
-std::string to_yaml(const std::map<std::string, std::map<std::string, std::string>>& kv) {
+// key path = value pairs as a YAML document (a.b.c=v -> a: {b: {c: v}}).
+std::string to_yaml(const std::map<std::string, std::string>& kv) {
   std::string y;
-  for (const auto& [section, keys] : kv) {
-    y += section + ":\n";
-    for (const auto& [k, v] : keys) y += "  " + k + ": " + v + "\n";
+  std::vector<std::string> open;  // the mappings the previous key opened
+  for (const auto& [path, v] : kv) {
+    std::vector<std::string> parts;
+    for (std::size_t a = 0, b; a <= path.size(); a = b + 1) {
+      b = std::min(path.find('.', a), path.size());
+      parts.push_back(path.substr(a, b - a));
+    }
+    std::size_t same = 0;
+    while (same + 1 < parts.size() && same < open.size() && open[same] == parts[same]) ++same;
+    open.resize(same);
+    for (std::size_t i = same; i < parts.size(); ++i) {
+      y += std::string(2 * i, ' ') + parts[i] + ":" + (i + 1 < parts.size() ? "\n" : " " + v + "\n");
+      if (i + 1 < parts.size()) open.push_back(parts[i]);
+    }
   }
   return y;
+}
+
+bool is_section(const std::string& name) {
+  for (const char* s : {"source", "detector", "features", "tracker", "pipeline", "output", "server", "http", "mqtt", "log"})
+    if (name == s) return true;
+  return false;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::map<std::string, std::map<std::string, std::string>> kv;
+  std::map<std::string, std::string> kv;
   double min_score = -1e300;
   bool images = false;
   int first = 1;
@@ -52,14 +71,12 @@ int main(int argc, char** argv) {
     if (a == "--min-score" && first + 1 < argc) {
       min_score = std::strtod(argv[++first], nullptr);
     } else if (a == "--lifecycle" && first + 1 < argc) {
-      kv["tracker"]["lifecycle"] = argv[++first];
+      kv["tracker.lifecycle"] = argv[++first];
     } else if (a == "--images") {
       images = true;
     } else if (auto eq = a.find('='); eq != std::string::npos) {
       const std::string key = a.substr(0, eq);
-      const auto dot = key.find('.');
-      if (dot == std::string::npos) kv["tracker"][key] = a.substr(eq + 1);
-      else kv[key.substr(0, dot)][key.substr(dot + 1)] = a.substr(eq + 1);
+      kv[is_section(key.substr(0, key.find('.'))) ? key : "tracker." + key] = a.substr(eq + 1);
     } else {
       break;
     }
@@ -69,7 +86,7 @@ int main(int argc, char** argv) {
                  "usage: tracker_eval [--lifecycle baseline|mdp] [--images] [--min-score S] [key=value ...] SEQ_DIR...\n");
     return 2;
   }
-  const bool fps_given = kv["tracker"].count("learned_fps") > 0;
+  const bool fps_given = kv.count("tracker.learned.fps") > 0;
   try {
     const cuetrack::FeedConfig feed = cuetrack::parse_config(to_yaml(kv), "tracker_eval").top_feed();
     std::unique_ptr<cuetrack::AppearanceExtractor> extractor;
@@ -81,7 +98,7 @@ int main(int argc, char** argv) {
       const std::string dir = argv[i];
       cuetrack::TrackerConfig cfg = feed.tracker;
       const cuetrack::SeqInfo info = cuetrack::read_seqinfo(dir + "/seqinfo.ini");
-      if (!fps_given && info.frame_rate > 0) cfg.learned_fps = info.frame_rate;
+      if (!fps_given && info.frame_rate > 0) cfg.learned.fps = info.frame_rate;
       double feat_ms = 0;
       std::function<void(cuetrack::FramePacket&)> prepare;
       if (images) {

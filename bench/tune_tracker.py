@@ -19,8 +19,9 @@ PETS09-S3MF1, MOT17-02 and MOT17-10 under any detector) are never run.
 The training sequences have no images (PETS09-S2L1 has images through
 vtest.avi but no ground truth), so the thresholds are chosen with the
 pixel-free model; docs/tracker-tuning.md says so. Re-run after new models
-land: the chosen values go into TrackerConfig's defaults
-(pipeline/association/tracker.h) and config/cuetrackd.yaml by hand.
+land: the chosen values go into the option structs' defaults
+(pipeline/association/mdp_params.h, pipeline/scoring/learned_similarity.h) and config/cuetrackd.yaml by hand.
+KEY is a tracker key relative to `tracker:` (learned.min_prob, mdp.search_widths).
 
 --seqs (a subset of the training sequences) and --key (the keys and values searched,
 instead of KEYS) run the same search on less; CI runs one key with two values on one
@@ -41,14 +42,14 @@ REPO = ar.REPO
 # Training sequences with ground truth (docs/training.md's split; MOT17-09/11 have no gt here).
 TRAIN = ["TUD-Stadtmitte", "MOT17-04-DPM", "MOT17-05-DPM", "MOT17-13-DPM"]
 
-BASE = {"lifecycle": "mdp", "similarity": "learned", "learned_cues": "AMI", "learned_variant": "lstm"}
+BASE = {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AMI", "learned.variant": "lstm"}
 
 # key -> values tried, the reference / current default first.
 KEYS = [
-    ("learned_min_prob", [0.6, 0.3, 0.5, 0.7, 0.8, 0.9]),
-    ("mdp_search_widths", [3.0, 1.0, 2.0, 4.0]),
-    ("mdp_search_growth", [0.0, 0.05, 0.1]),
-    ("mdp_ambiguity_weight", [0.5, 0.0, 0.25, 0.75]),
+    ("learned.min_prob", [0.6, 0.3, 0.5, 0.7, 0.8, 0.9]),
+    ("mdp.search_widths", [3.0, 1.0, 2.0, 4.0]),
+    ("mdp.search_growth", [0.0, 0.05, 0.1]),
+    ("mdp.ambiguity_weight", [0.5, 0.0, 0.25, 0.75]),
 ]
 
 

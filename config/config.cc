@@ -1,5 +1,6 @@
 #include "config/config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -100,24 +101,27 @@ class Section {
   // moves to the new place in the tree, with a warning naming the line; both given is an error.
   void rename(const std::string& old_key, const std::string& new_key) {
     if (!node_ || !node_.IsMap()) return;
-    const YAML::Node v = node_[old_key];
+    // Const lookups: a non-const operator[] would add the key it looks for.
+    auto at = [](const YAML::Node& map, const std::string& k) { return map[k]; };
+    const YAML::Node v = at(node_, old_key);
     if (!v) return;
+    const std::string new_path = join(path_, new_key);
     YAML::Node parent;
     parent.reset(node_);
     std::string rest = new_key;
     for (auto dot = rest.find('.'); dot != std::string::npos; dot = rest.find('.')) {
       const std::string part = rest.substr(0, dot);
       rest = rest.substr(dot + 1);
-      if (!parent[part] || parent[part].IsNull()) parent[part] = YAML::Node(YAML::NodeType::Map);
-      YAML::Node next = parent[part];
-      if (!next.IsMap()) fail(old_key, "is the old name of " + join(path_, new_key) + ", but " + part + " is not a mapping");
-      parent.reset(next);
+      const YAML::Node next = at(parent, part);
+      if (!next || next.IsNull()) parent[part] = YAML::Node(YAML::NodeType::Map);
+      else if (!next.IsMap()) fail(old_key, "is the old name of " + new_path + ", but " + part + " is not a mapping");
+      parent.reset(at(parent, part));
     }
-    if (parent[rest] && !parent[rest].IsNull())
-      fail(old_key, "is the old name of " + join(path_, new_key) + ", which is given too: keep one");
+    const YAML::Node given = at(parent, rest);
+    if (given && !given.IsNull()) fail(old_key, "is the old name of " + new_path + ", which is given too: keep one");
     parent[rest] = v;
     ctx_.warnings.push_back(ctx_.file + ":" + std::to_string(v.Mark().line + 1) + ": " + join(path_, old_key) +
-                            " is deprecated and read as " + join(path_, new_key) + "; rename it");
+                            " is deprecated and read as " + new_path + "; rename it");
     node_.remove(old_key);
   }
 
@@ -153,10 +157,16 @@ class YamlReader : public OptionVisitor<YamlReader> {
     else s_.get(key, m);
   }
   template <class S>
-  void section(const char* key, S& sub, bool = true) {
+  void section(const char* key, S& sub, bool = true, const char* old_prefix = nullptr) {
+    if (old_prefix) {
+      for (const std::string& k : option_keys(sub)) {
+        std::string old = old_prefix + k;
+        std::replace(old.begin(), old.end(), '.', '_');
+        s_.rename(old, std::string(key) + "." + k);
+      }
+    }
     read_options(s_.child(key), sub);
   }
-  void renamed(const char* old_key, const char* new_key) { s_.rename(old_key, new_key); }
 
   template <class S>
   static void read_options(Section s, S& options) {
@@ -248,63 +258,6 @@ void read_features(Section s, FeaturesConfig& c) {
   s.done();
 }
 
-void read_tracker(Section s, TrackerConfig& c) {
-  s.get("lifecycle", c.lifecycle);
-  s.get("similarity", c.similarity);
-  s.get("min_hits", c.min_hits);
-  s.get("max_age", c.max_age);
-  s.get("second_stage", c.second_stage);
-  s.get("second_stage_min_iou", c.second_stage_min_iou);
-  s.get("kill_outside_frame", c.kill_outside_frame);
-  s.get("report_filtered_box", c.report_filtered_box);
-  s.get("lost_score_decay", c.lost_score_decay);
-  s.get("history_length", c.history_length);
-  s.get("feature_momentum", c.feature_momentum);
-  s.get("kalman_std_position", c.kalman_std_position);
-  s.get("kalman_std_velocity", c.kalman_std_velocity);
-  s.get("iou_weight", c.iou_weight);
-  s.get("center_weight", c.center_weight);
-  s.get("appearance_weight", c.appearance_weight);
-  s.get("gate_min_iou", c.gate_min_iou);
-  s.get("gate_max_center_dist", c.gate_max_center_dist);
-  s.get("gate_center_growth", c.gate_center_growth);
-  s.get("gate_max_height_ratio", c.gate_max_height_ratio);
-  s.get("gate_min_appearance", c.gate_min_appearance);
-  s.get("learned_model", c.learned_model);
-  s.get("learned_model_dir", c.learned_model_dir);
-  s.get("learned_cues", c.learned_cues);
-  s.get("learned_variant", c.learned_variant);
-  s.get("learned_model_no_appearance", c.learned_model_no_appearance);
-  s.get("learned_fps", c.learned_fps);
-  s.get("learned_window", c.learned_window);
-  s.get("learned_min_prob", c.learned_min_prob);
-  s.get("learned_prefilter", c.learned_prefilter);
-  s.get("learned_gate_min_iou", c.learned_gate_min_iou);
-  s.get("learned_gate_max_center_dist", c.learned_gate_max_center_dist);
-  s.get("mdp_active_frames", c.mdp_active_frames);
-  s.get("mdp_accept_min_score", c.mdp_accept_min_score);
-  s.get("mdp_track_min_iou", c.mdp_track_min_iou);
-  s.get("mdp_max_unsupported", c.mdp_max_unsupported);
-  s.get("mdp_max_unsupported_no_pixels", c.mdp_max_unsupported_no_pixels);
-  s.get("mdp_max_lost", c.mdp_max_lost);
-  s.get("mdp_max_lost_fps", c.mdp_max_lost_fps);
-  s.get("mdp_exit_min_inside", c.mdp_exit_min_inside);
-  s.get("mdp_search_widths", c.mdp_search_widths);
-  s.get("mdp_search_growth", c.mdp_search_growth);
-  s.get("mdp_search_min_height_ratio", c.mdp_search_min_height_ratio);
-  s.get("mdp_ambiguity_min_iou", c.mdp_ambiguity_min_iou);
-  s.get("mdp_ambiguity_weight", c.mdp_ambiguity_weight);
-  s.get("mdp_birth_max_iou", c.mdp_birth_max_iou);
-  s.get("mdp_flow_grid", c.mdp_flow_grid);
-  s.get("mdp_flow_window", c.mdp_flow_window);
-  s.get("mdp_flow_levels", c.mdp_flow_levels);
-  s.get("mdp_flow_max_fb_error", c.mdp_flow_max_fb_error);
-  s.get("mdp_flow_min_reliable", c.mdp_flow_min_reliable);
-  s.get("mdp_flow_max_scale_change", c.mdp_flow_max_scale_change);
-  s.get("mdp_templates", c.mdp_templates);
-  s.done();
-}
-
 void read_server(Section s, ServerConfig& c) {
   s.get("host", c.host);
   s.get("port", c.port);
@@ -363,7 +316,7 @@ void read_feeds(const YAML::Node& list, ParseContext& ctx, Config& cfg) {
     read_source(f.child("source"), fc.source);
     read_detector(f.child("detector"), fc.detector);
     read_features(f.child("features"), fc.features);
-    read_tracker(f.child("tracker"), fc.tracker);
+    read_options(f.child("tracker"), fc.tracker);
     read_options(f.child("pipeline"), fc.pipeline);
     read_options(f.child("output"), fc.output);
     f.done();
@@ -394,9 +347,10 @@ std::string resolve_model_path(const std::string& path) {
 
 void resolve_model_paths(FeedConfig& cfg) {
   cfg.features.model = resolve_model_path(cfg.features.model);
-  cfg.tracker.learned_model = resolve_model_path(cfg.tracker.learned_model);
-  cfg.tracker.learned_model_dir = resolve_model_path(cfg.tracker.learned_model_dir);
-  cfg.tracker.learned_model_no_appearance = resolve_model_path(cfg.tracker.learned_model_no_appearance);
+  LearnedParams& l = cfg.tracker.learned;
+  l.model = resolve_model_path(l.model);
+  l.model_dir = resolve_model_path(l.model_dir);
+  l.model_no_appearance = resolve_model_path(l.model_no_appearance);
   cfg.detector.policy_dir = resolve_model_path(cfg.detector.policy_dir);
   if (cfg.detector.family.find('/') != std::string::npos || cfg.detector.family.ends_with(".json"))
     cfg.detector.family = resolve_model_path(cfg.detector.family);
@@ -452,7 +406,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   read_source(top.child("source"), cfg.source);
   read_detector(top.child("detector"), cfg.detector);
   read_features(top.child("features"), cfg.features);
-  read_tracker(top.child("tracker"), cfg.tracker);
+  read_options(top.child("tracker"), cfg.tracker);
   read_options(top.child("pipeline"), cfg.pipeline);
   read_server(top.child("server"), cfg.server);
   read_http(top.child("http"), cfg.http);
@@ -479,6 +433,81 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   cfg.warnings = std::move(ctx.warnings);
   return cfg;
 }
+
+namespace {
+
+// Lists an options struct: key paths, defaults (of a default-constructed struct), rules and docs.
+class SchemaLister : public OptionVisitor<SchemaLister> {
+ public:
+  SchemaLister(std::string path, std::vector<ConfigKey>& keys, std::vector<std::pair<std::string, std::string>>& renamed)
+      : path_(std::move(path)), keys_(keys), renamed_(renamed) {}
+  using OptionVisitor::field;
+
+  template <class T, class R>
+  void field(const char* key, const T& m, const R& rule, const char* doc) {
+    ConfigKey k{join(path_, key), value_text(m), "", doc};
+    if constexpr (std::is_same_v<R, Range>) k.allowed = rule.requirement();
+    else if constexpr (std::is_same_v<R, Choices>) k.allowed = "one of: " + rule.text();
+    else if constexpr (std::is_same_v<R, ListOf>) k.allowed = std::to_string(rule.n) + " numbers";
+    keys_.push_back(std::move(k));
+  }
+  template <class S>
+  void section(const char* key, S& sub, bool = true, const char* old_prefix = nullptr) {
+    const std::string path = join(path_, key);
+    if (old_prefix) {
+      for (const std::string& k : option_keys(sub)) {
+        std::string old = old_prefix + k;
+        std::replace(old.begin(), old.end(), '.', '_');
+        renamed_.emplace_back(join(path_, old), path + "." + k);
+      }
+    }
+    SchemaLister inner(path, keys_, renamed_);
+    sub.visit(inner);
+  }
+
+ private:
+  static std::string value_text(bool v) { return v ? "true" : "false"; }
+  static std::string value_text(const std::string& v) { return v.empty() ? "\"\"" : v; }
+  static std::string value_text(double v) { return std::isinf(v) ? (v < 0 ? "-inf" : "inf") : Range::num(v); }
+  static std::string value_text(int v) { return std::to_string(v); }
+  static std::string value_text(const std::vector<double>& v) {
+    std::string s;
+    for (double x : v) s += (s.empty() ? "" : ", ") + value_text(x);
+    return "[" + s + "]";
+  }
+
+  std::string path_;
+  std::vector<ConfigKey>& keys_;
+  std::vector<std::pair<std::string, std::string>>& renamed_;
+};
+
+// The sections declared by a schema, as the top level and every feed has them.
+template <class V>
+void visit_schema_sections(Config& c, V& v) {
+  v.section("tracker", c.tracker);
+  v.section("pipeline", c.pipeline);
+  v.section("output", c.output);
+  v.section("log", c.log);
+}
+
+}  // namespace
+
+namespace {
+struct Schema {
+  std::vector<ConfigKey> keys;
+  std::vector<std::pair<std::string, std::string>> renamed;
+};
+Schema list_schema() {
+  Schema s;
+  Config defaults;
+  SchemaLister l("", s.keys, s.renamed);
+  visit_schema_sections(defaults, l);
+  return s;
+}
+}  // namespace
+
+std::vector<ConfigKey> config_schema() { return list_schema().keys; }
+std::vector<std::pair<std::string, std::string>> config_renamed_keys() { return list_schema().renamed; }
 
 std::vector<std::string> config_keys() {
   std::vector<std::string> keys;

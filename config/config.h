@@ -90,7 +90,7 @@ struct Config {
   // `feeds:` entries, each the top-level sections overridden by its own
   // keys. Empty when the file has no `feeds:` list.
   std::vector<FeedConfig> feeds;
-  // One line per old key spelling read ("file:3: tracker.learned_fps is deprecated: ...");
+  // One line per old key spelling read ("file:3: tracker.learned_fps is deprecated ...");
   // the callers log them.
   std::vector<std::string> warnings;
 
@@ -111,8 +111,19 @@ Config load_config(const std::string& path);
 // tracker.lifecycle mdp). The paper's full model is features.kind cnn plus
 // tracker.similarity learned; with the committed models it measured lower.
 Config default_product_config();
-// Every key path the loader reads ("tracker.max_age", ...), in file order.
+// Every key path the loader reads ("tracker.baseline.max_age", ...), in file order.
 std::vector<std::string> config_keys();
+// The keys declared by an options schema (core/options.h), in file order: what
+// docs/config.md lists (`cuetrack config-keys` prints its rows) and what its check compares.
+struct ConfigKey {
+  std::string key;            // "tracker.mdp.max_lost"
+  std::string default_value;  // "50", "true", "\"\"", "-inf", "[0.485, 0.456, 0.406]"
+  std::string allowed;        // "in [1, 100000]", "baseline, mdp", "" (any)
+  std::string doc;
+};
+std::vector<ConfigKey> config_schema();
+// Old spellings still read with a warning: (old key path, new key path).
+std::vector<std::pair<std::string, std::string>> config_renamed_keys();
 // Relative model paths ("models/x.onnx") are looked up in the working
 // directory, then $CUETRACK_MODELS_DIR's parent, the installed
 // share/cuetrack/ and the source tree; the first that has the file wins.

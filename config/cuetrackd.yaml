@@ -14,7 +14,7 @@ detector:
 # hand-crafted similarity and colour histograms. It measured above the paper's
 # full model with the committed models; the full model is
 #   features: {kind: cnn, model: models/appearance_cnn_b1.onnx}
-#   tracker: {lifecycle: mdp, similarity: learned, learned_model_dir: models}
+#   tracker: {lifecycle: mdp, similarity: learned, learned: {model_dir: models}}
 # (on a source without images it picks the pixel-free model target_MI.ctw).
 features:
   kind: histogram

@@ -20,12 +20,15 @@
 //   field(key, int& / double& m, Range, doc)      numbers and their range
 //   field(key, std::string& m, Choices, doc)      one of a list of names
 //   field(key, std::vector<double>& m, ListOf, doc)  a list of n numbers
-//   section(key, Sub& s, used = true)             nested options (Sub has its own visit);
-//                                                 validated only when `used`
+//   section(key, Sub& s, used = true, old_prefix = nullptr)
+//                                                 nested options (Sub has its own visit),
+//                                                 validated only when `used`; with old_prefix,
+//                                                 the flat spellings of an older release are
+//                                                 still read, with a warning: old_prefix + the
+//                                                 key path with '_' for '.' (mdp_flow_grid for
+//                                                 mdp.flow.grid)
 //   check(key, problem)                           a rule across fields: the problem
 //                                                 ("" = none), for the validator only
-//   renamed(old_key, new_key)                     an old spelling (new_key relative to
-//                                                 this section, e.g. "learned.fps")
 #pragma once
 
 #include <cmath>
@@ -113,7 +116,6 @@ struct OptionVisitor {
     static_cast<Derived*>(this)->field(key, m, NoRule{}, doc);
   }
   void check(const char*, const std::string&) {}
-  void renamed(const char*, const char*) {}
 };
 
 // Checks every field against its rule; throws InputError naming the key path.
@@ -131,7 +133,7 @@ class OptionValidator : public OptionVisitor<OptionValidator> {
     }
   }
   template <class S>
-  void section(const char* key, S& s, bool used = true) {
+  void section(const char* key, S& s, bool used = true, const char* = nullptr) {
     if (!used) return;
     OptionValidator sub(path_ + "." + key);
     s.visit(sub);
@@ -146,6 +148,34 @@ class OptionValidator : public OptionVisitor<OptionValidator> {
   }
   std::string path_;
 };
+
+// Every key path of an options struct, relative to it ("max_lost", "flow.grid"), in declaration order.
+class OptionKeys : public OptionVisitor<OptionKeys> {
+ public:
+  explicit OptionKeys(std::vector<std::string>& out, std::string prefix = "") : out_(out), prefix_(std::move(prefix)) {}
+  using OptionVisitor::field;
+  template <class T, class R>
+  void field(const char* key, T&, const R&, const char*) {
+    out_.push_back(prefix_ + key);
+  }
+  template <class S>
+  void section(const char* key, S& s, bool = true, const char* = nullptr) {
+    OptionKeys sub(out_, prefix_ + key + ".");
+    s.visit(sub);
+  }
+
+ private:
+  std::vector<std::string>& out_;
+  std::string prefix_;
+};
+
+template <class S>
+std::vector<std::string> option_keys(const S& options) {
+  std::vector<std::string> out;
+  OptionKeys v(out);
+  const_cast<S&>(options).visit(v);  // only reads
+  return out;
+}
 
 // Throws InputError naming the first bad key below `path` ("tracker.max_age: must be >= 1, got 0").
 template <class S>

@@ -17,10 +17,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The MDP reads the learned Active policy of detector.family unless mdp_accept_min_score overrides it.
+// The MDP reads the learned Active policy of detector.family unless tracker.mdp.accept_min_score overrides it.
 bool uses_active_policy(const FeedConfig& cfg) {
-  return cfg.tracker.lifecycle == "mdp" && cfg.tracker.mdp_active_policy.empty() &&
-         cfg.tracker.mdp_accept_min_score == -INFINITY;
+  return cfg.tracker.lifecycle == "mdp" && cfg.tracker.mdp.active_policy.empty() &&
+         cfg.tracker.mdp.accept_min_score == -INFINITY;
 }
 
 std::string detections_of(FeedConfig& cfg) {
@@ -45,11 +45,17 @@ std::string detections_of(FeedConfig& cfg) {
 
 }  // namespace
 
-std::string resolve_detections(FeedConfig& cfg) {
+std::string resolve_feed(FeedConfig& cfg, double source_fps) {
+  resolve_model_paths(cfg);  // callers may have changed paths after loading
   std::string what = detections_of(cfg);
+  // The motion cue's velocities are per second, as trained: take the
+  // source's frame rate unless the config gives one (PETS09 runs at 7 fps,
+  // MOT17 at 14-30; 25 would misread their speeds).
+  if (cfg.tracker.learned.fps == 0 && source_fps > 0) cfg.tracker.learned.fps = source_fps;
   if (uses_active_policy(cfg)) {
     const ActivePolicyChoice c =
         choose_active_policy(cfg.detector.family, cfg.detector.kind, cfg.detector.det_file, cfg.detector.policy_dir);
+    cfg.tracker.mdp.active_policy = c.path;
     what += c.path.empty() ? "; no Active policy (" + c.why + ")"
                            : "; Active policy " + c.family + " (" + c.why + "): " + c.path;
   }
@@ -58,21 +64,13 @@ std::string resolve_detections(FeedConfig& cfg) {
 
 std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& in, std::vector<FrameSink*> sinks, const StageHook& hook) {
   FeedConfig cfg = in;
-  resolve_model_paths(cfg);  // callers may have changed paths after loading
-  validate_feed(cfg);
   PipelineStages st;
+  st.source = open_source(cfg.source);  // validates the source keys
+  resolve_feed(cfg, st.source->fps());
+  validate_feed(cfg);  // once, on the resolved values
   st.name = cfg.source.name;
-  st.source = open_source(cfg.source);
-  // The motion cue's velocities are per second, as trained: take the
-  // source's frame rate unless the config gives one (PETS09 runs at 7 fps,
-  // MOT17 at 14-30; 25 would misread their speeds).
-  if (cfg.tracker.learned_fps == 0 && st.source->fps() > 0) cfg.tracker.learned_fps = st.source->fps();
   st.detector = make_detector(cfg.detector);
   st.features = make_appearance_extractor(cfg.features);
-  if (uses_active_policy(cfg))
-    cfg.tracker.mdp_active_policy =
-        choose_active_policy(cfg.detector.family, cfg.detector.kind, cfg.detector.det_file, cfg.detector.policy_dir)
-            .path;
   st.tracker = make_tracker(cfg.tracker);
   st.sinks = std::move(sinks);
   if (hook) hook(st);

@@ -14,15 +14,22 @@
 
 namespace cuetrack {
 
-// For a MOTChallenge folder given without detections: use its det/det.txt
-// (kind "file") when present. Returns a description of what was chosen.
-std::string resolve_detections(FeedConfig& cfg);
+// The one pass that fills in what a feed's config leaves to be found, before
+// it is validated: relative model paths, source.name from the URI, a
+// MOTChallenge folder's det/det.txt when no detections are given (kind
+// "file"), tracker.learned.fps from the source's frame rate when it is 0
+// (source_fps 0: not known yet), and the MDP's Active policy from
+// detector.family. Returns a description of what was chosen. Running it
+// again (build_pipeline does, with the source's rate) changes nothing else.
+std::string resolve_feed(FeedConfig& cfg, double source_fps = 0);
+inline std::string resolve_detections(FeedConfig& cfg) { return resolve_feed(cfg); }
 
 // Runs on the built stages before the pipeline takes them (the daemon wraps
 // source and tracker to restore and snapshot a feed: daemon/tracker_state.h).
 using StageHook = std::function<void(PipelineStages&)>;
 
-// Opens the source and builds every stage. Throws InputError.
+// Opens the source, resolves the feed (resolve_feed with the source's frame
+// rate), validates it and builds every stage. Throws InputError.
 std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks,
                                          const StageHook& hook = {});
 

@@ -59,6 +59,7 @@ int run_track(const std::string& input, const std::string& det, const std::strin
               int threads, const std::string& summary_file, bool quiet) {
   using namespace cuetrack;
   const Config file_cfg = config.empty() ? default_product_config() : load_config(config);
+  for (const auto& w : file_cfg.warnings) std::cerr << "cuetrack: warning: " << w << "\n";
   // With a `feeds:` list, the first feed's settings apply to INPUT.
   FeedConfig cfg = file_cfg.all_feeds().front();
   cfg.source.uri = input;
@@ -112,6 +113,22 @@ std::string read_token(const std::string& file) {
 
 }  // namespace
 
+// `cuetrack config-keys`: Markdown table rows, one a key (docs/config.md).
+int print_config_keys(std::ostream& out, bool renamed) {
+  if (renamed) {
+    for (const auto& [old_key, new_key] : cuetrack::config_renamed_keys())
+      out << "| `" << old_key << "` | `" << new_key << "` |\n";
+    return 0;
+  }
+  for (const auto& k : cuetrack::config_schema()) {
+    std::string doc = k.doc;
+    for (std::size_t i = doc.find('|'); i != std::string::npos; i = doc.find('|', i + 2)) doc.replace(i, 1, "\\|");
+    out << "| `" << k.key << "` | `" << k.default_value << "` | " << doc << (k.allowed.empty() ? "" : ", " + k.allowed)
+        << " |\n";
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"cuetrack: real-time multi-target tracking (Tracking The Untrackable, ICCV 2017)"};
   app.require_subcommand(1);
@@ -163,6 +180,12 @@ int main(int argc, char** argv) {
   reid->add_option("--mean", ro.features.mean, "per-channel mean, 3 values")->expected(3);
   reid->add_option("--std", ro.features.stddev, "per-channel std, 3 values")->expected(3);
 
+  bool renamed = false;
+  auto* keys = app.add_subcommand("config-keys",
+                                  "Print the configuration keys with their defaults, allowed values and meaning "
+                                  "(the rows of docs/config.md), from the options schema");
+  keys->add_flag("--renamed", renamed, "print the old key spellings still read (with a warning) instead");
+
   CLI11_PARSE(app, argc, argv);
   ro.features.kind = reid_kind;
   ro.features.rgb = !reid_bgr;
@@ -173,6 +196,7 @@ int main(int argc, char** argv) {
     if (*eval) return cuetrack::run_eval(eo, std::cout, std::cerr);
     if (*watch) return cuetrack::run_watch(host_port, std::cout, std::cerr, max_messages, read_token(token_file));
     if (*reid) return cuetrack::run_reid_eval(ro, std::cout, std::cerr);
+    if (*keys) return print_config_keys(std::cout, renamed);
   } catch (const cuetrack::InputError& e) {
     std::cerr << "cuetrack: error: " << e.what() << "\n";
     return 1;

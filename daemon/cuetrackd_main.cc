@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   try {
     if (!check.empty()) {
       const auto cfg = cuetrack::load_config(check);
+      for (const auto& w : cfg.warnings) spdlog::warn("{}", w);
       std::cout << check << ": ok (" << cfg.all_feeds().size() << " feed(s))\n";
       return 0;
     }

@@ -53,6 +53,7 @@ struct Daemon::Feed {
 
 Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config_path)) {
   spdlog::set_level(spdlog::level::from_str(cfg_.log.level));
+  for (const auto& w : cfg_.warnings) spdlog::warn("{}", w);
   server_ = std::make_unique<TrackServer>(cfg_.server);
   stream_ = std::make_unique<StreamSink>(*server_);
   spdlog::info("serving tracks on {}:{}", cfg_.server.host, server_->port());
@@ -183,6 +184,7 @@ bool Daemon::apply_reload() {
     return false;
   }
   spdlog::info("reloading {}", opt_.config_path);
+  for (const auto& w : next.warnings) spdlog::warn("{}", w);
 
   // 1. The feed diff, by source name.
   ReloadSummary sum;

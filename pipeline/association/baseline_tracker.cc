@@ -18,7 +18,7 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 
 BaselineTracker::BaselineTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity)
     : cfg_(cfg),
-      kf_(KalmanParams{cfg.kalman_std_position, cfg.kalman_std_velocity}),
+      kf_(cfg.kalman),
       sim_(std::move(similarity)) {}
 
 BaselineTracker::~BaselineTracker() = default;
@@ -88,7 +88,7 @@ void BaselineTracker::match_group() {
 Target& BaselineTracker::spawn(const Detection& d, int frame) {
   std::unique_ptr<Target> t = take_target(spare_, std::size_t(cfg_.history_length));
   init_target(*t, next_id_++, d, frame, kf_, cfg_.feature_momentum);
-  t->status = cfg_.min_hits <= 1 ? TargetStatus::Confirmed : TargetStatus::Tentative;
+  t->status = cfg_.baseline.min_hits <= 1 ? TargetStatus::Confirmed : TargetStatus::Tentative;
   live_.push_back(std::move(t));
   return *live_.back();
 }
@@ -101,7 +101,7 @@ void BaselineTracker::absorb(Target& t, const Detection& d, int frame) {
   t.time_since_update = 0;
   t.last_seen_frame = frame;
   t.score = d.score;
-  if (t.status == TargetStatus::Tentative && t.hit_streak >= cfg_.min_hits) t.status = TargetStatus::Confirmed;
+  if (t.status == TargetStatus::Tentative && t.hit_streak >= cfg_.baseline.min_hits) t.status = TargetStatus::Confirmed;
 }
 
 void BaselineTracker::update(FramePacket& p) {
@@ -121,7 +121,7 @@ void BaselineTracker::update(FramePacket& p) {
 
   // 1. Predict every target to this frame. Beyond max_age + 1 steps the
   //    target dies anyway, so the loop is bounded.
-  const int predict_steps = std::min(steps, cfg_.max_age + 1);
+  const int predict_steps = std::min(steps, cfg_.baseline.max_age + 1);
   for (auto& t : live_) {
     for (int s = 0; s < predict_steps; ++s) kf_.predict(t->kalman);
     t->predicted = t->kalman.box();
@@ -139,7 +139,7 @@ void BaselineTracker::update(FramePacket& p) {
   //    frame, (b) coasting targets, both with the similarity; (c) what is
   //    left of both, by IoU with the last observed box.
   for (int pass = 0; pass < 3; ++pass) {
-    if (pass == 2 && !cfg_.second_stage) break;
+    if (pass == 2 && !cfg_.baseline.second_stage) break;
     group_.clear();
     group_idx_.clear();
     for (std::size_t i = 0; i < n; ++i) {
@@ -153,7 +153,7 @@ void BaselineTracker::update(FramePacket& p) {
     if (group_.empty() || dets.empty()) continue;
     const auto t0 = Clock::now();
     if (pass < 2) sim_->score(group_, dets, cost_);
-    else last_box_iou_cost(group_, dets, cfg_.second_stage_min_iou, cost_);
+    else last_box_iou_cost(group_, dets, cfg_.baseline.second_stage_min_iou, cost_);
     scoring_ms += ms_since(t0);
     match_group();
   }
@@ -167,7 +167,7 @@ void BaselineTracker::update(FramePacket& p) {
       continue;
     }
     t.hit_streak = 0;
-    const bool die = t.status == TargetStatus::Tentative || t.time_since_update > cfg_.max_age ||
+    const bool die = t.status == TargetStatus::Tentative || t.time_since_update > cfg_.baseline.max_age ||
                      (cfg_.kill_outside_frame && outside_frame(t.predicted, p.width, p.height));
     if (die) dead_[i] = 1;
   }
@@ -181,7 +181,7 @@ void BaselineTracker::update(FramePacket& p) {
       const Detection& d = dets[std::size_t(det_of_target_[i])];
       // As SORT: in the first min_hits frames of a stream targets are
       // reported at once, or the start of every sequence would be lost.
-      const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.min_hits;
+      const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.baseline.min_hits;
       out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
       out.box = cfg_.report_filtered_box ? t.kalman.box() : d.box;
       out.score = d.score;
@@ -220,7 +220,7 @@ void BaselineTracker::update(FramePacket& p) {
     TrackOutput out;
     out.box = dets[j].box;
     out.score = dets[j].score;
-    const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.min_hits;
+    const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.baseline.min_hits;
     out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
     out.id = report_id(t, out.state, next_public_id_);
     if (tracked) {

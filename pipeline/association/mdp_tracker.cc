@@ -13,17 +13,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-FlowParams flow_params(const TrackerConfig& c) {
-  FlowParams p;
-  p.grid = c.mdp_flow_grid;
-  p.window = c.mdp_flow_window;
-  p.levels = c.mdp_flow_levels;
-  p.max_fb_error = c.mdp_flow_max_fb_error;
-  p.min_reliable = c.mdp_flow_min_reliable;
-  p.max_scale_change = c.mdp_flow_max_scale_change;
-  return p;
-}
-
 // The fraction of b's area inside a W x H image (1 when the size is unknown).
 double inside_fraction(const Box& b, int W, int H) {
   if (W <= 0 || H <= 0 || !(b.w > 0 && b.h > 0)) return 1.0;
@@ -32,14 +21,14 @@ double inside_fraction(const Box& b, int W, int H) {
   return w * h / (b.w * b.h);
 }
 
-static_assert(kMdpTemplates == 10, "tracker.cc validates tracker.mdp_templates in [1, 10]");
+static_assert(kMdpTemplates == 10, "mdp_params.h validates tracker.mdp.templates in [1, 10]");
 
 // Frame f's place in a ring of n frames.
 int ring_index(int frame, int n) { return ((frame % n) + n) % n; }
 
 int scaled_max_lost(const TrackerConfig& c) {
-  if (!(c.mdp_max_lost_fps > 0 && c.learned_fps > 0)) return c.mdp_max_lost;
-  return std::max(1, int(std::lround(c.mdp_max_lost * c.learned_fps / c.mdp_max_lost_fps)));
+  if (!(c.mdp.max_lost_fps > 0 && c.learned.fps > 0)) return c.mdp.max_lost;
+  return std::max(1, int(std::lround(c.mdp.max_lost * c.learned.fps / c.mdp.max_lost_fps)));
 }
 
 }  // namespace
@@ -56,11 +45,11 @@ const char* mdp_state_name(MdpState s) {
 
 MdpTracker::MdpTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity)
     : cfg_(cfg),
-      kf_(KalmanParams{cfg.kalman_std_position, cfg.kalman_std_velocity}),
+      kf_(cfg.kalman),
       sim_(std::move(similarity)),
-      flow_(flow_params(cfg)),
+      flow_(cfg.mdp.flow),
       max_lost_(scaled_max_lost(cfg)) {
-  if (!cfg.mdp_active_policy.empty()) policy_ = ActivePolicy::load(cfg.mdp_active_policy);
+  if (!cfg.mdp.active_policy.empty()) policy_ = ActivePolicy::load(cfg.mdp.active_policy);
 }
 
 MdpTracker::~MdpTracker() = default;
@@ -76,12 +65,12 @@ std::size_t MdpTracker::active_targets() const {
 }
 
 MdpTracker::ActiveDecision MdpTracker::decide_active(const Target& t, int hits, double policy_prob) const {
-  if (hits < cfg_.mdp_active_frames) return ActiveDecision::Wait;
+  if (hits < cfg_.mdp.active_frames) return ActiveDecision::Wait;
   const std::size_t n = std::min(std::size_t(hits), t.history.size());
   double sum = 0;
   for (std::size_t k = t.history.size() - n; k < t.history.size(); ++k) sum += t.history[k].score;
   if (policy_ && !policy_->accept(policy_prob)) return ActiveDecision::Reject;
-  return n > 0 && sum / double(n) >= cfg_.mdp_accept_min_score ? ActiveDecision::Accept : ActiveDecision::Reject;
+  return n > 0 && sum / double(n) >= cfg_.mdp.accept_min_score ? ActiveDecision::Accept : ActiveDecision::Reject;
 }
 
 void MdpTracker::tracked_cost(const std::vector<Detection>& dets) {
@@ -95,10 +84,10 @@ void MdpTracker::tracked_cost(const std::vector<Detection>& dets) {
     for (std::size_t j = 0; j < nd; ++j) {
       const double o = slot_of_det_[j] < 0 && usable_box(dets[j].box) ? iou(b, dets[j].box) : 0.0;
       iou_[i * nd + j] = o;
-      cost_.at(i, j) = o >= cfg_.mdp_track_min_iou ? 1.0 - o : CostMatrix::kForbidden;
+      cost_.at(i, j) = o >= cfg_.mdp.track_min_iou ? 1.0 - o : CostMatrix::kForbidden;
     }
   }
-  const double w = cfg_.mdp_ambiguity_weight, amb = cfg_.mdp_ambiguity_min_iou;
+  const double w = cfg_.mdp.ambiguity_weight, amb = cfg_.mdp.ambiguity_min_iou;
   if (!(w > 0)) return;
   // Groups linked by pairs with IoU >= amb (union-find over rows [0, nr) and columns [nr, nr + nd)).
   parent_.resize(nr + nd);
@@ -142,7 +131,7 @@ void MdpTracker::tracked_cost(const std::vector<Detection>& dets) {
     for (std::size_t j = 0; j < nd; ++j) {
       // A pair the similarity rejects costs its worst (1) and stays allowed only on overlap alone.
       const double o = iou_[i * nd + j], sc = sub_cost_.at(a, j);
-      const bool ok = o >= amb && (std::isfinite(sc) || o >= cfg_.mdp_track_min_iou);
+      const bool ok = o >= amb && (std::isfinite(sc) || o >= cfg_.mdp.track_min_iou);
       cost_.at(i, j) = ok ? (1 - w) * (1 - o) + w * (std::isfinite(sc) ? std::clamp(sc, 0.0, 1.0) : 1.0)
                           : CostMatrix::kForbidden;
     }
@@ -160,7 +149,7 @@ void MdpTracker::lost_cost(const std::vector<Detection>& dets) {
     const TargetObservation* last = s.t->last_observation();
     const Box& seen = last ? last->box : s.box;
     const double radius =
-        seen.w * (cfg_.mdp_search_widths + cfg_.mdp_search_growth * std::max(0, s.lost_frames - 1));
+        seen.w * (cfg_.mdp.search_widths + cfg_.mdp.search_growth * std::max(0, s.lost_frames - 1));
     const double cx = s.pred.cx(), cy = s.pred.cy();
     for (std::size_t j = 0; j < nd; ++j) {
       const Box& d = dets[j].box;
@@ -168,7 +157,7 @@ void MdpTracker::lost_cost(const std::vector<Detection>& dets) {
       if (ok) {
         const double dx = d.cx() - cx, dy = d.cy() - cy;
         const double ratio = std::min(d.h, seen.h) / std::max(d.h, seen.h);
-        ok = dx * dx + dy * dy <= radius * radius && ratio >= cfg_.mdp_search_min_height_ratio;
+        ok = dx * dx + dy * dy <= radius * radius && ratio >= cfg_.mdp.search_min_height_ratio;
       }
       cost_.at(i, j) = ok ? 0.0 : CostMatrix::kForbidden;
       any = any || ok;
@@ -185,7 +174,7 @@ void MdpTracker::iou_cost(const std::vector<Detection>& dets) {
     const Box& b = live_[std::size_t(group_idx_[i])].pred;
     for (std::size_t j = 0; j < cost_.cols; ++j) {
       const double o = usable_box(dets[j].box) ? iou(b, dets[j].box) : 0.0;
-      cost_.at(i, j) = o >= cfg_.mdp_track_min_iou ? 1.0 - o : CostMatrix::kForbidden;
+      cost_.at(i, j) = o >= cfg_.mdp.track_min_iou ? 1.0 - o : CostMatrix::kForbidden;
     }
   }
 }
@@ -222,7 +211,7 @@ FlowFrame* MdpTracker::ring_frame(int frame) {
 }
 
 void MdpTracker::follow_templates(Slot& s, int frame) {
-  if (cfg_.mdp_templates <= 1) {
+  if (cfg_.mdp.templates <= 1) {
     // One template: the previous frame and the box reported there (flow-followed or not).
     FlowFrame* prev = ring_frame(frame - 1);
     if (!prev) return;
@@ -235,7 +224,7 @@ void MdpTracker::follow_templates(Slot& s, int frame) {
     return;
   }
   // MDP's templates: the newest mdp_templates whose frame the ring still holds; the anchor is the newest.
-  int first = std::max(0, s.n_tpl - cfg_.mdp_templates);
+  int first = std::max(0, s.n_tpl - cfg_.mdp.templates);
   while (first < s.n_tpl && ring_frame(s.tpl[std::size_t(first)].frame) == nullptr) ++first;
   if (first == s.n_tpl) return;  // none: the flow fails
   const Template& anchor = s.tpl[std::size_t(s.n_tpl - 1)];
@@ -309,10 +298,10 @@ void MdpTracker::update(FramePacket& p) {
     cur_.set_image(p.image);
     have_flow = ring_frame(p.frame - 1) != nullptr;
   }
-  const int max_unsupported = p.has_pixels() ? cfg_.mdp_max_unsupported : cfg_.mdp_max_unsupported_no_pixels;
+  const int max_unsupported = p.has_pixels() ? cfg_.mdp.max_unsupported : cfg_.mdp.max_unsupported_no_pixels;
 
   // 1. Predict every target (Kalman; bounded: a target that long unseen ends anyway).
-  const int predict_steps = std::min(steps, max_lost_ + cfg_.mdp_max_unsupported + 2);
+  const int predict_steps = std::min(steps, max_lost_ + cfg_.mdp.max_unsupported + 2);
   for (Slot& s : live_) {
     Target& t = *s.t;
     for (int k = 0; k < predict_steps; ++k) kf_.predict(t.kalman);
@@ -425,7 +414,7 @@ void MdpTracker::update(FramePacket& p) {
     }
     // MDP's exit rule: a target no detection supports leaves when its box is mostly outside the image.
     if (!d && s.state != MdpState::Inactive && s.state != MdpState::Active &&
-        inside_fraction(s.box, p.width, p.height) < cfg_.mdp_exit_min_inside)
+        inside_fraction(s.box, p.width, p.height) < cfg_.mdp.exit_min_inside)
       s.state = MdpState::Inactive;
     if (s.state != MdpState::Inactive && cfg_.kill_outside_frame && outside_frame(s.box, p.width, p.height))
       s.state = MdpState::Inactive;
@@ -477,7 +466,7 @@ void MdpTracker::update(FramePacket& p) {
     if (slot_of_det_[j] >= 0 || lost_claims_[j] || !usable_box(dets[j].box)) continue;
     bool covered = false;
     for (std::size_t i = 0; i < survivors && !covered; ++i)
-      covered = live_[i].state == MdpState::Tracked && iou(live_[i].box, dets[j].box) > cfg_.mdp_birth_max_iou;
+      covered = live_[i].state == MdpState::Tracked && iou(live_[i].box, dets[j].box) > cfg_.mdp.birth_max_iou;
     if (covered) continue;
     Target& t = spawn(dets[j], p.frame);
     Slot& s = live_.back();

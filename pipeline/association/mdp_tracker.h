@@ -55,7 +55,7 @@ namespace cuetrack {
 enum class MdpState : int { Active = 0, Tracked, Lost, Inactive };
 
 // MDP's Tracked-state reference values (Xiang et al. 2015), with
-// tracker.mdp_templates > 1 (up to kMdpTemplates): a target keeps its boxes of
+// tracker.mdp.templates > 1 (up to kMdpTemplates): a target keeps its boxes of
 // the last frames in which a detection supported it (its templates; the
 // tracker keeps the frames). Without a detection, each template is followed by
 // the median flow from its frame to the current one; the newest is the
@@ -100,7 +100,7 @@ class MdpTracker final : public Tracker {
 
   // The Active -> Tracked | Inactive decision from the target's detections so far
   // (t.history, newest last; the last `hits` of them in consecutive frames, birth included)
-  // and, with an Active policy (cfg.mdp_active_policy), the mean policy probability of those frames.
+  // and, with an Active policy (cfg.mdp.active_policy), the mean policy probability of those frames.
   enum class ActiveDecision { Wait, Accept, Reject };
   ActiveDecision decide_active(const Target& t, int hits, double policy_prob = 1.0) const;
 
@@ -138,7 +138,7 @@ class MdpTracker final : public Tracker {
   // The ring frame holding `frame`'s pixels at this frame's size, or null.
   FlowFrame* ring_frame(int frame);
   // Frames the ring keeps: the templates' (mdp_templates > 1), else the previous one alone.
-  int ring_size() const { return cfg_.mdp_templates > 1 ? kMdpTemplates : 1; }
+  int ring_size() const { return cfg_.mdp.templates > 1 ? kMdpTemplates : 1; }
   // Pass 1: follows s from its templates to cur_ (MDP's rule above); sets s.pred, s.flow_ok.
   void follow_templates(Slot& s, int frame);
   void absorb(Target& t, const Detection& d, int frame);
@@ -146,7 +146,7 @@ class MdpTracker final : public Tracker {
   TrackerConfig cfg_;
   KalmanBoxFilter kf_;
   std::unique_ptr<Similarity> sim_;
-  std::optional<ActivePolicy> policy_;  // cfg.mdp_active_policy ("" = none)
+  std::optional<ActivePolicy> policy_;  // cfg.mdp.active_policy ("" = none)
   AssignmentSolver solver_;
   MedianFlowTracker flow_;
   FlowFrame cur_;

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "core/box.h"
+#include "core/options.h"
 
 namespace cuetrack {
 
@@ -26,8 +27,15 @@ struct KalmanState {
 };
 
 struct KalmanParams {
-  double std_weight_position = 1.0 / 20.0;   // position noise, relative to height
-  double std_weight_velocity = 1.0 / 160.0;  // velocity noise, relative to height
+  double std_weight_position = 1.0 / 20.0;
+  double std_weight_velocity = 1.0 / 160.0;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("std_position", std_weight_position, greater_than(0), "Kalman position noise, relative to box height");
+    v.field("std_velocity", std_weight_velocity, greater_than(0), "Kalman velocity noise, relative to box height");
+  }
+  bool operator==(const KalmanParams&) const = default;
 };
 
 class KalmanBoxFilter {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <optional>
 #include <tuple>
@@ -99,10 +100,13 @@ struct LearnedSimilarity::Impl {
   std::vector<float> probs;
   tbb::enumerable_thread_specific<Workspace> ws;
 
-  explicit Impl(const LearnedParams& prm) : p(prm), gate(make_gate(prm)) {}
+  Impl(const LearnedParams& prm, const HandcraftedParams& gates) : p(prm), gate(make_gate(prm, gates)) {
+    if (p.fps == 0) p.fps = kDefaultLearnedFps;  // neither the options nor the source gave one
+  }
 
-  static HandcraftedParams make_gate(const LearnedParams& prm) {
-    HandcraftedParams g = prm.gate;
+  static HandcraftedParams make_gate(const LearnedParams& prm, HandcraftedParams g) {
+    g.gate_min_iou = prm.gate_min_iou;
+    g.gate_max_center_dist = prm.gate_max_center_dist;
     g.gate_min_appearance = 0;  // the networks judge appearance
     g.appearance_weight = 0;
     return g;
@@ -377,27 +381,59 @@ struct LearnedSimilarity::Impl {
   std::vector<std::pair<int, int>> todo_chunks;
 };
 
-LearnedSimilarity::LearnedSimilarity(const LearnedParams& p) : impl_(std::make_unique<Impl>(p)) {
-  if (!(std::isfinite(p.fps) && p.fps > 0)) throw InputError("tracker.learned_fps: must be > 0");
-  if (p.window < 1 || p.window > 1000) throw InputError("tracker.learned_window: must be in [1, 1000]");
-  if (!(p.min_prob >= 0 && p.min_prob <= 1)) throw InputError("tracker.learned_min_prob: must be in [0, 1]");
-  if (p.model.empty()) throw InputError("tracker.learned_model: a model file is needed for similarity: learned");
-  impl_->models.push_back(LearnedModel::load(p.model));
+std::string learned_cues_problem(const std::string& cues) {
+  if (cues.empty()) return "must name at least one of the cues A, M, I";
+  std::string seen;
+  for (char ch : cues) {
+    if (ch != 'A' && ch != 'M' && ch != 'I') return "'" + cues + "': only A, M and I are cues";
+    if (seen.find(ch) != std::string::npos) return "'" + cues + "': a cue is repeated";
+    seen += ch;
+  }
+  return "";
+}
+
+namespace {
+// <dir>/target_<cues in AMI order, of `keep`>[_fcO|_fcall].ctw
+std::filesystem::path model_in_dir(const LearnedParams& p, const std::string& keep) {
+  std::string cues;
+  for (char ch : keep)
+    if (p.cues.find(ch) != std::string::npos) cues += ch;
+  const std::string suffix = p.variant == "lstm" ? "" : "_" + p.variant;
+  return std::filesystem::path(p.model_dir) / ("target_" + cues + suffix + ".ctw");
+}
+}  // namespace
+
+std::string learned_model_path(const LearnedParams& p) {
+  return p.model.empty() ? model_in_dir(p, "AMI").string() : p.model;
+}
+
+std::string learned_model_no_appearance_path(const LearnedParams& p) {
+  if (p.model_no_appearance == "none") return "";
+  if (!p.model_no_appearance.empty()) return p.model_no_appearance;
+  if (!p.model.empty() || p.cues.find('A') == std::string::npos || p.cues == "A") return "";
+  const auto path = model_in_dir(p, "MI");
+  std::error_code ec;
+  return std::filesystem::exists(path, ec) ? path.string() : "";
+}
+
+LearnedSimilarity::LearnedSimilarity(const LearnedParams& p, const HandcraftedParams& gates) {
+  validate_options("tracker.learned", p);
+  impl_ = std::make_unique<Impl>(p, gates);
+  const std::string path = learned_model_path(p);
+  impl_->models.push_back(LearnedModel::load(path));
   const LearnedModel& m = impl_->models[0];
-  if (!p.cues.empty()) {
+  if (p.model.empty()) {  // the file is named after the cues: check they are what it holds
     std::string want;
     for (char c : std::string("AMI"))
       if (p.cues.find(c) != std::string::npos) want += c;
-    for (char c : p.cues)
-      if (c != 'A' && c != 'M' && c != 'I')
-        throw InputError("tracker.learned_cues: '" + p.cues + "' must be made of A, M, I");
     if (want != m.cues())
-      throw InputError("tracker.learned_cues: '" + p.cues + "' but " + p.model + " holds the cues " + m.cues());
+      throw InputError("tracker.learned.cues: '" + p.cues + "' but " + path + " holds the cues " + m.cues());
   }
-  if (!p.model_no_appearance.empty() && m.has(kCueA)) {
-    impl_->models.push_back(LearnedModel::load(p.model_no_appearance));
+  const std::string no_app = learned_model_no_appearance_path(p);
+  if (!no_app.empty() && m.has(kCueA)) {
+    impl_->models.push_back(LearnedModel::load(no_app));
     if (impl_->models[1].has(kCueA))
-      throw InputError(p.model_no_appearance + ": tracker.learned_model_no_appearance must be a model without the A cue, it holds " +
+      throw InputError(no_app + ": tracker.learned.model_no_appearance must be a model without the A cue, it holds " +
                        impl_->models[1].cues());
   }
 }
@@ -562,7 +598,7 @@ void LearnedSimilarity::score_candidates(const std::vector<const Target*>& targe
     for (std::size_t j = 0; j < nd && all; ++j) all = s.det_app[j];
     for (std::size_t i = 0; i < nt && all; ++i) all = s.slots[std::size_t(s.slot_of[i])].app_ok(s.p.window);
     if (!all)
-      throw InputError("tracker.learned_model_no_appearance: " + main.path() + " uses appearance (cues " + main.cues() +
+      throw InputError("tracker.learned.model_no_appearance: " + main.path() + " uses appearance (cues " + main.cues() +
                        ") but some detections or targets have no features; set a model without A (e.g. target_MI.ctw)");
   }
   // 1. The pairs that pass the pre-filter, and the model each one uses.

@@ -28,21 +28,74 @@
 
 namespace cuetrack {
 
+// What is wrong with a cue set ("" = nothing): non-empty, only A, M and I, none repeated.
+std::string learned_cues_problem(const std::string& cues);
+
+// The options of `similarity: learned` (keys tracker.learned.*). The model
+// file is `model` when set, else <model_dir>/target_<cues>[_fcO|_fcall].ctw
+// from `cues` and `variant` (lstm | fcO | fcall, the paper's Table-2 variants).
+// The pre-filter gate and the probability floor were chosen on the training
+// sequences under the MDP (docs/accuracy.md, "Tuning protocol"): the models'
+// p(match) is close to 1 for most pairs inside a wide gate, so the gate, not
+// the threshold, decides how far a Lost target may jump. min_prob: chosen by
+// bench/tune_tracker.py on the training sequences (docs/tracker-tuning.md).
 struct LearnedParams {
-  std::string model;                // CTW1 target model file (e.g. models/target_AMI.ctw)
-  std::string model_no_appearance;  // optional model without A, for pairs without features ("" = none)
-  std::string cues;                 // optional check: the cue set the model must have ("" = any), e.g. "AMI"
-  double fps = 25;                  // frame rate: velocities are box heights per second
-  int window = 6;                   // history steps fed to the networks (training: 6)
-  double min_prob = 0.3;            // pairs with p(match) below are forbidden
-  bool prefilter = true;            // gate pairs with the hand-crafted position / height gates first
-  HandcraftedParams gate;           // the pre-filter's gates (its weights and appearance gate are unused)
+  std::string model;
+  std::string model_dir = "models";
+  std::string cues = "AMI";
+  std::string variant = "lstm";
+  std::string model_no_appearance;
+  double fps = 0;
+  int window = 6;
+  double min_prob = 0.8;
+  bool prefilter = true;
+  double gate_min_iou = 0.3;
+  double gate_max_center_dist = 0.2;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("model", model, "explicit CTW1 target model (empty: from model_dir, cues and variant)");
+    v.field("model_dir", model_dir, "where the trained models are: `<dir>/target_<cues>[_fcO|_fcall].ctw`");
+    v.field("cues", cues,
+            "the cues: any non-empty subset of A, M, I without repeats (the paper's Table 3); the file name uses "
+            "AMI order, checked against the file's content");
+    v.check("cues", learned_cues_problem(cues));
+    v.field("variant", variant, Choices{{"lstm", "fcO", "fcall"}},
+            "`lstm` (the paper), `fcO` (FC instead of the target LSTM, Table 2 Exp 1), `fcall` (FC for all "
+            "networks, Exp 2)");
+    v.field("model_no_appearance", model_no_appearance,
+            "model for pairs without features (empty: `target_<cues without A>` in the dir if present; `none`: no "
+            "fallback, such pairs throw)");
+    v.field("fps", fps, at_least(0),
+            "frame rate the motion cue assumes (velocities in box heights per second); 0: the source's own "
+            "(seqinfo `frameRate`, the video's fps), 25 when it has none");
+    v.field("window", window, closed(1, 1000), "history steps fed to the networks (trained with 6)");
+    v.field("min_prob", min_prob, closed(0, 1),
+            "pairs with p(match) below this are forbidden; under `mdp` also the acceptance threshold (an unmatched "
+            "Lost target costs 1 - this in the assignment)");
+    v.field("prefilter", prefilter,
+            "never score pairs outside the position and height gates (the baseline lifecycle; under `mdp` the Lost "
+            "targets' search region and the ambiguity groups decide which pairs are scored)");
+    v.field("gate_min_iou", gate_min_iou, closed(0, 1), "pre-filter: IoU that passes the position gate");
+    v.field("gate_max_center_dist", gate_max_center_dist, at_least(0),
+            "pre-filter: or a centre distance below this, in predicted heights");
+  }
+  bool operator==(const LearnedParams&) const = default;
 };
+
+// The frame rate of the motion cue when neither the options nor the source give one.
+inline constexpr double kDefaultLearnedFps = 25;
+
+// The model file the options name, and the fallback model for pairs without appearance ("" = none).
+std::string learned_model_path(const LearnedParams& p);
+std::string learned_model_no_appearance_path(const LearnedParams& p);
 
 class LearnedSimilarity final : public Similarity {
  public:
-  // Loads the model files; throws InputError naming the file and tensor, or the key.
-  explicit LearnedSimilarity(const LearnedParams& p);
+  // Validates the options and loads the model files; throws InputError naming the file and tensor, or the
+  // key. `gates`: the hand-crafted similarity's options, whose centre growth and height ratio the
+  // pre-filter shares (its position gate is gate_min_iou / gate_max_center_dist of `p`).
+  explicit LearnedSimilarity(const LearnedParams& p, const HandcraftedParams& gates = {});
   ~LearnedSimilarity() override;
 
   void begin_frame(const FramePacket& p) override;

@@ -18,16 +18,30 @@
 #include <opencv2/core/mat.hpp>
 
 #include "core/box.h"
+#include "core/options.h"
 
 namespace cuetrack {
 
 struct FlowParams {
-  int grid = 10;                // points per box side (grid x grid points), >= 2
-  int window = 15;              // Lucas-Kanade window side in pixels, >= 3 (odd not required)
-  int levels = 3;               // pyramid levels above the base, [0, 8]
-  double max_fb_error = 2.0;    // a point with forward-backward error above this (pixels) is dropped, > 0
-  double min_reliable = 0.25;   // tracking fails below this fraction of reliable grid points, (0, 1]
-  double max_scale_change = 1.3;  // tracking fails when the box scales by more (or less than 1/this) in one frame, >= 1
+  int grid = 10;
+  int window = 15;
+  int levels = 3;
+  double max_fb_error = 2.0;
+  double min_reliable = 0.25;
+  double max_scale_change = 1.3;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("grid", grid, closed(2, 50), "points per side of the optical-flow grid in a box");
+    v.field("window", window, closed(3, 101), "Lucas-Kanade window side, pixels (odd not required)");
+    v.field("levels", levels, closed(0, 8), "pyramid levels above the base");
+    v.field("max_fb_error", max_fb_error, greater_than(0),
+            "forward-backward error above which a point is dropped, pixels");
+    v.field("min_reliable", min_reliable, left_open(0, 1), "least fraction of reliable points for the flow to hold");
+    v.field("max_scale_change", max_scale_change, at_least(1),
+            "largest per-frame scale change (or its inverse) the flow may report");
+  }
+  bool operator==(const FlowParams&) const = default;
 };
 
 // One frame, as LK wants it: grayscale and its pyramid (with derivatives).

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/hungarian.h"
+#include "core/options.h"
 #include "pipeline/frame.h"
 #include "pipeline/scoring/target.h"
 
@@ -73,14 +74,35 @@ double appearance_similarity(const std::vector<float>& a, const std::vector<floa
 // Hand-crafted baseline: a weighted mean of box overlap, centre proximity
 // and appearance, behind hard gates.
 struct HandcraftedParams {
-  double iou_weight = 1.0;         // weight of IoU(predicted box, detection)
-  double center_weight = 0.5;      // weight of 1 - d / gate distance (d: centre distance / predicted height)
-  double appearance_weight = 1.0;  // weight of the Bhattacharyya coefficient; dropped without features
-  double gate_min_iou = 0.3;       // a pair passes the position gate with this IoU ...
-  double gate_max_center_dist = 0.2;  // ... or with d below this (in predicted heights)
-  double gate_center_growth = 0.1;    // the centre gate widens by this fraction per extra missed frame
-  double gate_max_height_ratio = 1.6;  // max(h_det / h_pred, h_pred / h_det) allowed
-  double gate_min_appearance = 0.5;    // minimum Bhattacharyya coefficient when both have features
+  double iou_weight = 1.0;
+  double center_weight = 0.5;
+  double appearance_weight = 1.0;
+  double gate_min_iou = 0.3;
+  double gate_max_center_dist = 0.2;
+  double gate_center_growth = 0.1;
+  double gate_max_height_ratio = 1.6;
+  double gate_min_appearance = 0.5;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("iou_weight", iou_weight, at_least(0), "weight of IoU with the predicted box");
+    v.field("center_weight", center_weight, at_least(0),
+            "weight of centre proximity, 1 - d / gate distance (d: centre distance / predicted height)");
+    v.check("iou_weight", iou_weight + center_weight > 0 ? "" : "iou_weight + center_weight must be > 0 "
+                                                                  "(without features only these terms remain)");
+    v.field("appearance_weight", appearance_weight, at_least(0),
+            "weight of the appearance similarity (Bhattacharyya coefficient), used only when both sides have features");
+    v.field("gate_min_iou", gate_min_iou, closed(0, 1), "a pair needs this IoU ... (0 opens the gate)");
+    v.field("gate_max_center_dist", gate_max_center_dist, at_least(0),
+            "... or a centre distance below this, in predicted box heights");
+    v.field("gate_center_growth", gate_center_growth, at_least(0),
+            "the centre gate widens by this per missed frame after the first (also the learned pre-filter's)");
+    v.field("gate_max_height_ratio", gate_max_height_ratio, at_least(1),
+            "largest height ratio of a pair (also the learned pre-filter's)");
+    v.field("gate_min_appearance", gate_min_appearance, closed(0, 1),
+            "least appearance similarity of a pair when both sides have features");
+  }
+  bool operator==(const HandcraftedParams&) const = default;
 };
 
 class HandcraftedSimilarity final : public Similarity {

@@ -90,10 +90,10 @@ def main():
     out2 = os.path.join(work, "accuracy-set.md")
     run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack, "--out", out2,
          "--keep", os.path.join(work, "keep-set"), "--rows", "mdp_handcrafted", "--seqs", "MOT17-10-DPM",
-         "--speed-repeats", "0", "--set", "mdp_templates=10"], env={"CUETRACK_DATA": data})
+         "--speed-repeats", "0", "--set", "mdp.templates=10"], env={"CUETRACK_DATA": data})
     gen2 = open(out2).read()
-    check("--set mdp_templates=10" in gen2, "the report's command line does not name --set")
-    check("mdp_templates: 10" in gen2, "the row's tracker keys do not show the key set")
+    check("--set mdp.templates=10" in gen2, "the report's command line does not name --set")
+    check("mdp.templates: 10" in gen2, "the row's tracker keys do not show the key set")
     bad = subprocess.run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack,
                           "--out", out2, "--set", "mdp_templates"], capture_output=True, text=True)
     check(bad.returncode != 0 and "--set mdp_templates: expected KEY=VALUE" in bad.stderr,

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "core/error.h"
@@ -38,7 +41,7 @@ TEST(Config, ShippedDefaultConfigLoads) {
   EXPECT_EQ(c.features.kind, d.features.kind);
   EXPECT_EQ(c.tracker.lifecycle, d.tracker.lifecycle);
   EXPECT_EQ(c.tracker.similarity, d.tracker.similarity);
-  EXPECT_EQ(c.tracker.learned_cues, d.tracker.learned_cues);
+  EXPECT_EQ(c.tracker.learned.cues, d.tracker.learned.cues);
 }
 
 TEST(Config, WithoutAFileTheProductRunsTheBestMeasuredModel) {
@@ -68,31 +71,31 @@ TEST(Config, ReadsNestedValues) {
   Config c = parse_config(
       "source: {uri: /x.avi, max_frames: 10}\n"
       "detector: {kind: file, det_file: /d.txt, min_score: 0.5, builtin: {scale: 0.25}}\n"
-      "tracker: {max_age: 12, second_stage: false}\n",
+      "tracker: {baseline: {max_age: 12, second_stage: false}}\n",
       "t");
   EXPECT_EQ(c.source.max_frames, 10);
   EXPECT_EQ(c.detector.kind, "file");
   EXPECT_DOUBLE_EQ(c.detector.min_score, 0.5);
   EXPECT_DOUBLE_EQ(c.detector.builtin.scale, 0.25);
-  EXPECT_EQ(c.tracker.max_age, 12);
-  EXPECT_FALSE(c.tracker.second_stage);
+  EXPECT_EQ(c.tracker.baseline.max_age, 12);
+  EXPECT_FALSE(c.tracker.baseline.second_stage);
 }
 
 TEST(Config, UnknownKeyIsNamedWithItsPath) {
-  EXPECT_EQ(error_of("tracker:\n  max_agee: 3\n"), "test.yaml: tracker.max_agee: unknown key");
+  EXPECT_EQ(error_of("tracker:\n  baseline:\n    max_agee: 3\n"), "test.yaml: tracker.baseline.max_agee: unknown key");
   EXPECT_EQ(error_of("trackr: {}\n"), "test.yaml: trackr: unknown key");
 }
 
 TEST(Config, WrongTypeNamesKey) {
-  EXPECT_EQ(error_of("tracker: {max_age: lots}\n"), "test.yaml: tracker.max_age: must be a number, got 'lots'");
-  EXPECT_EQ(error_of("tracker: {max_age: 2.5}\n"), "test.yaml: tracker.max_age: must be an integer, got '2.5'");
+  EXPECT_EQ(error_of("tracker: {baseline: {max_age: lots}}\n"), "test.yaml: tracker.baseline.max_age: must be a number, got 'lots'");
+  EXPECT_EQ(error_of("tracker: {baseline: {max_age: 2.5}}\n"), "test.yaml: tracker.baseline.max_age: must be an integer, got '2.5'");
   EXPECT_EQ(error_of("source: {loop: maybe}\n"), "test.yaml: source.loop: must be true or false, got 'maybe'");
   EXPECT_EQ(error_of("tracker: [1, 2]\n"), "test.yaml: tracker: must be a mapping of keys to values");
 }
 
 TEST(Config, OutOfRangeValueNamesKey) {
-  const std::string e = error_of("tracker: {max_age: 0}\n");
-  EXPECT_NE(e.find("tracker.max_age"), std::string::npos) << e;
+  const std::string e = error_of("tracker: {baseline: {max_age: 0}}\n");
+  EXPECT_NE(e.find("tracker.baseline.max_age"), std::string::npos) << e;
   EXPECT_NE(error_of("pipeline: {threads: 0}\n").find("pipeline.threads"), std::string::npos);
   EXPECT_NE(error_of("server: {slow_client_policy: wait}\n").find("server.slow_client_policy"), std::string::npos);
   EXPECT_NE(error_of("detector: {kind: file}\n").find("detector.det_file"), std::string::npos);
@@ -119,19 +122,58 @@ TEST(Config, EveryKeyIsDocumented) {
   for (const auto& k : keys) EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
 }
 
+// The declared keys' rows in docs/config.md give the schema's defaults (`cuetrack config-keys` prints the rows),
+// and every old spelling still read is in its table.
+TEST(Config, DocumentedDefaultsAreTheSchemas) {
+  std::ifstream in(std::string(CUETRACK_SOURCE_DIR) + "/docs/config.md");
+  std::map<std::string, std::string> documented;  // key -> default column
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("| `", 0) != 0) continue;
+    const auto k_end = line.find('`', 3);
+    const auto d_begin = line.find("| `", k_end);
+    if (k_end == std::string::npos || d_begin == std::string::npos) continue;
+    const auto d_end = line.find('`', d_begin + 3);
+    documented[line.substr(3, k_end - 3)] = line.substr(d_begin + 3, d_end - d_begin - 3);
+  }
+  const auto same = [](const std::string& a, const std::string& b) {
+    char* ea = nullptr;
+    char* eb = nullptr;
+    const double x = std::strtod(a.c_str(), &ea), y = std::strtod(b.c_str(), &eb);
+    if (!a.empty() && !b.empty() && *ea == 0 && *eb == 0) return x == y || std::fabs(x - y) <= 1e-9 * std::fabs(y);
+    return a == b;
+  };
+  const auto schema = config_schema();
+  EXPECT_GT(schema.size(), 50u);
+  for (const auto& k : schema) {
+    const auto it = documented.find(k.key);
+    if (it == documented.end()) {
+      ADD_FAILURE() << k.key << " has no row in docs/config.md";
+      continue;
+    }
+    EXPECT_TRUE(same(it->second, k.default_value))
+        << k.key << ": docs/config.md says " << it->second << ", the schema " << k.default_value;
+  }
+  const auto renamed = config_renamed_keys();
+  EXPECT_GT(renamed.size(), 40u);
+  for (const auto& [old_key, new_key] : renamed) {
+    const auto it = documented.find(old_key);
+    EXPECT_TRUE(it != documented.end() && it->second == new_key) << old_key << " -> " << new_key << " not in docs/config.md";
+  }
+}
+
 TEST(Config, FeedsOverrideTopLevelSections) {
   Config c = parse_config(
-      "tracker: {max_age: 7}\n"
+      "tracker: {baseline: {max_age: 7}}\n"
       "feeds:\n"
       "  - source: {name: a, uri: /a.avi}\n"
       "  - source: {name: b, uri: /b.avi}\n"
-      "    tracker: {min_hits: 1}\n",
+      "    tracker: {baseline: {min_hits: 1}}\n",
       "t");
   ASSERT_EQ(c.all_feeds().size(), 2u);
-  EXPECT_EQ(c.feeds[0].tracker.max_age, 7);
-  EXPECT_EQ(c.feeds[1].tracker.max_age, 7);
-  EXPECT_EQ(c.feeds[1].tracker.min_hits, 1);
-  EXPECT_EQ(c.feeds[0].tracker.min_hits, TrackerConfig{}.min_hits);
+  EXPECT_EQ(c.feeds[0].tracker.baseline.max_age, 7);
+  EXPECT_EQ(c.feeds[1].tracker.baseline.max_age, 7);
+  EXPECT_EQ(c.feeds[1].tracker.baseline.min_hits, 1);
+  EXPECT_EQ(c.feeds[0].tracker.baseline.min_hits, TrackerConfig{}.baseline.min_hits);
   EXPECT_EQ(parse_config("source: {uri: /x}\n", "t").all_feeds().size(), 1u);
 }
 
@@ -141,7 +183,7 @@ TEST(Config, FeedErrorsNameTheEntry) {
             "test.yaml: feeds[1].source.name: duplicate feed name 'a'");
   EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    trackr: {}\n"), "test.yaml: feeds[0].trackr: unknown key");
   EXPECT_EQ(error_of("feeds: 3\n"), "test.yaml: feeds: must be a list of feeds");
-  EXPECT_NE(error_of("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {max_age: 0}\n").find("feeds[0].tracker.max_age"),
+  EXPECT_NE(error_of("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {baseline: {max_age: 0}}\n").find("feeds[0].tracker.baseline.max_age"),
             std::string::npos);
 }
 
@@ -161,4 +203,74 @@ TEST(Config, NonScalarKeysAreInputErrors) {
 TEST(Config, NonMappingFileNamesNoEmptyKey) {
   EXPECT_EQ(error_of("just text\n"), "test.yaml: must be a mapping of keys to values");
   EXPECT_EQ(error_of("- 1\n- 2\n"), "test.yaml: must be a mapping of keys to values");
+}
+
+TEST(Config, TrackerOptionsAreNestedByImplementation) {
+  const Config c = parse_config(
+      "tracker:\n"
+      "  lifecycle: mdp\n"
+      "  similarity: learned\n"
+      "  kalman: {std_position: 0.1}\n"
+      "  mdp: {max_lost: 20, flow: {grid: 12}}\n"
+      "  handcrafted: {gate_max_height_ratio: 2}\n"
+      "  learned: {fps: 10, min_prob: 0.5}\n",
+      "t");
+  EXPECT_DOUBLE_EQ(c.tracker.kalman.std_weight_position, 0.1);
+  EXPECT_EQ(c.tracker.mdp.max_lost, 20);
+  EXPECT_EQ(c.tracker.mdp.flow.grid, 12);
+  EXPECT_DOUBLE_EQ(c.tracker.handcrafted.gate_max_height_ratio, 2);
+  EXPECT_DOUBLE_EQ(c.tracker.learned.fps, 10);
+  EXPECT_DOUBLE_EQ(c.tracker.learned.min_prob, 0.5);
+  EXPECT_TRUE(c.warnings.empty());
+  // An implementation's section is validated when it runs: the baseline's keys do not stop an MDP.
+  EXPECT_EQ(error_of("tracker: {lifecycle: mdp, mdp: {flow: {grid: 1}}}\n"),
+            "test.yaml: tracker.mdp.flow.grid: must be in [2, 50], got 1");
+  EXPECT_EQ(error_of("tracker: {lifecycle: mdp, baseline: {max_age: 0}}\n"), "");
+  EXPECT_EQ(error_of("tracker: {lifecycle: sort}\n"), "test.yaml: tracker.lifecycle: unknown 'sort' (known: baseline, mdp)");
+  EXPECT_EQ(error_of("tracker: {similarity: lstm}\n"),
+            "test.yaml: tracker.similarity: unknown 'lstm' (known: handcrafted, learned)");
+}
+
+TEST(Config, OldFlatTrackerKeysAreReadWithAWarning) {
+  const Config c = parse_config(
+      "tracker:\n"
+      "  lifecycle: mdp\n"
+      "  mdp_max_lost: 20\n"
+      "  mdp_flow_grid: 12\n"
+      "  learned_fps: 10\n"
+      "  kalman_std_velocity: 0.01\n"
+      "  min_hits: 2\n"
+      "  gate_min_iou: 0.2\n"
+      "  mdp: {search_widths: 2}\n",
+      "old.yaml");
+  EXPECT_EQ(c.tracker.mdp.max_lost, 20);
+  EXPECT_EQ(c.tracker.mdp.flow.grid, 12);
+  EXPECT_DOUBLE_EQ(c.tracker.mdp.search_widths, 2);
+  EXPECT_DOUBLE_EQ(c.tracker.learned.fps, 10);
+  EXPECT_DOUBLE_EQ(c.tracker.kalman.std_weight_velocity, 0.01);
+  EXPECT_EQ(c.tracker.baseline.min_hits, 2);
+  EXPECT_DOUBLE_EQ(c.tracker.handcrafted.gate_min_iou, 0.2);
+  ASSERT_EQ(c.warnings.size(), 6u);
+  EXPECT_EQ(c.warnings[0], "old.yaml:6: tracker.kalman_std_velocity is deprecated and read as tracker.kalman.std_velocity; rename it");
+  EXPECT_EQ(c.warnings[2], "old.yaml:3: tracker.mdp_max_lost is deprecated and read as tracker.mdp.max_lost; rename it");
+  EXPECT_EQ(c.warnings[3], "old.yaml:4: tracker.mdp_flow_grid is deprecated and read as tracker.mdp.flow.grid; rename it");
+  // The same in a feed, and errors name the new key.
+  const Config f = parse_config("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {learned_min_prob: 0.4}\n", "t");
+  EXPECT_DOUBLE_EQ(f.feeds[0].tracker.learned.min_prob, 0.4);
+  EXPECT_EQ(f.warnings.size(), 1u);
+  EXPECT_EQ(error_of("tracker: {max_age: 0}\n"), "test.yaml: tracker.baseline.max_age: must be >= 1, got 0");
+  // Both spellings at once: which one was meant is unclear.
+  EXPECT_EQ(error_of("tracker: {max_age: 5, baseline: {max_age: 6}}\n"),
+            "test.yaml: tracker.max_age: is the old name of tracker.baseline.max_age, which is given too: keep one");
+  EXPECT_EQ(error_of("tracker: {learned_fps: 5, learned: 3}\n"),
+            "test.yaml: tracker.learned_fps: is the old name of tracker.learned.fps, but learned is not a mapping");
+  // A key that never was flat stays unknown.
+  EXPECT_EQ(error_of("tracker: {flow_grid: 5}\n"), "test.yaml: tracker.flow_grid: unknown key");
+}
+
+TEST(Config, EqualConfigsCompareEqual) {
+  const std::string yaml = "tracker: {lifecycle: mdp, mdp: {max_lost: 20}}\n";
+  EXPECT_TRUE(parse_config(yaml, "a").top_feed() == parse_config(yaml, "b").top_feed());
+  EXPECT_FALSE(parse_config(yaml, "a").top_feed() == parse_config("tracker: {lifecycle: mdp}\n", "b").top_feed());
+  EXPECT_FALSE(parse_config("tracker: {learned: {fps: 5}}\n", "a").top_feed() == parse_config("", "b").top_feed());
 }

@@ -24,12 +24,11 @@ struct Outer {
   Inner inner, unused;
   template <class V>
   void visit(V& v) {
-    v.renamed("inner_n", "inner.n");
     v.field("kind", kind, Choices{{"a", "b"}}, "which");
     v.field("x", x, left_open(0, 1), "a fraction");
     v.field("floor", floor, any_number().or_minus_inf(), "a floor");
     v.field("on", on, "a switch");
-    v.section("inner", inner);
+    v.section("inner", inner, true, "inner_");
     v.section("unused", unused, kind == "b");
     v.check("x", on || x < 0.9 ? "" : "must be < 0.9 when off");
   }
@@ -48,7 +47,6 @@ std::string error_of(const Outer& o) {
 struct Lister : OptionVisitor<Lister> {
   std::string path;
   std::map<std::string, std::string>* out;
-  std::vector<std::pair<std::string, std::string>>* renames;
   using OptionVisitor::field;
   template <class T, class R>
   void field(const char* key, T&, const R& rule, const char*) {
@@ -57,11 +55,10 @@ struct Lister : OptionVisitor<Lister> {
     else (*out)[path + key] = "";
   }
   template <class S>
-  void section(const char* key, S& s, bool = true) {
-    Lister sub{{}, path + key + ".", out, renames};
+  void section(const char* key, S& s, bool = true, const char* = nullptr) {
+    Lister sub{{}, path + key + ".", out};
     s.visit(sub);
   }
-  void renamed(const char* o, const char* n) { renames->emplace_back(path + o, path + n); }
 };
 
 }  // namespace
@@ -114,9 +111,8 @@ TEST(Options, UnusedSectionsAreNotValidated) {
 
 TEST(Options, OneDeclarationListsEveryKey) {
   std::map<std::string, std::string> keys;
-  std::vector<std::pair<std::string, std::string>> renames;
   Outer o;
-  Lister l{{}, "", &keys, &renames};
+  Lister l{{}, "", &keys};
   o.visit(l);
   EXPECT_EQ(keys, (std::map<std::string, std::string>{{"kind", "a|b"},
                                                       {"x", "(0, 1]"},
@@ -124,5 +120,5 @@ TEST(Options, OneDeclarationListsEveryKey) {
                                                       {"on", ""},
                                                       {"inner.n", "[1, 10]"},
                                                       {"unused.n", "[1, 10]"}}));
-  EXPECT_EQ(renames, (std::vector<std::pair<std::string, std::string>>{{"inner_n", "inner.n"}}));
+  EXPECT_EQ(option_keys(o), (std::vector<std::string>{"kind", "x", "floor", "on", "inner.n", "unused.n"}));
 }

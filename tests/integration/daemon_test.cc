@@ -210,12 +210,12 @@ TEST(Cli, MalformedDetFileNamesFileAndLine) {
 TEST(Cli, BadConfigValueNamesKey) {
   const fs::path dir = scratch("badcfg");
   const std::string cfg = (dir / "bad.yaml").string();
-  std::ofstream(cfg) << "tracker:\n  max_age: -3\n";
+  std::ofstream(cfg) << "tracker:\n  baseline:\n    max_age: -3\n";
   std::string out, err;
   EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", CUETRACK_VTEST, "--config", cfg, "--quiet"}, &out, &err), 1);
-  EXPECT_NE(err.find("tracker.max_age"), std::string::npos) << err;
+  EXPECT_NE(err.find("tracker.baseline.max_age"), std::string::npos) << err;
   EXPECT_EQ(testing_util::run({kBin + "/cuetrackd", "--check-config", cfg}, &out, &err), 1);
-  EXPECT_NE(err.find("tracker.max_age"), std::string::npos) << err;
+  EXPECT_NE(err.find("tracker.baseline.max_age"), std::string::npos) << err;
   std::ofstream(cfg) << "pipeline: {threads: 2}\n";
   EXPECT_EQ(testing_util::run({kBin + "/cuetrackd", "--check-config", cfg}, &out, &err), 0) << err;
 }
@@ -252,7 +252,7 @@ TEST(Daemon, SeveralFeedsAndOneFailureDoesNotStallTheOthers) {
                         "  - source: {name: campus, uri: " << a << "}\n"
                         "  - source: {name: broken, uri: /nonexistent/cam.avi}\n"
                         "  - source: {name: stadtmitte, uri: " << b << "}\n"
-                        "    tracker: {max_age: 10}\n";
+                        "    tracker: {baseline: {max_age: 10}}\n";
   Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", "1"}, (dir / "o").string(), (dir / "e").string());
   const int port = port_from_log(d, 30);
   ASSERT_GT(port, 0) << d.err();
@@ -297,10 +297,10 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
   ASSERT_TRUE(c.connected());
   ASSERT_TRUE(c.next(10).has_value());  // frames flow
 
-  std::ofstream(cfg, std::ios::trunc) << "tracker: {max_age: zero}\n";
+  std::ofstream(cfg, std::ios::trunc) << "tracker: {baseline: {max_age: zero}}\n";
   d.signal(SIGHUP);
   EXPECT_TRUE(eventually([&] { return d.err().find("reload refused") != std::string::npos; }, 30)) << d.err();
-  EXPECT_NE(d.err().find("tracker.max_age"), std::string::npos) << d.err();
+  EXPECT_NE(d.err().find("tracker.baseline.max_age"), std::string::npos) << d.err();
   // Still streaming feed 'a'.
   bool a_seen = false;
   for (int i = 0; i < 50 && !a_seen; ++i) {
@@ -568,7 +568,7 @@ TEST(Daemon, ReloadKeepsUnchangedFeedsRunningWithTheirIds) {
   reload = nullptr;
   std::ofstream(cfg, std::ios::trunc) << head << "mqtt: {topic_prefix: elsewhere}\nlog: {level: info}\nfeeds:\n"
                                       << steady << "  - source: {name: tuned, uri: " << s2 << ", realtime: true}\n"
-                                      << "    tracker: {max_age: 10}\n"
+                                      << "    tracker: {baseline: {max_age: 10}}\n"
                                       << "  - source: {name: added, uri: " << s5 << ", realtime: true}\n";
   d.signal(SIGHUP);
   ASSERT_TRUE(read_until([&] { return !reload.is_null(); }, 30)) << d.err();

@@ -241,7 +241,7 @@ TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
   make_sequence(dir / "seq", 600, 30, false);  // 20 s at 30 fps
   const std::string cfg = (dir / "c.yaml").string(), res = (dir / "daemon.txt").string();
   std::ofstream(cfg) << "source: {name: seq, uri: " << (dir / "seq").string()
-                     << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\ntracker: {min_hits: 1}\n"
+                     << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\ntracker: {baseline: {min_hits: 1}}\n"
                      << "output: {mot_file: " << res << "}\n";
   Process d = start_daemon(dir, cfg);
   LineClient c = stream_client(d);
@@ -265,7 +265,7 @@ TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
 
   // The uninterrupted run of the same frames (same tracker, not paced).
   const std::string full = (dir / "full.txt").string(), cli_cfg = (dir / "cli.yaml").string();
-  std::ofstream(cli_cfg) << "tracker: {min_hits: 1}\n";
+  std::ofstream(cli_cfg) << "tracker: {baseline: {min_hits: 1}}\n";
   std::string out, err;
   ASSERT_EQ(testing_util::run({kBin + "/cuetrack", "track", (dir / "seq").string(), "--config", cli_cfg, "--out", full,
                                "--quiet"},

@@ -176,7 +176,7 @@ std::string quantile_policy() {
 std::pair<int, int> tracked_frames(const std::string& policy) {
   TrackerConfig c;
   c.lifecycle = "mdp";
-  c.mdp_active_policy = policy;
+  c.mdp.active_policy = policy;
   validate(c);
   MdpTracker tr(c, make_similarity(c));
   int clutter = 0, walker = 0;
@@ -206,7 +206,7 @@ TEST(ActivePolicyInTheMdp, DecidesActiveToTracked) {
 TEST(ActivePolicyInTheMdp, ABadPolicyFileFailsAtConstruction) {
   TrackerConfig c;
   c.lifecycle = "mdp";
-  c.mdp_active_policy = write_tmp("bad.json", "{}");
+  c.mdp.active_policy = write_tmp("bad.json", "{}");
   EXPECT_THROW(MdpTracker(c, make_similarity(c)), InputError);
 }
 

@@ -91,11 +91,11 @@ Models models() {
 TrackerConfig learned_cfg(const std::string& dir) {
   TrackerConfig c;
   c.lifecycle = "mdp";
-  c.mdp_search_widths = 3;
+  c.mdp.search_widths = 3;
   c.similarity = "learned";
-  c.learned_model_dir = dir;
-  c.learned_model_no_appearance = "none";  // every frame has pixels
-  c.learned_fps = 25;
+  c.learned.model_dir = dir;
+  c.learned.model_no_appearance = "none";  // every frame has pixels
+  c.learned.fps = 25;
   return c;
 }
 
@@ -103,8 +103,8 @@ TrackerConfig handcrafted_cfg() {
   TrackerConfig c;
   c.lifecycle = "mdp";
   c.similarity = "handcrafted";
-  c.mdp_search_widths = 3;
-  c.learned_fps = 25;
+  c.mdp.search_widths = 3;
+  c.learned.fps = 25;
   return c;
 }
 
@@ -209,7 +209,7 @@ TEST(MdpCue, APairThatCrossesBehindAnOccluderKeepsItsIdsByAppearance) {
   const std::vector<Walker> ws = {a, b};
   // Motion alone (M+I) swaps them, or loses them.
   TrackerConfig mi = learned_cfg(m.dir);
-  mi.learned_cues = "MI";
+  mi.learned.cues = "MI";
   const SceneRun r_mi = run_scene(ws, 60, mi, cnn);
   int kept_mi = 0;
   for (int f = 43; f <= 60; ++f) kept_mi += r_mi.id_of[std::size_t(f)][0] == r_mi.id_of[20][0];

@@ -67,25 +67,25 @@ TEST(MdpConfig, ValidatesItsKeysByName) {
       EXPECT_NE(std::string(e.what()).find("tracker." + key + ":"), std::string::npos) << e.what();
     }
   };
-  expect_bad([](TrackerConfig& c) { c.mdp_max_lost = 0; }, "mdp_max_lost");
-  expect_bad([](TrackerConfig& c) { c.mdp_active_frames = 0; }, "mdp_active_frames");
-  expect_bad([](TrackerConfig& c) { c.mdp_accept_min_score = NAN; }, "mdp_accept_min_score");
-  expect_bad([](TrackerConfig& c) { c.mdp_track_min_iou = 0; }, "mdp_track_min_iou");
-  expect_bad([](TrackerConfig& c) { c.mdp_max_unsupported = -1; }, "mdp_max_unsupported");
-  expect_bad([](TrackerConfig& c) { c.mdp_max_unsupported_no_pixels = 1001; }, "mdp_max_unsupported_no_pixels");
-  expect_bad([](TrackerConfig& c) { c.mdp_birth_max_iou = 1.5; }, "mdp_birth_max_iou");
-  expect_bad([](TrackerConfig& c) { c.mdp_flow_grid = 1; }, "mdp_flow_grid");
-  expect_bad([](TrackerConfig& c) { c.mdp_flow_window = 2; }, "mdp_flow_window");
-  expect_bad([](TrackerConfig& c) { c.mdp_flow_levels = 9; }, "mdp_flow_levels");
-  expect_bad([](TrackerConfig& c) { c.mdp_flow_max_fb_error = 0; }, "mdp_flow_max_fb_error");
-  expect_bad([](TrackerConfig& c) { c.mdp_flow_min_reliable = 0; }, "mdp_flow_min_reliable");
-  expect_bad([](TrackerConfig& c) { c.mdp_flow_max_scale_change = 0.9; }, "mdp_flow_max_scale_change");
-  expect_bad([](TrackerConfig& c) { c.mdp_templates = 0; }, "mdp_templates");
-  expect_bad([](TrackerConfig& c) { c.mdp_templates = 11; }, "mdp_templates");
+  expect_bad([](TrackerConfig& c) { c.mdp.max_lost = 0; }, "mdp.max_lost");
+  expect_bad([](TrackerConfig& c) { c.mdp.active_frames = 0; }, "mdp.active_frames");
+  expect_bad([](TrackerConfig& c) { c.mdp.accept_min_score = NAN; }, "mdp.accept_min_score");
+  expect_bad([](TrackerConfig& c) { c.mdp.track_min_iou = 0; }, "mdp.track_min_iou");
+  expect_bad([](TrackerConfig& c) { c.mdp.max_unsupported = -1; }, "mdp.max_unsupported");
+  expect_bad([](TrackerConfig& c) { c.mdp.max_unsupported_no_pixels = 1001; }, "mdp.max_unsupported_no_pixels");
+  expect_bad([](TrackerConfig& c) { c.mdp.birth_max_iou = 1.5; }, "mdp.birth_max_iou");
+  expect_bad([](TrackerConfig& c) { c.mdp.flow.grid = 1; }, "mdp.flow.grid");
+  expect_bad([](TrackerConfig& c) { c.mdp.flow.window = 2; }, "mdp.flow.window");
+  expect_bad([](TrackerConfig& c) { c.mdp.flow.levels = 9; }, "mdp.flow.levels");
+  expect_bad([](TrackerConfig& c) { c.mdp.flow.max_fb_error = 0; }, "mdp.flow.max_fb_error");
+  expect_bad([](TrackerConfig& c) { c.mdp.flow.min_reliable = 0; }, "mdp.flow.min_reliable");
+  expect_bad([](TrackerConfig& c) { c.mdp.flow.max_scale_change = 0.9; }, "mdp.flow.max_scale_change");
+  expect_bad([](TrackerConfig& c) { c.mdp.templates = 0; }, "mdp.templates");
+  expect_bad([](TrackerConfig& c) { c.mdp.templates = 11; }, "mdp.templates");
   expect_bad([](TrackerConfig& c) { c.lifecycle = "mdpx"; }, "lifecycle");
   // The baseline does not read the MDP keys.
   TrackerConfig b;
-  b.mdp_max_lost = 0;
+  b.mdp.max_lost = 0;
   EXPECT_NO_THROW(make_tracker(b));
   // make_tracker builds the MDP for lifecycle: mdp.
   EXPECT_NE(dynamic_cast<MdpTracker*>(make_tracker(mdp_cfg()).get()), nullptr);
@@ -93,7 +93,7 @@ TEST(MdpConfig, ValidatesItsKeysByName) {
 
 TEST(MdpTransitions, ActiveToTrackedAfterConsistentFrames) {
   TrackerConfig c = mdp_cfg();
-  c.mdp_active_frames = 3;
+  c.mdp.active_frames = 3;
   auto tr = make_mdp(c);
   for (int f = 1; f <= 3; ++f) {
     FramePacket p = step(*tr, f, {det(100 + 2 * f, 200)});
@@ -126,8 +126,8 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
   {
     // DPM-like scale (-0.5..5): accept only a mean score >= 1.
     TrackerConfig c = mdp_cfg();
-    c.mdp_accept_min_score = 1.0;
-    c.mdp_active_frames = 2;
+    c.mdp.accept_min_score = 1.0;
+    c.mdp.active_frames = 2;
     auto tr = make_mdp(c);
     step(*tr, 1, {det(100, 200, 40, 100, 0.4), det(400, 200, 40, 100, 3.0)});
     FramePacket p = step(*tr, 2, {det(101, 200, 40, 100, 0.8), det(401, 200, 40, 100, 2.0)});
@@ -140,8 +140,8 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
   {
     // mdp_active_frames 1: decided on the score of the birth frame alone.
     TrackerConfig c = mdp_cfg();
-    c.mdp_active_frames = 1;
-    c.mdp_accept_min_score = 0.5;
+    c.mdp.active_frames = 1;
+    c.mdp.accept_min_score = 0.5;
     auto tr = make_mdp(c);
     FramePacket p = step(*tr, 1, {det(100, 200, 40, 100, 0.2), det(400, 200, 40, 100, 0.9)});
     ASSERT_EQ(p.tracks.size(), 1u);
@@ -154,8 +154,8 @@ TEST(MdpTransitions, ActiveToInactiveWhenInconsistentOrLowScore) {
 // Tracked -> Lost -> Tracked (same id), then Lost -> Inactive, without pixels.
 TEST(MdpTransitions, TrackedLostTrackedLostInactive) {
   TrackerConfig c = mdp_cfg();
-  c.mdp_max_unsupported_no_pixels = 1;
-  c.mdp_max_lost = 5;
+  c.mdp.max_unsupported_no_pixels = 1;
+  c.mdp.max_lost = 5;
   auto tr = make_mdp(c);
   int f = 1;
   for (; f <= 5; ++f) step(*tr, f, {det(100 + 3 * f, 200)});
@@ -203,7 +203,7 @@ TEST(MdpTransitions, TrackedLostTrackedLostInactive) {
 TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
   {
     TrackerConfig c = mdp_cfg();  // mdp_exit_min_inside 0.95
-    c.mdp_max_lost = 40;
+    c.mdp.max_lost = 40;
     auto tr = make_mdp(c);
     int f = 1;
     for (; f <= 21; ++f) step(*tr, f, {det(450 + 8 * (f - 1), 200)});  // right edge 630 of 640 at frame 21
@@ -217,8 +217,8 @@ TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
   for (bool kill : {true, false}) {
     TrackerConfig c = mdp_cfg();
     c.kill_outside_frame = kill;
-    c.mdp_exit_min_inside = 0;
-    c.mdp_max_lost = 40;
+    c.mdp.exit_min_inside = 0;
+    c.mdp.max_lost = 40;
     auto tr = make_mdp(c);
     int f = 1;
     // Walks right at 8 px a frame and is last seen at cx 610 of the 640-wide frame.
@@ -239,7 +239,7 @@ TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
       EXPECT_GT(ended_at, 22);       // not at its first missed frame ...
       EXPECT_LT(ended_at, 22 + 20);  // ... but as soon as the prediction is past the right edge
     } else {
-      EXPECT_EQ(ended_at, 21 + 1 + c.mdp_max_lost + 1);  // 1 unsupported, mdp_max_lost Lost, then Inactive
+      EXPECT_EQ(ended_at, 21 + 1 + c.mdp.max_lost + 1);  // 1 unsupported, mdp_max_lost Lost, then Inactive
     }
     EXPECT_EQ(tr->live_targets(), 0u);
   }
@@ -342,7 +342,7 @@ TEST(MdpFlow, OpticalFlowCarriesATrackedTargetThroughMissedDetections) {
   ms[0].no_det_from = 8;
   ms[0].no_det_to = 10;  // 3 frames = mdp_max_unsupported
   TrackerConfig c = mdp_cfg();
-  c.mdp_max_unsupported = 3;
+  c.mdp.max_unsupported = 3;
   auto tr = make_mdp(c);
   for (int f = 1; f <= 14; ++f) {
     FramePacket p = step(*tr, f, detect(ms, f), render(ms, f));
@@ -366,8 +366,8 @@ TEST(MdpFlow, TemplatesCarryATrackedTargetThroughMissedDetections) {
   ms[0].no_det_from = 12;
   ms[0].no_det_to = 14;
   TrackerConfig c = mdp_cfg();
-  c.mdp_max_unsupported = 3;
-  c.mdp_templates = 10;
+  c.mdp.max_unsupported = 3;
+  c.mdp.templates = 10;
   auto tr = make_mdp(c);
   for (int f = 1; f <= 18; ++f) {
     FramePacket p = step(*tr, f, detect(ms, f), render(ms, f));
@@ -395,7 +395,7 @@ TEST(MdpFlow, TemplatesThatDisagreeLoseTheTarget) {
     ms[0].no_det_from = 9;
     ms[0].no_det_to = 9;
     TrackerConfig c = mdp_cfg();
-    c.mdp_templates = templates;
+    c.mdp.templates = templates;
     auto tr = make_mdp(c);
     for (int f = 1; f <= 9; ++f) {
       if (f == 8) ms[0].patch = texture(40, 100, 11);

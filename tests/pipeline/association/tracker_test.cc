@@ -106,7 +106,7 @@ TEST(Tracker, CrossingTargetsKeepTheirIds) {
 
 TEST(Tracker, ShortOcclusionIsReportedLostAndKeepsTheId) {
   TrackerConfig cfg;
-  cfg.max_age = 10;
+  cfg.baseline.max_age = 10;
   auto tr = make_tracker(cfg);
   auto x = [](int f) { return 100.0 + 5 * f; };
   auto ps = run(*tr, 30, [&](int f) {
@@ -132,7 +132,7 @@ TEST(Tracker, ShortOcclusionIsReportedLostAndKeepsTheId) {
 
 TEST(Tracker, LongOcclusionEndsTheTrackOnceWithItsTrackedSpan) {
   TrackerConfig cfg;
-  cfg.max_age = 5;
+  cfg.baseline.max_age = 5;
   auto tr = make_tracker(cfg);
   // Present in frames 1..19, then gone.
   auto ps = run(*tr, 40, [](int f) { return f <= 19 ? std::vector<Detection>{det(100 + 3 * f, 200)} : std::vector<Detection>{}; });
@@ -140,7 +140,7 @@ TEST(Tracker, LongOcclusionEndsTheTrackOnceWithItsTrackedSpan) {
   for (const auto& p : ps) {
     for (const auto& e : p.ended) {
       ++ends;
-      EXPECT_EQ(p.frame, 19 + cfg.max_age + 1) << "dies when it has missed more than max_age frames";
+      EXPECT_EQ(p.frame, 19 + cfg.baseline.max_age + 1) << "dies when it has missed more than max_age frames";
       EXPECT_EQ(e.id, 1);
       EXPECT_EQ(e.first_frame, 1);
       EXPECT_EQ(e.last_frame, 19);
@@ -401,8 +401,8 @@ class Recorder final : public Similarity {
 
 TEST(Tracker, SimilarityHooksFollowTheLifecycle) {
   TrackerConfig cfg;
-  cfg.max_age = 1;
-  cfg.min_hits = 1;  // born at once, so it coasts instead of dying as a tentative target
+  cfg.baseline.max_age = 1;
+  cfg.baseline.min_hits = 1;  // born at once, so it coasts instead of dying as a tentative target
   auto rec = std::make_unique<Recorder>();
   Recorder* r = rec.get();
   BaselineTracker tr(cfg, std::move(rec));
@@ -429,23 +429,23 @@ TEST(TrackerConfig, BadValuesNameTheirKey) {
   };
   TrackerConfig c;
   EXPECT_NO_THROW(make_tracker(c));
-  c = {}; c.max_age = 0; expect_key(c, "tracker.max_age");
-  c = {}; c.min_hits = 0; expect_key(c, "tracker.min_hits");
+  c = {}; c.baseline.max_age = 0; expect_key(c, "tracker.baseline.max_age");
+  c = {}; c.baseline.min_hits = 0; expect_key(c, "tracker.baseline.min_hits");
   c = {}; c.history_length = 0; expect_key(c, "tracker.history_length");
-  c = {}; c.second_stage_min_iou = 0; expect_key(c, "tracker.second_stage_min_iou");
-  c = {}; c.second_stage_min_iou = 1.5; expect_key(c, "tracker.second_stage_min_iou");
+  c = {}; c.baseline.second_stage_min_iou = 0; expect_key(c, "tracker.baseline.second_stage_min_iou");
+  c = {}; c.baseline.second_stage_min_iou = 1.5; expect_key(c, "tracker.baseline.second_stage_min_iou");
   c = {}; c.lost_score_decay = -0.1; expect_key(c, "tracker.lost_score_decay");
   c = {}; c.feature_momentum = 1.0; expect_key(c, "tracker.feature_momentum");
-  c = {}; c.kalman_std_position = 0; expect_key(c, "tracker.kalman_std_position");
-  c = {}; c.kalman_std_velocity = NAN; expect_key(c, "tracker.kalman_std_velocity");
-  c = {}; c.iou_weight = -1; expect_key(c, "tracker.iou_weight");
-  c = {}; c.iou_weight = 0; c.center_weight = 0; expect_key(c, "tracker.iou_weight");
-  c = {}; c.appearance_weight = INFINITY; expect_key(c, "tracker.appearance_weight");
-  c = {}; c.gate_min_iou = 2; expect_key(c, "tracker.gate_min_iou");
-  c = {}; c.gate_max_center_dist = -1; expect_key(c, "tracker.gate_max_center_dist");
-  c = {}; c.gate_center_growth = NAN; expect_key(c, "tracker.gate_center_growth");
-  c = {}; c.gate_max_height_ratio = 0.5; expect_key(c, "tracker.gate_max_height_ratio");
-  c = {}; c.gate_min_appearance = 1.1; expect_key(c, "tracker.gate_min_appearance");
+  c = {}; c.kalman.std_weight_position = 0; expect_key(c, "tracker.kalman.std_position");
+  c = {}; c.kalman.std_weight_velocity = NAN; expect_key(c, "tracker.kalman.std_velocity");
+  c = {}; c.handcrafted.iou_weight = -1; expect_key(c, "tracker.handcrafted.iou_weight");
+  c = {}; c.handcrafted.iou_weight = 0; c.handcrafted.center_weight = 0; expect_key(c, "tracker.handcrafted.iou_weight");
+  c = {}; c.handcrafted.appearance_weight = INFINITY; expect_key(c, "tracker.handcrafted.appearance_weight");
+  c = {}; c.handcrafted.gate_min_iou = 2; expect_key(c, "tracker.handcrafted.gate_min_iou");
+  c = {}; c.handcrafted.gate_max_center_dist = -1; expect_key(c, "tracker.handcrafted.gate_max_center_dist");
+  c = {}; c.handcrafted.gate_center_growth = NAN; expect_key(c, "tracker.handcrafted.gate_center_growth");
+  c = {}; c.handcrafted.gate_max_height_ratio = 0.5; expect_key(c, "tracker.handcrafted.gate_max_height_ratio");
+  c = {}; c.handcrafted.gate_min_appearance = 1.1; expect_key(c, "tracker.handcrafted.gate_min_appearance");
   c = {}; c.similarity = "lstm"; expect_key(c, "tracker.similarity");
   c = {}; c.lifecycle = "sort"; expect_key(c, "tracker.lifecycle");
 }

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -283,8 +284,8 @@ TEST(LearnedSimilarity, PrefilterGatesFarPairsAndMinProbForbids) {
   s.cues = "MI";
   LearnedParams lp;
   lp.model = testing::write_random_model(s, "gate.ctw");
-  lp.gate.gate_min_iou = 0.3;
-  lp.gate.gate_max_center_dist = 0.5;
+  lp.gate_min_iou = 0.3;
+  lp.gate_max_center_dist = 0.5;
   lp.min_prob = 0;
   LearnedSimilarity sim(lp);
   Scene sc;
@@ -321,7 +322,7 @@ TEST(LearnedSimilarity, PairsWithoutFeaturesUseTheModelWithoutAppearance) {
     std::vector<Detection> dets;
     CostMatrix cost;
     const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA, false, sc, dets, cost); });
-    EXPECT_NE(msg.find("tracker.learned_model_no_appearance"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("tracker.learned.model_no_appearance"), std::string::npos) << msg;
   }
   RandomModelSpec mi = s;
   mi.cues = "MI";
@@ -355,9 +356,14 @@ TEST(LearnedSimilarity, WrongFeatureSizeAndConfigErrors) {
   const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA + 1, true, sc, dets, cost); });
   EXPECT_NE(msg.find("tensor 'A.cand.weight' expects 10-d appearance features, the detections have 11"), std::string::npos)
       << msg;
-  lp.cues = "MI";
-  EXPECT_NE(message_of([&] { LearnedSimilarity x(lp); }).find("tracker.learned_cues"), std::string::npos);
-  lp.cues = "";
+  // A model found by its cues must hold them (an explicit file is taken as it is).
+  const std::string dir = testing::temp_path("cues_dir");
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(lp.model, dir + "/target_MI.ctw", std::filesystem::copy_options::overwrite_existing);
+  LearnedParams by_cues;
+  by_cues.model_dir = dir;
+  by_cues.cues = "MI";
+  EXPECT_NE(message_of([&] { LearnedSimilarity x(by_cues); }).find("tracker.learned.cues: 'MI' but"), std::string::npos);
   lp.model = "/nonexistent/target_AMI.ctw";
   EXPECT_NE(message_of([&] { LearnedSimilarity x(lp); }).find("/nonexistent/target_AMI.ctw: cannot open"), std::string::npos);
 }
@@ -409,30 +415,30 @@ TEST(LearnedSimilarity, ParallelEqualsSerial) {
 TEST(LearnedTracker, ConfigSelectsTheModelFiles) {
   TrackerConfig c;
   c.similarity = "learned";
-  c.learned_model_dir = "/m";
+  c.learned.model_dir = "/m";
   EXPECT_EQ(learned_model_path(c), "/m/target_AMI.ctw");
-  c.learned_cues = "MI";
-  c.learned_variant = "fcO";
+  c.learned.cues = "MI";
+  c.learned.variant = "fcO";
   EXPECT_EQ(learned_model_path(c), "/m/target_MI_fcO.ctw");
-  c.learned_model = "/x.ctw";
+  c.learned.model = "/x.ctw";
   EXPECT_EQ(learned_model_path(c), "/x.ctw");
   c = TrackerConfig{};
   c.similarity = "learned";
-  c.learned_cues = "AX";
-  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_cues"), std::string::npos);
-  c.learned_cues = "AMI";
-  c.learned_variant = "gru";
-  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_variant"), std::string::npos);
-  c.learned_variant = "lstm";
-  c.learned_fps = -1;
-  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_fps"), std::string::npos);
-  c.learned_fps = 0;  // the source's rate
+  c.learned.cues = "AX";
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned.cues"), std::string::npos);
+  c.learned.cues = "AMI";
+  c.learned.variant = "gru";
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned.variant"), std::string::npos);
+  c.learned.variant = "lstm";
+  c.learned.fps = -1;
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned.fps"), std::string::npos);
+  c.learned.fps = 0;  // the source's rate
   EXPECT_NO_THROW(validate(c));
-  c.learned_fps = 25;
-  c.learned_min_prob = 2;
-  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned_min_prob"), std::string::npos);
-  c.learned_min_prob = 0.3;
-  c.learned_model_dir = "/nonexistent";
+  c.learned.fps = 25;
+  c.learned.min_prob = 2;
+  EXPECT_NE(message_of([&] { validate(c); }).find("tracker.learned.min_prob"), std::string::npos);
+  c.learned.min_prob = 0.3;
+  c.learned.model_dir = "/nonexistent";
   EXPECT_NE(message_of([&] { make_tracker(c); }).find("/nonexistent/target_AMI.ctw: cannot open"), std::string::npos);
 }
 
@@ -446,8 +452,8 @@ TEST(LearnedTracker, TracksWalkersWithoutPixelsThroughTheFallbackModel) {
   CtwFile::save(dir + "/target_MI.ctw", testing::random_model_tensors(s));
   TrackerConfig c;
   c.similarity = "learned";
-  c.learned_model_dir = dir;
-  c.learned_min_prob = 0;  // random weights: accept any pair inside the gate
+  c.learned.model_dir = dir;
+  c.learned.min_prob = 0;  // random weights: accept any pair inside the gate
   EXPECT_EQ(learned_model_no_appearance_path(c), dir + "/target_MI.ctw");
   auto tr = make_tracker(c);
   std::set<int> ids;

@@ -29,10 +29,10 @@ TEST(LearnedTracking, TudCampusWithTheCommittedModel) {
   CnnAppearanceExtractor cnn(fc);
   TrackerConfig cfg;
   cfg.similarity = "learned";
-  cfg.learned_model_dir = models;
-  cfg.learned_model_no_appearance = "none";  // every frame has pixels
-  cfg.learned_fps = 25;                      // TUD-Campus seqinfo
-  cfg.learned_min_prob = 0.6;  // the floor below was measured at 0.6 (the default, 0.8, is the MDP's: 43.5 MOTA here)
+  cfg.learned.model_dir = models;
+  cfg.learned.model_no_appearance = "none";  // every frame has pixels
+  cfg.learned.fps = 25;                      // TUD-Campus seqinfo
+  cfg.learned.min_prob = 0.6;  // the floor below was measured at 0.6 (the default, 0.8, is the MDP's: 43.5 MOTA here)
   const auto r = motcheck::replay(seq, cfg, -1e300, [&](FramePacket& p) {
     char name[32];
     std::snprintf(name, sizeof name, "/img1/%06d.jpg", p.frame);
