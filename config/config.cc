@@ -488,6 +488,7 @@ void visit_schema_sections(Config& c, V& v) {
   v.section("pipeline", c.pipeline);
   v.section("output", c.output);
   v.section("log", c.log);
+  v.section("state", c.state);
 }
 
 }  // namespace

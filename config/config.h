@@ -2,7 +2,7 @@
 //
 // Every key has a default (see docs/config.md); unknown keys are errors, so
 // a typo never silently falls back to a default. Errors name the file and
-// the key path: "cuetrackd.yaml: tracker.max_age: must be >= 1, got 0".
+// the key path: "cuetrackd.yaml: tracker.baseline.max_age: must be >= 1, got 0".
 #pragma once
 
 #include <string>

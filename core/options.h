@@ -177,7 +177,7 @@ std::vector<std::string> option_keys(const S& options) {
   return out;
 }
 
-// Throws InputError naming the first bad key below `path` ("tracker.max_age: must be >= 1, got 0").
+// Throws InputError naming the first bad key below `path` ("tracker.baseline.max_age: must be >= 1, got 0").
 template <class S>
 void validate_options(const std::string& path, const S& options) {
   OptionValidator v(path);

@@ -64,7 +64,7 @@ struct TrackerConfig {
             "observations (box, score, feature, frame) kept per target");
     v.field("feature_momentum", feature_momentum, right_open(0, 1),
             "running-mean appearance: m * old + (1 - m) * new");
-    // The last argument: the old flat spelling's prefix (tracker.kalman.std_weight_position, tracker.min_hits).
+    // The last argument: the old flat spelling's prefix (tracker.kalman_std_position, tracker.min_hits).
     v.section("kalman", kalman, true, "kalman_");
     v.section("baseline", baseline, lifecycle == "baseline", "");
     v.section("mdp", mdp, lifecycle == "mdp", "mdp_");

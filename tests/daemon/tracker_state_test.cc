@@ -102,7 +102,7 @@ TEST(TrackerState, WriterWritesPeriodicallyAndTheFinalOneLast) {
   const fs::path dir = scratch("writer");
   const std::string path = (dir / "cam.snapshot").string();
   TrackerConfig c;
-  c.min_hits = 1;
+  c.baseline.min_hits = 1;
   auto t = make_tracker(c);
   FramePacket p;
   p.width = 320, p.height = 240;
@@ -142,7 +142,7 @@ TEST(TrackerState, PrepareRestoresWhatFitsAndOnlyTheIdsOtherwise) {
   const fs::path dir = scratch("prepare");
   FeedConfig cfg;
   cfg.features.kind = "histogram";
-  cfg.tracker.min_hits = 1;
+  cfg.tracker.baseline.min_hits = 1;
   const std::size_t dim = make_appearance_extractor(cfg.features)->dimension();
   std::atomic<bool> stop{false};
 

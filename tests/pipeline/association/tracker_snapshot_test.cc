@@ -309,8 +309,8 @@ void expect_same_run(const TrackerConfig& cfg) {
 TrackerConfig mdp_cfg() {
   TrackerConfig c;
   c.lifecycle = "mdp";
-  c.learned_fps = 25;
-  c.mdp_active_policy = std::string(CUETRACK_SOURCE_DIR) + "/models/active/acf.json";
+  c.learned.fps = 25;
+  c.mdp.active_policy = std::string(CUETRACK_SOURCE_DIR) + "/models/active/acf.json";
   return c;
 }
 
@@ -323,9 +323,9 @@ TEST(TrackerRestore, MdpWithItsActivePolicySplitRunGivesTheUninterruptedIds) { e
 TEST(TrackerRestore, MdpWithTheLearnedSimilaritySplitRunGivesTheUninterruptedIds) {
   TrackerConfig c = mdp_cfg();
   c.similarity = "learned";
-  c.learned_model_dir = std::string(CUETRACK_SOURCE_DIR) + "/models";
-  c.learned_model_no_appearance = c.learned_model_dir + "/target_MI.ctw";
-  if (!fs::exists(c.learned_model_no_appearance)) GTEST_SKIP() << "no " << c.learned_model_no_appearance;
+  c.learned.model_dir = std::string(CUETRACK_SOURCE_DIR) + "/models";
+  c.learned.model_no_appearance = c.learned.model_dir + "/target_MI.ctw";
+  if (!fs::exists(c.learned.model_no_appearance)) GTEST_SKIP() << "no " << c.learned.model_no_appearance;
   expect_same_run(c);
 }
 
@@ -337,8 +337,8 @@ TEST(TrackerRestore, IdsOnlyRestoreRaisesTheCountersAndSkipsTheReserve) {
   for (const char* lifecycle : {"baseline", "mdp"}) {
     TrackerConfig c;
     c.lifecycle = lifecycle;
-    c.min_hits = 1;
-    c.mdp_active_frames = 1;
+    c.baseline.min_hits = 1;
+    c.mdp.active_frames = 1;
     TrackerSnapshot s;
     s.lifecycle = "baseline";  // ids restore across lifecycles
     s.next_id = 50;
@@ -396,9 +396,9 @@ TEST(TrackerRestore, BadSnapshotsAreRefusedNamingTheFault) {
   // The learned similarity's state, cut or garbled: refused, and the tracker is left fresh.
   TrackerConfig learned = mdp;
   learned.similarity = "learned";
-  learned.learned_model_dir = std::string(CUETRACK_SOURCE_DIR) + "/models";
-  learned.learned_model_no_appearance = learned.learned_model_dir + "/target_MI.ctw";
-  if (fs::exists(learned.learned_model_no_appearance)) {
+  learned.learned.model_dir = std::string(CUETRACK_SOURCE_DIR) + "/models";
+  learned.learned.model_no_appearance = learned.learned.model_dir + "/target_MI.ctw";
+  if (fs::exists(learned.learned.model_no_appearance)) {
     auto lt = make_tracker(learned);
     lt->update(p);
     TrackerSnapshot ls = lt->snapshot();
