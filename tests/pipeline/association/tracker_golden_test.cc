@@ -116,10 +116,10 @@ TrackerConfig full_cfg() {
   TrackerConfig c;
   c.lifecycle = "mdp";
   c.similarity = "learned";
-  c.learned_model_dir = models_dir();
-  c.learned_cues = "AMI";
-  c.learned_variant = "lstm";
-  c.learned_fps = 25;
+  c.learned.model_dir = models_dir();
+  c.learned.cues = "AMI";
+  c.learned.variant = "lstm";
+  c.learned.fps = 25;
   return c;
 }
 
@@ -140,11 +140,11 @@ TEST(TrackerGolden, FullModel) {
 TEST(TrackerGolden, AChangeOfAssociationChangesTheReplay) {
   TrackerConfig b = baseline_cfg();
   const std::string base = replay(b);
-  b.max_age += 3;
+  b.baseline.max_age += 3;
   EXPECT_NE(replay(b), base);
   TrackerConfig m = mdp_handcrafted_cfg();
   const std::string mdp = replay(m);
-  m.mdp_track_min_iou = 0.7;
+  m.mdp.track_min_iou = 0.7;
   EXPECT_NE(replay(m), mdp);
 }
 
