@@ -144,8 +144,13 @@ const char kRunEnd = 0;
 //     next one (pass_on, a release).
 class StageScope {
  public:
-  StageScope(const void* key, bool serial, FramePacket* p) : key_(key), serial_(serial) {
-    tsan_acquire(&kRunStart);
+  // Acquires the run's start before anything else: the stage's key and
+  // every other capture are locals of the run's setup, so they are read
+  // only after this (enter()).
+  StageScope() { tsan_acquire(&kRunStart); }
+  void enter(const void* key, bool serial, FramePacket* p) {
+    key_ = key;
+    serial_ = serial;
     tsan_acquire(key_);
     if (p) tsan_acquire(p);
   }
@@ -161,8 +166,8 @@ class StageScope {
   }
 
  private:
-  const void* key_;
-  bool serial_;
+  const void* key_ = nullptr;
+  bool serial_ = false;
 };
 
 }  // namespace
@@ -227,7 +232,8 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
   in_flight.packets.reserve(std::size_t(cfg_.max_in_flight));
 
   auto input = [&](tbb::flow_control& fc) -> FramePacket* {
-    const StageScope scope(k_input, true, nullptr);
+    StageScope scope;
+    scope.enter(k_input, true, nullptr);
     if (stop.load()) {
       fc.stop();
       return nullptr;
@@ -258,19 +264,22 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     return StageScope::pass_on(p.release());
   };
   auto detect = [&](FramePacket* p) -> FramePacket* {
-    const StageScope scope(k_detect, true, p);
+    StageScope scope;
+    scope.enter(k_detect, true, p);
     timed(*p, Stage::Detection, [&] { isolated([&] { p->detections = st_.detector->detect(p->image, p->frame); }); });
     return StageScope::pass_on(p);
   };
   auto features = [&](FramePacket* p) -> FramePacket* {
-    const StageScope scope(k_features, false, p);
+    StageScope scope;
+    scope.enter(k_features, false, p);
     timed(*p, Stage::Features, [&] {
       if (st_.features && p->has_pixels()) isolated([&] { st_.features->extract(p->image, p->detections); });
     });
     return StageScope::pass_on(p);
   };
   auto track = [&](FramePacket* p) -> FramePacket* {
-    const StageScope scope(k_track, true, p);
+    StageScope scope;
+    scope.enter(k_track, true, p);
     p->stage_ms[int(Stage::Scoring)] = 0;
     timed(*p, Stage::Association, [&] {
       isolated([&] {
@@ -296,7 +305,8 @@ RunSummary Pipeline::run(const std::atomic<bool>& stop) {
     return StageScope::pass_on(p);
   };
   auto output = [&](FramePacket* p) {
-    const StageScope scope(k_output, true, p);
+    StageScope scope;
+    scope.enter(k_output, true, p);
     in_flight.remove(p);
     std::unique_ptr<FramePacket> own(p);
     own->stage_ms[int(Stage::Output)] = 0;  // what the sinks see
