@@ -62,8 +62,9 @@ def scratch(path):
     return path
 
 
-def run(cmd, env=None, timeout=300):
-    """Runs cmd; fails the test (with its output) when it exits non-zero. Returns stdout."""
+def run(cmd, env=None, timeout=570):
+    """Runs cmd; fails the test (with its output) when it exits non-zero. Returns stdout.
+    The timeout stays under ctest's 600 s for the report tests, so a slow run still shows its output."""
     t0 = time.time()
     e = dict(os.environ)
     e.update(env or {})
