@@ -117,6 +117,22 @@ struct LearnedSimilarity::Impl {
     return it != by_id.end() && it->first == id ? it->second : -1;
   }
 
+  // A slot for a new target `id` (a freed one if any), indexed in by_id.
+  Slot& add_slot(int id) {
+    int slot;
+    if (!free_slots.empty()) {
+      slot = free_slots.back();
+      free_slots.pop_back();
+    } else {
+      slot = int(slots.size());
+      slots.emplace_back();
+    }
+    by_id.insert(std::lower_bound(by_id.begin(), by_id.end(), std::make_pair(id, -1)), {id, slot});
+    Slot& sl = slots[std::size_t(slot)];
+    sl.id = id;
+    return sl;
+  }
+
   void push(Slot& s, const Detection& det) {
     const int cap = p.window + 1;
     if (int(s.obs.size()) < cap) s.obs.resize(std::size_t(cap));
@@ -458,19 +474,8 @@ void LearnedSimilarity::begin_frame(const FramePacket& p) {
 
 void LearnedSimilarity::on_target_created(const Target& t, const Detection& det) {
   Impl& s = *impl_;
-  int slot;
-  if (!s.free_slots.empty()) {
-    slot = s.free_slots.back();
-    s.free_slots.pop_back();
-  } else {
-    slot = int(s.slots.size());
-    s.slots.emplace_back();
-  }
-  Slot& sl = s.slots[std::size_t(slot)];
-  sl.id = t.id;
+  Slot& sl = s.add_slot(t.id);
   sl.n = 0;
-  auto it = std::lower_bound(s.by_id.begin(), s.by_id.end(), std::make_pair(t.id, -1));
-  s.by_id.insert(it, {t.id, slot});
   s.push(sl, det);
 }
 
@@ -540,21 +545,10 @@ void LearnedSimilarity::restore_target(const Target& t, const double* d, std::si
   }
   if (pos != n) bad("trailing values");
   if (s.find(t.id) >= 0) bad("the target exists already");
-  int slot;
-  if (!s.free_slots.empty()) {
-    slot = s.free_slots.back();
-    s.free_slots.pop_back();
-  } else {
-    slot = int(s.slots.size());
-    s.slots.emplace_back();
-  }
-  Slot& sl = s.slots[std::size_t(slot)];
-  sl.id = t.id;
+  Slot& sl = s.add_slot(t.id);
   sl.obs = std::move(obs);
   sl.n = kept;
   sl.cache[0].valid = sl.cache[1].valid = false;
-  auto it = std::lower_bound(s.by_id.begin(), s.by_id.end(), std::make_pair(t.id, -1));
-  s.by_id.insert(it, {t.id, slot});
 }
 
 double LearnedSimilarity::accept_cost() const { return 1.0 - impl_->p.min_prob; }
