@@ -60,24 +60,17 @@ class SnapshottingTracker final : public Tracker {
 
 // A restored feed's frame numbers go on after the snapshot's last frame, so
 // the tracker sees them increase (the restart gap counts as one frame).
-class FrameOffsetSource final : public FrameSource {
+class FrameOffsetSource final : public WrappedSource {
  public:
-  FrameOffsetSource(std::unique_ptr<FrameSource> inner, int offset) : inner_(std::move(inner)), offset_(offset) {}
+  FrameOffsetSource(std::unique_ptr<FrameSource> inner, int offset)
+      : WrappedSource(std::move(inner)), offset_(offset) {}
   bool read(FramePacket& p) override {
     if (!inner_->read(p)) return false;
     p.frame += offset_;
     return true;
   }
-  bool live() const override { return inner_->live(); }
-  double fps() const override { return inner_->fps(); }
-  int length() const override { return inner_->length(); }
-  std::string sequence_dir() const override { return inner_->sequence_dir(); }
-  std::string describe() const override { return inner_->describe(); }
-  SourceHealth health() const override { return inner_->health(); }
-  void interrupt() override { inner_->interrupt(); }
 
  private:
-  std::unique_ptr<FrameSource> inner_;
   int offset_;
 };
 

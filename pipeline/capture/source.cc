@@ -181,10 +181,10 @@ std::unique_ptr<FrameSource> open_mot(const SourceConfig& cfg) {
 }
 
 // Decorates a source: stops after max_frames and/or paces it at its fps.
-class ShapedSource final : public FrameSource {
+class ShapedSource final : public WrappedSource {
  public:
   ShapedSource(std::unique_ptr<FrameSource> inner, int max_frames, bool realtime)
-      : inner_(std::move(inner)), max_frames_(max_frames), realtime_(realtime) {}
+      : WrappedSource(std::move(inner)), max_frames_(max_frames), realtime_(realtime) {}
   bool read(FramePacket& p) override {
     if (max_frames_ > 0 && count_ >= max_frames_) return false;
     if (realtime_ && inner_->fps() > 0) {
@@ -198,19 +198,12 @@ class ShapedSource final : public FrameSource {
     ++count_;
     return true;
   }
-  bool live() const override { return inner_->live(); }
-  double fps() const override { return inner_->fps(); }
   int length() const override {
     const int n = inner_->length();
     return max_frames_ > 0 && (n < 0 || n > max_frames_) ? max_frames_ : n;
   }
-  std::string sequence_dir() const override { return inner_->sequence_dir(); }
-  std::string describe() const override { return inner_->describe(); }
-  SourceHealth health() const override { return inner_->health(); }
-  void interrupt() override { inner_->interrupt(); }
 
  private:
-  std::unique_ptr<FrameSource> inner_;
   int max_frames_;
   bool realtime_;
   int count_ = 0;

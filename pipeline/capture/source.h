@@ -76,6 +76,24 @@ class FrameSource {
   virtual void interrupt() {}
 };
 
+// A source that wraps another and forwards to it everything it does not
+// override itself.
+class WrappedSource : public FrameSource {
+ public:
+  explicit WrappedSource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
+  bool read(FramePacket& p) override { return inner_->read(p); }
+  bool live() const override { return inner_->live(); }
+  double fps() const override { return inner_->fps(); }
+  int length() const override { return inner_->length(); }
+  std::string sequence_dir() const override { return inner_->sequence_dir(); }
+  std::string describe() const override { return inner_->describe(); }
+  SourceHealth health() const override { return inner_->health(); }
+  void interrupt() override { inner_->interrupt(); }
+
+ protected:
+  std::unique_ptr<FrameSource> inner_;
+};
+
 // Resolves `kind` ("auto" looks at the URI) and opens the source.
 // Throws InputError naming the path and reason when it cannot be opened.
 std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg);
