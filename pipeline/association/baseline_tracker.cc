@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "pipeline/association/lifecycle_common.h"
+#include "pipeline/targets/geometry.h"
 
 namespace cuetrack {
 namespace {

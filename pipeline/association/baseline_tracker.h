@@ -11,9 +11,9 @@
 #include "core/hungarian.h"
 #include "pipeline/association/lifecycle_common.h"
 #include "pipeline/association/tracker.h"
-#include "pipeline/scoring/kalman.h"
+#include "pipeline/targets/kalman.h"
 #include "pipeline/scoring/similarity.h"
-#include "pipeline/scoring/target.h"
+#include "pipeline/targets/target.h"
 
 namespace cuetrack {
 

@@ -9,9 +9,9 @@
 
 #include "pipeline/association/tracker_snapshot.h"
 #include "pipeline/frame.h"
-#include "pipeline/scoring/kalman.h"
+#include "pipeline/targets/kalman.h"
 #include "pipeline/scoring/similarity.h"
-#include "pipeline/scoring/target.h"
+#include "pipeline/targets/target.h"
 
 namespace cuetrack {
 

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "core/options.h"
-#include "pipeline/scoring/optical_flow.h"
+#include "pipeline/targets/optical_flow.h"
 
 namespace cuetrack {
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "pipeline/targets/geometry.h"
 
 namespace cuetrack {
 namespace {

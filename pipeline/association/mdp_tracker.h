@@ -45,10 +45,10 @@
 #include "pipeline/association/active_policy.h"
 #include "pipeline/association/lifecycle_common.h"
 #include "pipeline/association/tracker.h"
-#include "pipeline/scoring/kalman.h"
-#include "pipeline/scoring/optical_flow.h"
+#include "pipeline/targets/kalman.h"
+#include "pipeline/targets/optical_flow.h"
 #include "pipeline/scoring/similarity.h"
-#include "pipeline/scoring/target.h"
+#include "pipeline/targets/target.h"
 
 namespace cuetrack {
 

@@ -16,7 +16,7 @@
 #include "pipeline/association/mdp_params.h"
 #include "pipeline/association/tracker_snapshot.h"
 #include "pipeline/frame.h"
-#include "pipeline/scoring/kalman.h"
+#include "pipeline/targets/kalman.h"
 #include "pipeline/scoring/learned_similarity.h"
 #include "pipeline/scoring/similarity.h"
 

@@ -28,7 +28,7 @@
 #include <string_view>
 #include <vector>
 
-#include "pipeline/scoring/target.h"
+#include "pipeline/targets/target.h"
 
 namespace cuetrack {
 

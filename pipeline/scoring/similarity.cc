@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "pipeline/targets/geometry.h"
 
 namespace cuetrack {
 
@@ -18,11 +19,6 @@ void Similarity::score_candidates(const std::vector<const Target*>& targets, con
   score(targets, dets, cost);
   for (std::size_t k = 0; k < cost.cost.size(); ++k)
     if (!candidate_[k]) cost.cost[k] = CostMatrix::kForbidden;
-}
-
-bool usable_box(const Box& b) {
-  return std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.w) && std::isfinite(b.h) && b.w > 0 &&
-         b.h > 0;
 }
 
 double appearance_similarity(const std::vector<float>& a, const std::vector<float>& b) {
@@ -106,20 +102,6 @@ void HandcraftedSimilarity::score(const std::vector<const Target*>& targets, con
                         : std::lower_bound(by_x_.begin(), by_x_.end(), std::pair<double, int>{pb.cx() - reach, -1});
     for (auto it = lo; it != by_x_.end() && it->first <= pb.cx() + reach; ++it)
       cost.at(i, std::size_t(it->second)) = pair_cost(t, dets[std::size_t(it->second)]);
-  }
-}
-
-void last_box_iou_cost(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
-                       double min_iou, CostMatrix& cost) {
-  cost.rows = targets.size();
-  cost.cols = dets.size();
-  cost.cost.resize(cost.rows * cost.cols);
-  for (std::size_t i = 0; i < targets.size(); ++i) {
-    const TargetObservation* o = targets[i]->last_observation();
-    for (std::size_t j = 0; j < dets.size(); ++j) {
-      const double ov = (o && usable_box(dets[j].box)) ? iou(o->box, dets[j].box) : 0.0;
-      cost.at(i, j) = ov >= min_iou && ov > 0 ? 1.0 - ov : CostMatrix::kForbidden;
-    }
   }
 }
 

@@ -16,7 +16,7 @@
 #include "core/hungarian.h"
 #include "core/options.h"
 #include "pipeline/frame.h"
-#include "pipeline/scoring/target.h"
+#include "pipeline/targets/target.h"
 
 namespace cuetrack {
 
@@ -120,14 +120,5 @@ class HandcraftedSimilarity final : public Similarity {
   HandcraftedParams p_;
   std::vector<std::pair<double, int>> by_x_;  // (centre x, index) of usable detections, reused
 };
-
-// Pure IoU cost between the target's last observed box and the detection:
-// 1 - IoU, +inf below min_iou. The baseline's second-stage (leftover) match,
-// which recovers targets whose Kalman extrapolation went astray.
-void last_box_iou_cost(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,
-                       double min_iou, CostMatrix& cost);
-
-// True when the box can seed or correct a Kalman state: finite, w > 0, h > 0.
-bool usable_box(const Box& b);
 
 }  // namespace cuetrack

@@ -4,9 +4,9 @@ cuetrack_add_test(association_test
   LIBS cuetrack_association cuetrack_pipeline)
 # The tracker snapshot format (identities across restarts).
 cuetrack_add_test(tracker_snapshot_test SOURCES tracker_snapshot_test.cc LIBS cuetrack_association)
-# The MDP lifecycle and its optical-flow tracker (docs/mdp.md).
+# The MDP lifecycle (docs/mdp.md).
 cuetrack_add_test(mdp_test
-  SOURCES mdp_flow_test.cc mdp_test.cc mdp_alloc_test.cc
+  SOURCES mdp_test.cc mdp_alloc_test.cc
   LIBS cuetrack_association opencv_imgproc opencv_imgcodecs)
 # The learned Active policy (docs/mdp.md): parity with training/active_policy.py, the shipped policies, bad files.
 cuetrack_add_test(active_policy_test

@@ -1,5 +1,5 @@
 cuetrack_add_test(scoring_test
-  SOURCES kalman_test.cc similarity_test.cc
+  SOURCES similarity_test.cc
   LIBS cuetrack_scoring)
 cuetrack_add_test(learned_test
   SOURCES learned_test.cc learned_tracking_test.cc

@@ -27,19 +27,6 @@ std::vector<float> unit(std::vector<float> v) {
   return v;
 }
 
-TEST(RingBuffer, KeepsTheNewestInOrder) {
-  RingBuffer<int> r(3);
-  EXPECT_TRUE(r.empty());
-  for (int k = 1; k <= 5; ++k) r.push() = k;
-  ASSERT_EQ(r.size(), 3u);
-  EXPECT_EQ(r[0], 3);
-  EXPECT_EQ(r[1], 4);
-  EXPECT_EQ(r[2], 5);
-  EXPECT_EQ(r.back(), 5);
-  r.clear();
-  EXPECT_EQ(r.size(), 0u);
-}
-
 TEST(Appearance, IsTheBhattacharyyaCoefficientOfSqrtHistograms) {
   // p = (0.5, 0.5, 0), q = (0.25, 0.25, 0.5): BC = sum sqrt(p q) = 2 * sqrt(0.125).
   const std::vector<float> a{std::sqrt(0.5f), std::sqrt(0.5f), 0.f};
@@ -133,16 +120,6 @@ TEST(Handcrafted, ScoreFillsTheWholeMatrix) {
   EXPECT_LT(m.at(0, 1), 0.1);
   EXPECT_LT(m.at(1, 0), 0.1);
   EXPECT_TRUE(std::isinf(m.at(1, 2)));
-}
-
-TEST(SecondStage, IouWithTheLastObservedBox) {
-  const Target a = target_at(Box{0, 0, 40, 100});
-  const std::vector<const Target*> ts{&a};
-  const std::vector<Detection> ds{{Box{4, 0, 40, 100}, 1, {}}, {Box{30, 0, 40, 100}, 1, {}}};
-  CostMatrix m;
-  last_box_iou_cost(ts, ds, 0.5, m);
-  EXPECT_NEAR(m.at(0, 0), 1.0 - iou(a.history.back().box, ds[0].box), 1e-12);
-  EXPECT_TRUE(std::isinf(m.at(0, 1)));
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
-// A target as the scoring stage sees it: identity, a bounded history of what
-// was observed, the Kalman motion state and the lifecycle counters.
+// A target: identity, a bounded history of what was observed, the Kalman
+// motion state and the lifecycle counters.
 //
 // Plain data, owned and updated by the tracker (association stage); a
 // Similarity only reads it. The history is what a learned, sequence-based
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "core/box.h"
-#include "pipeline/scoring/kalman.h"
+#include "pipeline/targets/kalman.h"
 
 namespace cuetrack {
 

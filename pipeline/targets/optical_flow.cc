@@ -1,4 +1,4 @@
-#include "pipeline/scoring/optical_flow.h"
+#include "pipeline/targets/optical_flow.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
-// The optical-flow single-object tracker (median flow with a forward-backward check).
-#include "pipeline/scoring/optical_flow.h"
+// pipeline/targets/optical_flow: the median-flow single-object tracker (forward-backward check).
+#include "pipeline/targets/optical_flow.h"
 
 #include <gtest/gtest.h>
 

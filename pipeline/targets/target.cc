@@ -1,4 +1,4 @@
-#include "pipeline/scoring/target.h"
+#include "pipeline/targets/target.h"
 
 #include <cmath>
 #include <string>

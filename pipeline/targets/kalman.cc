@@ -1,4 +1,4 @@
-#include "pipeline/scoring/kalman.h"
+#include "pipeline/targets/kalman.h"
 
 #include <Eigen/Cholesky>
 

@@ -5,8 +5,8 @@
 // z = (cx, cy, a, h). Process and measurement noise scale with the box height
 // (DeepSORT's choice), so the filter behaves the same for near and far people.
 //
-// Motion belongs to the scoring stage: the similarity gates on the predicted
-// box, and the learned motion cue can read the same state.
+// Part of a target's state (pipeline/targets/): the lifecycles predict and
+// correct it, the similarity gates on the predicted box.
 #pragma once
 
 #include <Eigen/Core>
