@@ -13,7 +13,10 @@ target_link_libraries(cuetrack_net
 
 # The HTTP port (docs/http.md): /metrics, /healthz, /api/sources and the live
 # viewer (net/viewer/, embedded at build time so the daemon needs no files).
-# Boost.Beast stays inside http_server.cc (pimpl header).
+# http_server: transport, routing and sessions (Boost.Beast stays inside
+# the .cc, pimpl header); viewer_sink: the per-feed sink that feeds the
+# viewer; jpeg_encoder: the encoder thread that turns its frames into
+# viewer messages.
 set(_viewer ${CMAKE_CURRENT_SOURCE_DIR}/viewer)
 set(CUETRACK_VIEWER_FILES ${_viewer}/index.html ${_viewer}/viewer.js ${_viewer}/viewer.css)
 add_custom_command(
@@ -27,6 +30,8 @@ add_custom_command(
 add_library(cuetrack_http STATIC
   http_server.cc
   http_endpoints.cc
+  jpeg_encoder.cc
+  viewer_sink.cc
   ${CMAKE_CURRENT_BINARY_DIR}/http_viewer_assets.cc)
 target_link_libraries(cuetrack_http
   PUBLIC cuetrack_net cuetrack_output cuetrack_frame cuetrack_core Threads::Threads

@@ -1,18 +1,12 @@
 #include "net/http_server.h"
 
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <chrono>
-#include <cmath>
-#include <condition_variable>
-#include <cstdio>
 #include <deque>
-#include <map>
 #include <mutex>
 #include <optional>
 #include <thread>
-#include <unordered_map>
 #include <vector>
 
 // Boost 1.74 asio/awaitable.hpp uses std::exchange without <utility> (C++20).
@@ -22,15 +16,13 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "core/clock.h"
 #include "core/error.h"
 #include "net/asio_listen.h"
 #include "net/http_assets.h"
 #include "net/http_endpoints.h"
-#include "net/messages.h"
+#include "net/jpeg_encoder.h"
+#include "net/viewer_sink.h"
 
 namespace cuetrack {
 namespace {
@@ -53,7 +45,7 @@ struct Counters {
   std::atomic<int> connections{0};
   std::atomic<int> all_feed_viewers{0};  // /ws sessions (every feed)
   std::atomic<std::uint64_t> http_requests{0}, clients_rejected{0};
-  std::atomic<std::uint64_t> viewers{0}, encoded{0}, sent{0}, dropped{0};
+  std::atomic<std::uint64_t> viewers{0}, sent{0}, dropped{0};  // dropped: by a slow viewer's session
 };
 
 // A connection slot (http.max_clients), held by the HTTP session and handed
@@ -65,21 +57,6 @@ struct Slot {
   Slot& operator=(const Slot&) = delete;
   std::shared_ptr<Counters> counters;
 };
-
-// Viewer message: 4-byte big-endian JSON length, the JSON, then the JPEG
-// (absent for pixel-less frames and end messages). docs/http.md.
-std::shared_ptr<const std::string> pack(const std::string& json, const std::vector<unsigned char>& jpeg) {
-  auto msg = std::make_shared<std::string>();
-  msg->reserve(4 + json.size() + jpeg.size());
-  const auto n = static_cast<std::uint32_t>(json.size());
-  msg->push_back(char((n >> 24) & 0xff));
-  msg->push_back(char((n >> 16) & 0xff));
-  msg->push_back(char((n >> 8) & 0xff));
-  msg->push_back(char(n & 0xff));
-  msg->append(json);
-  msg->append(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
-  return msg;
-}
 
 std::string percent_decode(std::string_view s) {
   auto hex = [](char c) -> int {
@@ -100,71 +77,10 @@ std::string percent_decode(std::string_view s) {
   return out;
 }
 
-// One decimal is plenty for pixel positions on a viewer.
-void append_1dp(std::string& out, double v) {
-  char buf[32];
-  int n = std::snprintf(buf, sizeof buf, "%.1f", std::isfinite(v) ? v : 0.0);
-  out.append(buf, std::size_t(std::max(n, 0)));
-}
-
 struct HttpSession;
 struct WsSession;
 
 }  // namespace
-
-// ---------------------------------------------------------------------------
-// The per-feed viewer sink.
-
-namespace {
-
-struct PendingFrame {
-  bool has_frame = false;
-  cv::Mat image;      // a private copy (empty for pixel-less frames)
-  std::string json;   // frame message plus the viewer members
-  std::string end;    // end-of-stream message, after the frame ("" if none)
-};
-
-}  // namespace
-
-struct HttpServerImpl;
-
-class ViewerFeed final : public FrameSink {
- public:
-  ViewerFeed(HttpServerImpl& server, std::string name, int index)
-      : server_(server), name_(std::move(name)), index_(index), watchers_(std::make_shared<std::atomic<int>>(0)) {}
-  void consume(const FramePacket& p) override;
-  void finish(const std::string& source, int last_frame, int frames, const std::vector<TrackEnd>& ended) override;
-
-  const std::string& name() const { return name_; }
-  int index() const { return index_; }
-  const std::shared_ptr<std::atomic<int>>& watchers() const { return watchers_; }
-
-  // Guarded by Impl::enc_mu.
-  bool pending = false;
-  PendingFrame slot;
-
- private:
-  struct Trail {
-    std::deque<std::pair<float, float>> points;
-    int last_frame = 0;
-  };
-  bool watched() const;
-  double hz() const;
-  void update_trails(const FramePacket& p);
-  std::string frame_json(const FramePacket& p) const;
-
-  HttpServerImpl& server_;
-  const std::string name_;
-  const int index_;
-  std::shared_ptr<std::atomic<int>> watchers_;  // /ws/<name> sessions
-
-  // Pipeline thread only.
-  std::array<Clock::time_point, 16> times_{};
-  std::size_t n_times_ = 0;
-  Clock::time_point last_handoff_{};
-  std::unordered_map<int, Trail> trails_;
-  int last_frame_ = 0;
-};
 
 // ---------------------------------------------------------------------------
 
@@ -182,13 +98,11 @@ struct HttpServerImpl {
 
   // Feeds: created on demand, never removed (index = position).
   mutable std::mutex feeds_mu;
-  std::deque<std::unique_ptr<ViewerFeed>> feeds;
+  std::deque<std::unique_ptr<ViewerSink>> feeds;
 
-  // Encoder thread: takes ViewerFeed::slot when pending.
-  std::mutex enc_mu;
-  std::condition_variable enc_cv;
-  bool stopping = false;
-  std::thread encoder;
+  // Viewer frames to JPEG (null when disabled); delivers on the I/O thread. Set
+  // before the I/O thread starts, stopped (not reset) before it ends.
+  std::unique_ptr<JpegEncoder> encoder;
 
   // I/O thread only.
   std::vector<std::shared_ptr<WsSession>> viewers;
@@ -200,10 +114,9 @@ struct HttpServerImpl {
   HttpServerImpl(const HttpConfig& c, StatusProvider s, const Clock& k) : config(c), status(std::move(s)), clock(k) {}
 
   void do_accept();
-  void encoder_loop();
   void broadcast(int feed, std::shared_ptr<const std::string> msg, bool is_end);
   void remove_viewer(const std::shared_ptr<WsSession>& s);
-  ViewerFeed* find_feed(const std::string& name) const {
+  ViewerSink* find_feed(const std::string& name) const {
     std::lock_guard lock(feeds_mu);
     for (auto& f : feeds)
       if (f->name() == name) return f.get();
@@ -214,9 +127,9 @@ struct HttpServerImpl {
     s.http_requests = counters->http_requests;
     s.clients_rejected = counters->clients_rejected;
     s.viewers = counters->viewers;
-    s.viewer_frames_encoded = counters->encoded;
+    s.viewer_frames_encoded = encoder ? encoder->encoded() : 0;
     s.viewer_frames_sent = counters->sent;
-    s.viewer_frames_dropped = counters->dropped;
+    s.viewer_frames_dropped = counters->dropped + (encoder ? encoder->replaced() : 0);
     return s;
   }
 };
@@ -225,104 +138,6 @@ struct HttpServerImpl {
 struct HttpServer::Impl : HttpServerImpl {
   using HttpServerImpl::HttpServerImpl;
 };
-
-// ---------------------------------------------------------------------------
-// ViewerFeed
-
-bool ViewerFeed::watched() const {
-  return server_.counters->all_feed_viewers.load(std::memory_order_relaxed) > 0 ||
-         watchers_->load(std::memory_order_relaxed) > 0;
-}
-
-double ViewerFeed::hz() const {
-  const std::size_t n = std::min(n_times_, times_.size());
-  if (n < 2) return 0;
-  const auto newest = times_[(n_times_ - 1) % times_.size()];
-  const auto oldest = times_[(n_times_ - n) % times_.size()];
-  const double span = std::chrono::duration<double>(newest - oldest).count();
-  return span > 0 ? double(n - 1) / span : 0;
-}
-
-void ViewerFeed::update_trails(const FramePacket& p) {
-  const int len = server_.config.viewer_trail;
-  if (len <= 0) return;
-  if (p.frame < last_frame_) trails_.clear();  // the source restarted (loop)
-  for (const TrackOutput& t : p.tracks) {
-    if (t.id <= 0) continue;  // tentative: no identity to draw a trail for
-    Trail& tr = trails_[t.id];
-    tr.points.emplace_back(float(t.box.cx()), float(t.box.bottom()));
-    while (tr.points.size() > std::size_t(len)) tr.points.pop_front();
-    tr.last_frame = p.frame;
-  }
-  for (const TrackEnd& e : p.ended) trails_.erase(e.id);
-  std::erase_if(trails_, [&](const auto& kv) { return kv.second.last_frame < p.frame - len; });
-}
-
-std::string ViewerFeed::frame_json(const FramePacket& p) const {
-  std::string j = encode_frame_message(p);
-  j.pop_back();  // the closing brace: append the viewer's members
-  j += ",\"width\":" + std::to_string(p.width) + ",\"height\":" + std::to_string(p.height) + ",\"hz\":";
-  append_1dp(j, hz());
-  j += ",\"trails\":{";
-  bool first = true;
-  for (const auto& [id, tr] : trails_) {
-    if (tr.last_frame != p.frame) continue;  // only ids present in this frame
-    if (!first) j += ',';
-    first = false;
-    j += '"' + std::to_string(id) + "\":[";
-    for (std::size_t i = 0; i < tr.points.size(); ++i) {
-      if (i) j += ',';
-      j += '[';
-      append_1dp(j, tr.points[i].first);
-      j += ',';
-      append_1dp(j, tr.points[i].second);
-      j += ']';
-    }
-    j += ']';
-  }
-  j += "}}";
-  return j;
-}
-
-void ViewerFeed::consume(const FramePacket& p) {
-  const auto now = server_.clock.now();
-  times_[n_times_++ % times_.size()] = now;
-  if (!server_.config.enabled || !watched()) {
-    trails_.clear();
-    last_frame_ = p.frame;
-    return;
-  }
-  update_trails(p);
-  last_frame_ = p.frame;
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / server_.config.viewer_fps));
-  if (last_handoff_ != Clock::time_point{} && now - last_handoff_ < period) return;
-  last_handoff_ = now;
-
-  PendingFrame f;
-  f.has_frame = true;
-  f.json = frame_json(p);
-  if (p.has_pixels()) f.image = p.image.clone();  // the pipeline may reuse its buffer
-  bool replaced;
-  {
-    std::lock_guard lock(server_.enc_mu);
-    replaced = pending && slot.has_frame;
-    slot = std::move(f);  // an end still pending is obsolete: the source restarted
-    pending = true;
-  }
-  if (replaced) ++server_.counters->dropped;
-  server_.enc_cv.notify_one();
-}
-
-void ViewerFeed::finish(const std::string& source, int last_frame, int frames, const std::vector<TrackEnd>&) {
-  if (!server_.config.enabled) return;
-  trails_.clear();
-  {
-    std::lock_guard lock(server_.enc_mu);
-    slot.end = encode_end_of_stream(source.empty() ? name_ : source, frames);
-    pending = true;
-  }
-  server_.enc_cv.notify_one();
-}
 
 // ---------------------------------------------------------------------------
 // Sessions
@@ -601,7 +416,7 @@ struct HttpSession : std::enable_shared_from_this<HttpSession> {
     if (path == "/ws" || path == "/ws/") {
       watch = std::shared_ptr<std::atomic<int>>(srv.counters, &srv.counters->all_feed_viewers);
     } else {
-      ViewerFeed* f = srv.find_feed(path.substr(4));
+      ViewerSink* f = srv.find_feed(path.substr(4));
       if (!f) {
         send(text(http::status::not_found, "no such feed: " + path.substr(4) + "\n", req.keep_alive()), false);
         return;
@@ -661,62 +476,6 @@ void HttpServerImpl::broadcast(int feed, std::shared_ptr<const std::string> msg,
     if (v->wants(feed)) v->enqueue(feed, msg, is_end);
 }
 
-void HttpServerImpl::encoder_loop() {
-  const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, config.jpeg_quality};
-  std::vector<unsigned char> jpeg;
-  cv::Mat scaled;
-  std::size_t next_feed = 0;
-  for (;;) {
-    ViewerFeed* feed = nullptr;
-    PendingFrame f;
-    {
-      std::unique_lock lock(enc_mu);
-      enc_cv.wait(lock, [&] {
-        if (stopping) return true;
-        std::lock_guard fl(feeds_mu);
-        return std::any_of(feeds.begin(), feeds.end(), [](const auto& x) { return x->pending; });
-      });
-      if (stopping) return;
-      std::lock_guard fl(feeds_mu);
-      // Round robin, so a busy feed cannot starve the others when encoding
-      // falls behind.
-      for (std::size_t k = 0; k < feeds.size() && !feed; ++k) {
-        ViewerFeed* x = feeds[(next_feed + k) % feeds.size()].get();
-        if (x->pending) feed = x;
-      }
-      next_feed = std::size_t(feed->index()) + 1;
-      f = std::move(feed->slot);
-      feed->slot = PendingFrame{};
-      feed->pending = false;
-    }
-    const int index = feed->index();
-    if (f.has_frame) {
-      jpeg.clear();
-      try {
-        const cv::Mat* img = &f.image;
-        if (!f.image.empty() && config.viewer_max_width > 0 && f.image.cols > config.viewer_max_width) {
-          const double s = double(config.viewer_max_width) / f.image.cols;
-          cv::resize(f.image, scaled, cv::Size(config.viewer_max_width, std::max(1, int(f.image.rows * s + 0.5))), 0, 0,
-                     cv::INTER_AREA);
-          img = &scaled;
-        }
-        if (!img->empty() && (img->depth() == CV_8U) && (img->channels() == 1 || img->channels() == 3)) {
-          cv::imencode(".jpg", *img, jpeg, params);
-          ++counters->encoded;
-        }
-      } catch (const std::exception&) {
-        jpeg.clear();  // an odd image: the viewer still gets the boxes
-      }
-      auto msg = pack(f.json, jpeg);
-      asio::post(io, [this, index, msg] { broadcast(index, msg, false); });
-    }
-    if (!f.end.empty()) {
-      auto msg = pack(f.end, {});
-      asio::post(io, [this, index, msg] { broadcast(index, msg, true); });
-    }
-  }
-}
-
 // ---------------------------------------------------------------------------
 
 void validate(const HttpConfig& c) {
@@ -742,27 +501,17 @@ HttpServer::HttpServer(const HttpConfig& config, StatusProvider status, const Cl
 
   m.bound_port = net_detail::listen_tcp(m.io, m.acceptor, config.host, config.port, "http");
 
+  m.encoder = std::make_unique<JpegEncoder>(config.jpeg_quality, config.viewer_max_width,
+                                            [&m](int feed, std::shared_ptr<const std::string> msg, bool is_end) {
+                                              asio::post(m.io, [&m, feed, msg, is_end] { m.broadcast(feed, msg, is_end); });
+                                            });
   m.do_accept();
   m.io_thread = std::thread([&m] { net_detail::run_io(m.io); });
-  m.encoder = std::thread([&m] {
-    for (;;) {
-      try {
-        m.encoder_loop();
-        return;
-      } catch (...) {
-      }
-    }
-  });
 }
 
 HttpServer::~HttpServer() {
   Impl& m = *impl_;
-  {
-    std::lock_guard lock(m.enc_mu);
-    m.stopping = true;
-  }
-  m.enc_cv.notify_all();
-  if (m.encoder.joinable()) m.encoder.join();
+  if (m.encoder) m.encoder->stop();  // nothing is posted to the I/O thread after this
   if (m.io_thread.joinable()) {
     asio::post(m.io, [&m] {
       error_code ignored;
@@ -786,7 +535,9 @@ FrameSink& HttpServer::viewer_sink(const std::string& feed_name) {
   std::lock_guard lock(m.feeds_mu);
   for (auto& f : m.feeds)
     if (f->name() == feed_name) return *f;
-  m.feeds.push_back(std::make_unique<ViewerFeed>(m, feed_name, int(m.feeds.size())));
+  m.feeds.push_back(std::make_unique<ViewerSink>(
+      feed_name, int(m.feeds.size()), m.config.viewer_fps, m.config.viewer_trail, m.clock, m.encoder.get(),
+      std::shared_ptr<const std::atomic<int>>(m.counters, &m.counters->all_feed_viewers)));
   return *m.feeds.back();
 }
 

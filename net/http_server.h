@@ -7,13 +7,15 @@
 //   GET /             the live viewer (embedded page; needs no files on disk)
 //   GET /ws, /ws/<feed>  WebSocket: viewer frames of every feed / of one feed
 //
-// The server reads the daemon's state through a StatusProvider, called on
-// the server's I/O thread for each /metrics, /healthz and /api/sources
-// request. Video for the viewer comes from one FrameSink per feed
-// (viewer_sink): it keeps the latest frame and, only while a viewer watches
-// that feed, hands at most viewer_fps frames a second to the server's
-// encoder thread (JPEG). consume() never waits on the network or on the
-// encoder; a slow viewer only ever gets the newest frame of each feed.
+// Here: the transport (one Asio I/O thread), the routing and the HTTP and
+// WebSocket sessions. The server reads the daemon's state through a
+// StatusProvider, called on the I/O thread for each /metrics, /healthz and
+// /api/sources request. Video for the viewer comes from one FrameSink per
+// feed (viewer_sink(), net/viewer_sink.h): only while a viewer watches that
+// feed it hands at most viewer_fps frames a second to the encoder thread
+// (net/jpeg_encoder.h), whose messages the I/O thread sends. consume() never
+// waits on the network or on the encoder; a slow viewer only ever gets the
+// newest frame of each feed.
 #pragma once
 
 #include <cstddef>

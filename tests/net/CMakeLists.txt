@@ -9,11 +9,12 @@ cuetrack_add_test(test_mqtt SERIAL
   SOURCES mqtt_publisher_test.cc
   LIBS cuetrack_mqtt PkgConfig::MOSQUITTO nlohmann_json::nlohmann_json)
 
-# The HTTP port: endpoint content (parsed metrics, health, JSON) and the
-# server with real loopback HTTP/WebSocket clients (Boost.Beast).
+# The HTTP port: endpoint content (parsed metrics, health, JSON), the
+# server with real loopback HTTP/WebSocket clients (Boost.Beast), and the
+# viewer's sink and encoder thread on their own.
 find_package(Boost 1.74 REQUIRED)
 cuetrack_add_test(test_http
-  SOURCES http_endpoints_test.cc http_server_test.cc
+  SOURCES http_endpoints_test.cc http_server_test.cc jpeg_encoder_test.cc viewer_sink_test.cc
   LIBS cuetrack_http nlohmann_json::nlohmann_json Boost::headers opencv_imgcodecs opencv_imgproc)
 
 # The viewer's browser test (node + chromium) lives in tests/viewer/; its
