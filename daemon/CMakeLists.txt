@@ -1,5 +1,5 @@
 # The shared app layer and the two binaries.
-add_library(cuetrack_app STATIC app.cc daemon.cc fps_gauge.cc stream_sink.cc tracker_state.cc)
+add_library(cuetrack_app STATIC app.cc daemon.cc fps_gauge.cc tracker_state.cc)
 target_link_libraries(cuetrack_app PUBLIC cuetrack_config cuetrack_net cuetrack_http cuetrack_mqtt PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog PkgConfig::SYSTEMD)
 
 add_executable(cuetrack cuetrack_main.cc)

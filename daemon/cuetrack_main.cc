@@ -20,6 +20,7 @@
 #include "eval/eval_command.h"
 #include "eval/reid_eval.h"
 #include "net/watch.h"
+#include "pipeline/output/mot_result_writer.h"
 
 namespace {
 

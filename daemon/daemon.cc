@@ -12,13 +12,14 @@
 #include "core/error.h"
 #include "daemon/app.h"
 #include "daemon/fps_gauge.h"
-#include "daemon/relay_sink.h"
-#include "daemon/stream_sink.h"
 #include "daemon/tracker_state.h"
 #include "net/messages.h"
 #include "net/http_server.h"
 #include "net/mqtt_publisher.h"
+#include "net/stream_sink.h"
 #include "net/track_server.h"
+#include "pipeline/output/mot_result_writer.h"
+#include "pipeline/output/relay_sink.h"
 
 namespace cuetrack {
 

@@ -1,14 +1,16 @@
-# The track stream: message encoding, the TCP server and `cuetrack watch`.
+# The track stream: message encoding, the TCP server, the sink that feeds it
+# (stream_sink) and `cuetrack watch`.
 # Boost.Asio and nlohmann_json stay inside the .cc files (pimpl headers), so
 # including net/*.h costs nothing heavy.
 find_package(Boost 1.74 REQUIRED)
 add_library(cuetrack_net STATIC
   messages.cc
+  stream_sink.cc
   track_server.cc
   watch.cc
 )
 target_link_libraries(cuetrack_net
-  PUBLIC cuetrack_frame cuetrack_core Threads::Threads
+  PUBLIC cuetrack_output cuetrack_frame cuetrack_core Threads::Threads
   PRIVATE Boost::headers nlohmann_json::nlohmann_json)
 
 # The HTTP port (docs/http.md): /metrics, /healthz, /api/sources and the live

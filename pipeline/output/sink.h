@@ -1,11 +1,14 @@
 // Output stage: where finished frames go, in frame order.
 //
-//   FramePacket (tracks, ended, stage_ms) --> FrameSink::consume (MOT file, socket, terminal)
+//   FramePacket (tracks, ended, stage_ms) --> FrameSink::consume (MOT file, socket, broker, viewer)
 //
-// Sinks are called from one thread at a time, in frame order.
+// Sinks are called from one thread at a time, in frame order. Where sinks
+// live: the interface, file sinks and sinks that only pass frames on
+// (relay_sink.h) here in pipeline/output/; every sink that speaks a network
+// protocol in net/, beside its protocol (stream_sink, mqtt_publisher,
+// viewer_sink).
 #pragma once
 
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -19,24 +22,6 @@ class FrameSink {
   virtual void consume(const FramePacket& p) = 0;
   // End of stream: the tracks still alive have ended at `last_frame`.
   virtual void finish(const std::string& source, int last_frame, int frames, const std::vector<TrackEnd>& ended) {}
-};
-
-// MOTChallenge result file: one line per Tracked target per frame,
-// `frame,id,left,top,width,height,conf,-1,-1,-1`. Each frame is flushed as
-// it is written, so a stop or crash keeps every processed frame.
-class MotResultWriter final : public FrameSink {
- public:
-  // Throws InputError naming the path when it cannot be created.
-  explicit MotResultWriter(const std::string& path);
-  void consume(const FramePacket& p) override;
-  void finish(const std::string&, int, int, const std::vector<TrackEnd>&) override;
-  std::size_t rows_written() const { return rows_; }
-
- private:
-  std::string path_;
-  std::ofstream out_;
-  std::size_t rows_ = 0;
-  std::string line_;
 };
 
 }  // namespace cuetrack

@@ -1,1 +1,1 @@
-cuetrack_add_test(output_test SOURCES sink_test.cc LIBS cuetrack_output)
+cuetrack_add_test(output_test SOURCES mot_result_writer_test.cc relay_sink_test.cc LIBS cuetrack_output)

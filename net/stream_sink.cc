@@ -1,4 +1,4 @@
-#include "daemon/stream_sink.h"
+#include "net/stream_sink.h"
 
 #include "net/messages.h"
 

@@ -1,4 +1,4 @@
-#include "pipeline/output/sink.h"
+#include "pipeline/output/mot_result_writer.h"
 
 #include <gtest/gtest.h>
 
