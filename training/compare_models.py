@@ -6,8 +6,10 @@ OLD_DIR / NEW_DIR hold a set's CTW1 files and appearance_cnn_b1.onnx (e.g. a che
 commit's models/, and models/). Each set embeds the validation crops with its own CNN (cv::dnn,
 python3-opencv), then every model is scored on the pairs of train_all.py, built the same way (seed 999):
   "val" the earlier definition (gt boxes, other targets as negatives, gaps up to 10 frames),
-  "run-time" the training definition (det.txt false alarms and duplicates, gaps up to 2 s).
-Only image sequences (TUD-Campus, PETS09-S3MF1), where every crop exists.
+  "run-time" the training definition (det.txt false alarms and duplicates, gaps up to 2 s),
+on the image sequences (TUD-Campus, PETS09-S3MF1), where every crop exists; and
+  "detector" samples.make_runtime_pairs (histories of detector boxes, seed 998): for a model without
+  A on all four validation sequences, for a model with A on the image sequences with their crops.
 """
 import argparse
 import os
@@ -95,6 +97,11 @@ def val_pairs():
             ok = (d["capp"] >= 0) & np.array([(row[:L] >= 0).all() for row, L in zip(d["app"], d["L"])])
             vset[s] = {k: v[ok] for k, v in d.items()}
         sets[name] = train_cues.to_torch(samples.concat(list(vset.values())))
+    drng = np.random.RandomState(998)  # as train_all.py
+    sets["det_box"] = train_cues.to_torch(samples.concat([samples.make_runtime_pairs(samples.SeqData(s), 2500, drng)
+                                                          for s in common.VAL_SEQS_BOXES]))
+    sets["det_img"] = train_cues.to_torch(samples.concat([samples.make_runtime_pairs(
+        samples.SeqData(s, crop_index[s]), 2500, drng, fn) for s in common.VAL_SEQS_IMAGES]))
     return np.concatenate(parts), sets
 
 
@@ -105,8 +112,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
     crops, sets = val_pairs()
-    print("| set | model | val acc | val AUC | run-time acc | run-time AUC |")
-    print("|---|---|---|---|---|---|")
+    print("| set | model | val acc | val AUC | run-time acc | run-time AUC | detector acc | detector AUC |")
+    print("|---|---|---|---|---|---|---|---|")
     for d in a.dirs:
         emb = torch.from_numpy(cnn_embed(os.path.join(d, "appearance_cnn_b1.onnx"), crops).astype(np.float32))
         for name in a.models.split(","):
@@ -122,9 +129,11 @@ def main(argv=None):
                 m = cues.TargetNet(cset, target="fc" if var else "lstm", subnet="fc" if var == "fcall" else "lstm")
                 cue = None
             load_ctw(m, path)
-            r = {k: train_cues.evaluate(m, cue, v, emb) for k, v in sets.items()}
-            print("| %s | %s | %.1f | %.1f | %.1f | %.1f |" % (d, name, r["val"]["acc"], r["val"]["auc"],
-                                                           r["run-time"]["acc"], r["run-time"]["auc"]), flush=True)
+            det = "det_img" if "A" in name[name.index("_") + 1:].split("_")[0] else "det_box"
+            r = {k: train_cues.evaluate(m, cue, sets[k], emb) for k in ("val", "run-time", det)}
+            print("| %s | %s | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |" % (
+                d, name, r["val"]["acc"], r["val"]["auc"], r["run-time"]["acc"], r["run-time"]["auc"],
+                r[det]["acc"], r[det]["auc"]), flush=True)
 
 
 if __name__ == "__main__":

@@ -43,6 +43,9 @@ GRID_FULL = 15
 GRID = 7
 MAX_OCCLUSION_S = 2.0   # MDP's 50 frames at 25 fps
 P_FALSE_ALARM, P_DUPLICATE = 0.2, 0.15
+# The score floor of the detector's boxes the tracker keeps on a source without pixels
+# (bench/accuracy_report.py's `detector.min_score: 0` on the MOT17 DPM boxes).
+DET_MIN_SCORE = 0.0
 
 
 def det_id(frame, k):
@@ -57,18 +60,21 @@ def iou(a, b):
     return inter / (a[2] * a[3] + b[:, 2] * b[:, 3] - inter + 1e-9)
 
 
-def read_dets(seq):
-    """det.txt -> {frame: boxes (N,4) l,t,w,h} (every box, whatever its score)."""
+def read_dets(seq, scores=False):
+    """det.txt -> {frame: boxes (N,4) l,t,w,h} (every box, whatever its score); scores=True: also
+    {frame: scores (N,)}. Row k of a frame is the k-th box of that frame in the file (det_id)."""
     import os
     path = os.path.join(common.MOT, seq, "det", "det.txt")
     if not os.path.exists(path):
-        return {}
+        return ({}, {}) if scores else {}
     rows = np.loadtxt(path, delimiter=",", ndmin=2)
-    out = {}
+    out, sc = {}, {}
     for r in rows:
         if r[4] > 1 and r[5] > 1:
             out.setdefault(int(r[0]), []).append(r[2:6])
-    return {f: np.array(v, np.float64) for f, v in out.items()}
+            sc.setdefault(int(r[0]), []).append(r[6])
+    boxes = {f: np.array(v, np.float64) for f, v in out.items()}
+    return (boxes, {f: np.array(v, np.float64) for f, v in sc.items()}) if scores else boxes
 
 
 def classify_dets(gt_ids, gt_boxes, dets):
@@ -121,8 +127,28 @@ class SeqData:
         self.tracks = {i: t for i, t in common.tracks_from_frames(fr).items() if len(t[0]) >= 2}
         self.ids = sorted(self.tracks)
         self.crop_index = crop_index
-        self.dets = read_dets(seq)
+        self.dets, self.det_scores = read_dets(seq, scores=True)
         self._det_cls = {}
+        self._det_tracks = {}
+
+    def det_tracks(self, min_score):
+        """The tracks as the tracker sees them: {gt id: (frames, det rows)} of the frames where the
+        detector's best box of that person (IoU >= 0.5, score >= min_score) exists; and
+        {frame: det rows kept} (score >= min_score)."""
+        if min_score not in self._det_tracks:
+            kept, tr = {}, {}
+            for f in sorted(self.frames):
+                dets = self.dets.get(f, np.zeros((0, 4)))
+                rows = np.where(self.det_scores.get(f, np.zeros(0)) >= min_score)[0]
+                kept[f] = rows
+                ids, boxes = self.frames[f]
+                match, _, _ = classify_dets(ids, boxes, dets[rows])
+                for i, k in match.items():
+                    tr.setdefault(i, ([], []))
+                    tr[i][0].append(f); tr[i][1].append(int(rows[k]))
+            tr = {i: (np.array(a, np.int64), np.array(b, np.int64)) for i, (a, b) in tr.items() if len(a) >= 2}
+            self._det_tracks[min_score] = (tr, kept)
+        return self._det_tracks[min_score]
 
     def det_classes(self, f):
         if f not in self._det_cls:
@@ -252,6 +278,124 @@ def make_pairs(sd, n_hist, rng, app_fn=None, jitter=True, drop=0.1, max_gap=None
             for k, v in (("vel", vel), ("grid", grid), ("app", app), ("cvel", cvel), ("cgrid", cgrid),
                          ("capp", capp), ("L", L), ("label", label)):
                 out[k].append(v)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def make_runtime_pairs(sd, n_hist, rng, app_fn=None, max_gap=None, min_score=DET_MIN_SCORE, p_next=0.5):
+    """Samples as the tracker meets them: the detector's boxes are everything: a target's history is the detector's boxes of one person
+    (det_tracks: the frames where the detector found that person; its misses are the gaps), the
+    candidates are the boxes of a later frame, every occupancy grid is made of the other detector
+    boxes of its frame (score >= min_score, as `detector.min_score` keeps them). Per history:
+      * the candidate frame is the person's next detected frame with p = p_next, else a later
+        detected frame at most max_gap frames after the last history box (MAX_OCCLUSION_S at the
+        sequence's fps: the tracker keeps a Lost target that long); histories whose next detection
+        is further away are not drawn (the tracker has dropped the target by then);
+      * the positive is the person's box in that frame; the negative another box of the frame
+        (a false alarm, a duplicate, another person's box): the nearest to the positive with
+        p = 0.5, one of the 3 nearest with p = 0.25, else any.
+    History length L = 6 with p = 0.5, else uniform in 1..5; step 1's velocity uses the box
+    before the history when the track has one (as the C++ window of history + 1 observations).
+    app_fn(sd, id, frame, slot) as in make_pairs, or None (app = -1: the pixel-free networks). Where
+    the sequence has crops (sd.crop_index), every box is its own detector box's crop (det_id), as
+    the CNN sees it at run time; otherwise the person a box shows (the gt id its box matches, or
+    overlaps as a duplicate) gives its synthetic appearance, and a false alarm gets its own."""
+    W, H, fps = sd.info["width"], sd.info["height"], sd.info["fps"]
+    if max_gap is None:
+        max_gap = max(2, int(round(MAX_OCCLUSION_S * fps)))
+    tracks, kept = sd.det_tracks(min_score)
+    out = {k: [] for k in ("vel", "grid", "app", "cvel", "cgrid", "capp", "L", "label")}
+    ids = sorted(tracks)
+    if not ids:
+        return {k: np.array(v) for k, v in out.items()}
+    # every (track, position) is a decision the tracker makes: draw positions uniformly
+    lens = np.array([len(tracks[i][0]) - 1 for i in ids], np.float64)
+    prob = lens / lens.sum()
+
+    def centre(f, k):
+        b = sd.dets[f][k]
+        return b[0] + b[2] / 2, b[1] + b[3] / 2, b[3]
+
+    def owner(f, k):
+        """The gt id a kept det row shows (best match or duplicate), or None (a false alarm)."""
+        ids, boxes = sd.frames[f]
+        if len(ids) == 0:
+            return None
+        o = iou(sd.dets[f][k], boxes)
+        return int(ids[int(np.argmax(o))]) if o.max() >= 0.3 else None
+
+    def app_of(f, k, pid):
+        if app_fn is None:
+            return -1
+        if sd.crop_index is not None:
+            return app_fn(sd, det_id(f, k), f, 0)
+        if pid is None:
+            return app_fn(sd, det_id(f, k), f, 0)
+        tfr = sd.tracks[pid][0] if pid in sd.tracks else None
+        return app_fn(sd, pid, f, int(np.searchsorted(tfr, f)) if tfr is not None else 0)
+
+    def grid_of(f, k, cx, cy):
+        rows = kept[f]
+        rows = rows[rows != k]
+        b = sd.dets[f][rows]
+        return occupancy(cx, cy, b[:, 0] + b[:, 2] / 2, b[:, 1] + b[:, 3] / 2, W, H)
+
+    tries = 0
+    while len(out["L"]) < 2 * n_hist and tries < 20 * n_hist:
+        tries += 1
+        tid = ids[rng.choice(len(ids), p=prob)]
+        tf, tk = tracks[tid]
+        L = HIST if rng.rand() < 0.5 else rng.randint(1, HIST)
+        last = rng.randint(0, len(tf) - 1)
+        if last + 1 < L:
+            L = last + 1
+        if tf[last + 1] - tf[last] > max_gap:
+            continue
+        if rng.rand() < p_next:
+            ci = last + 1
+        else:
+            reach = int(np.searchsorted(tf, tf[last] + max_gap, side="right"))
+            ci = rng.randint(last + 1, reach)
+        fc = int(tf[ci])
+        others = kept[fc][kept[fc] != tk[ci]]
+        if len(others) == 0:
+            continue
+        idx = list(range(last - L + 1, last + 1))
+        vel = np.zeros((HIST, 2), np.float32)
+        grid = np.zeros((HIST, GRID * GRID), np.float32)
+        app = -np.ones(HIST, np.int64)
+        h_ref = centre(int(tf[last]), int(tk[last]))[2]
+        pc = None
+        if idx[0] > 0:
+            x, y, _ = centre(int(tf[idx[0] - 1]), int(tk[idx[0] - 1]))
+            pc = (x, y, int(tf[idx[0] - 1]))
+        for s, i in enumerate(idx):
+            f, k = int(tf[i]), int(tk[i])
+            cx, cy, _ = centre(f, k)
+            if pc is not None:
+                vel[s] = vel_transform(np.array([cx - pc[0], cy - pc[1]]) / (h_ref * (f - pc[2]) / fps))
+            pc = (cx, cy, f)
+            grid[s] = grid_of(f, k, cx, cy)
+            app[s] = app_of(f, k, tid)
+        pcx, pcy, _ = centre(fc, int(tk[ci]))
+        u = rng.rand()
+        if u < 0.75:
+            ob = sd.dets[fc][others]
+            d = (ob[:, 0] + ob[:, 2] / 2 - pcx) ** 2 + (ob[:, 1] + ob[:, 3] / 2 - pcy) ** 2
+            order = np.argsort(d)
+            kn = int(others[order[0]]) if u < 0.5 else int(others[order[rng.randint(min(3, len(order)))]])
+        else:
+            kn = int(others[rng.randint(len(others))])
+        dt = (fc - pc[2]) / fps
+        for label, k in ((1, int(tk[ci])), (0, kn)):
+            capp = app_of(fc, k, tid if label == 1 else owner(fc, k))
+            if app_fn is not None and (capp < 0 or (app[:L] < 0).any()):
+                continue  # a box without a crop: the tracker would score it with the pixel-free model
+            ccx, ccy, _ = centre(fc, k)
+            cvel = vel_transform(np.array([ccx - pc[0], ccy - pc[1]]) / (h_ref * dt)).astype(np.float32)
+            cgrid = grid_of(fc, k, ccx, ccy)
+            for key, v in (("vel", vel), ("grid", grid), ("app", app), ("cvel", cvel),
+                           ("cgrid", cgrid), ("capp", capp), ("L", L), ("label", label)):
+                out[key].append(v)
     return {k: np.array(v) for k, v in out.items()}
 
 

@@ -62,6 +62,19 @@ def main(argv=None):
     ap.add_argument("--cnn-only", action="store_true", help="stop after the CNN (trained, cached, exported, re-id figures)")
     ap.add_argument("--pretrain-only", default="", help="e.g. MI: pretrain only these cue nets into the cache, then stop")
     ap.add_argument("--tag", default="", help="suffix of metrics/histories files (parallel runs)")
+    ap.add_argument("--pixelfree-samples", default="detector", choices=["detector", "gt"],
+                    help="pool of the networks without A (cue M, cue I, target_MI/M/I): detector = the detector's "
+                         "boxes as the tracker sees them (samples.make_runtime_pairs), gt = the gt-box pool of the "
+                         "targets with A (samples.make_pairs)")
+    ap.add_argument("--target-samples", default="gt", choices=["gt", "detector"],
+                    help="pool of the targets with A: gt = samples.make_pairs (gt boxes, synthetic appearance on "
+                         "the box sequences); detector = samples.make_runtime_pairs on every training sequence (the "
+                         "detector's boxes; real crops where there are images), M and I from the pixel-free pool")
+    ap.add_argument("--pixelfree-seqs", default="",
+                    help="comma list: the box sequences of the detector pool (a subset of the training side, e.g. "
+                         "for leave-one-sequence-out; default: all of them)")
+    ap.add_argument("--pixelfree-hist", type=int, default=0,
+                    help="histories per box sequence of the detector pool (default: --n-hist / 4)")
     a = ap.parse_args(argv)
     if a.smoke:
         a.cnn_epochs, a.cnn_budget, a.cue_epochs, a.target_epochs, a.ablation_epochs = 1, 15, 1, 1, 1
@@ -266,6 +279,25 @@ def main(argv=None):
     app_only = samples.appearance_pairs(groups_ordered, a.n_hist // 2, srng, emb_np, ordered=True)
     app_multi = samples.appearance_pairs(groups_multi, a.n_hist // 2, srng, emb_np, ordered=False)
     train_A = samples.concat([app_only, app_multi, samples.concat(tr_parts[len(common.TRAIN_SEQS_BOXES):])])
+    if a.pixelfree_samples == "detector":
+        px_seqs = a.pixelfree_seqs.split(",") if a.pixelfree_seqs else common.TRAIN_SEQS_BOXES
+        bad = [s for s in px_seqs if s not in common.TRAIN_SEQS_BOXES]
+        if bad:
+            raise SystemExit("--pixelfree-seqs: %s not a training box sequence (%s)" % (bad, common.TRAIN_SEQS_BOXES))
+        n_px = a.pixelfree_hist or a.n_hist // len(common.TRAIN_SEQS_BOXES)
+        train_px = samples.concat([samples.make_runtime_pairs(samples.SeqData(s), n_px, srng) for s in px_seqs])
+    else:
+        train_px = train_box
+    if a.target_samples == "detector":
+        if a.pixelfree_samples != "detector":
+            raise SystemExit("--target-samples detector needs --pixelfree-samples detector (M and I of that pool)")
+        n_px = a.pixelfree_hist or a.n_hist // len(common.TRAIN_SEQS_BOXES)
+        train_tgt = samples.concat(
+            [samples.make_runtime_pairs(samples.SeqData(s), n_px, srng, app_fn) for s in common.TRAIN_SEQS_BOXES] +
+            [samples.make_runtime_pairs(samples.SeqData(s, crop_index[s]), max(50, a.n_hist // 40), srng, app_fn)
+             for s in common.TRAIN_SEQS_IMAGES])
+    else:
+        train_tgt = train_box
     vrng = np.random.RandomState(999)  # fixed validation pairs, no jitter / dropout
     # the validation pairs keep the earlier definition (gt boxes, other targets as negatives, gaps up to
     # 10 frames), so models of both sample definitions compare on the same pairs
@@ -289,43 +321,75 @@ def main(argv=None):
     val_img_all = samples.concat(list(val_img.values()))
     val_box_all = samples.concat(list(val_box.values()))
     metrics["samples"] = {"train_box": int(len(train_box["L"])), "train_A": int(len(train_A["L"])),
+                          "train_pixelfree": int(len(train_px["L"])), "pixelfree_samples": a.pixelfree_samples,
+                          "train_target": int(len(train_tgt["L"])), "target_samples": a.target_samples,
                           "val_box": {s: int(len(d["L"])) for s, d in val_box.items()},
                           "val_img": {s: int(len(d["L"])) for s, d in val_img.items()}}
     log("samples %s" % metrics["samples"])
     T = train_cues.to_torch
     train_box_t, train_A_t = T(train_box), T(train_A)
+    train_px_t = train_box_t if a.pixelfree_samples == "gt" else T(train_px)
+    train_tgt_t = train_box_t if a.target_samples == "gt" else T(train_tgt)
     vb = {"val_box": T(val_box_all), "val_img": T(val_img_all)}
     vbs = {s: T(d) for s, d in val_box.items()}
     vis = {s: T(d) for s, d in val_img.items() if len(d["L"])}
     vbs = {s: d for s, d in vbs.items() if len(d["L"])}
     vrt = T(samples.concat(list(val_rt.values())))
     metrics["samples"]["val_runtime_img"] = {s: int(len(d["L"])) for s, d in val_rt.items()}
+    # detector pairs (samples.make_runtime_pairs: histories of detector boxes, as the tracker keeps them)
+    # on every validation sequence without appearance, and with the real crops on the image sequences
+    drng = np.random.RandomState(998)
+    n_det = 200 if a.smoke else 2500
+    val_det = T(samples.concat([samples.make_runtime_pairs(samples.SeqData(s), n_det, drng)
+                                for s in common.VAL_SEQS_BOXES]))
+    val_det_img = T(samples.concat([samples.make_runtime_pairs(
+        samples.SeqData(s, crop_index[s]), n_det, drng, lambda sd, tid, f, slot: sd.crop_index.get((f, tid), -1))
+        for s in common.VAL_SEQS_IMAGES]))
+    metrics["samples"]["val_det_box"] = int(len(val_det["L"]))
+    metrics["samples"]["val_det_img"] = int(len(val_det_img["L"]))
 
     # ---------------------------------------------------------------- pretrain A, M, I
+    runs = [] if a.skip_main else [("AMI", "lstm", "lstm")]
+    if a.ablations == "all":
+        runs += ABLATIONS
+    elif a.ablations != "none":
+        for x in a.ablations.split(","):
+            cset, _, var = x.partition("_")
+            runs.append((cset, "fc" if var else "lstm", "fc" if var == "fcall" else "lstm"))
     hist_all = {"cnn": cnn_hist}
-    sub = {}
+    sub, sub_px = {}, {}  # sub: the sub-networks of the targets with A; sub_px: of those without
     res = {}
-    for c in "MIA":
+    # M and I pretrained on the pixel-free pool too (cached as cue_X_px.pt) when it differs
+    need_px = a.pixelfree_samples != "gt" and (any("A" not in r[0] for r in runs) or a.pretrain_only or
+                                                a.target_samples == "detector")
+    pre = [(c, False) for c in "MIA"] + ([(c, True) for c in "MI"] if need_px else [])
+    for c, px in pre:
         if a.pretrain_only and c not in a.pretrain_only:
             continue
         m = cues.CueNet(cues.CUE_DIM[c], mult=(c in cues.MULT))
-        tr = train_A_t if c == "A" else train_box_t
+        tr = train_A_t if c == "A" else train_px_t if px else train_box_t
         vsets = {"val_img": vb["val_img"]} if c == "A" else vb
-        cpt = os.path.join(common.CACHE, "cue_%s.pt" % c)
+        key = "cue_%s%s" % (c, "_px" if px else "")
+        cpt = os.path.join(common.CACHE, key + ".pt")
         if c in a.reuse_cues and os.path.exists(cpt):
             m.load_state_dict(torch.load(cpt)); m.eval()
-            log("cue %s reused from %s" % (c, cpt))
+            log("cue %s reused from %s" % (key, cpt))
         else:
-            hist_all["cue_" + c] = train_cues.train(m, c, tr, emb, vsets, a.cue_epochs, log, step=a.lr_step,
-                                                    seed=a.seed, name="cue_" + c)
+            hist_all[key] = train_cues.train(m, c, tr, emb, vsets, a.cue_epochs, log, step=a.lr_step,
+                                             seed=a.seed, name=key)
             if not a.smoke:
                 torch.save(m.state_dict(), cpt)
-        sub[c] = m
+        (sub_px if px else sub)[c] = m
+        if px:
+            continue
         r = {s: train_cues.evaluate(m, c, d, emb) for s, d in vis.items()}
         if c != "A":
             r.update({s: train_cues.evaluate(m, c, d, emb) for s, d in vbs.items()})
         r["all_img"] = train_cues.evaluate(m, c, vb["val_img"], emb)
         r["runtime_img"] = train_cues.evaluate(m, c, vrt, emb)
+        r["det_img"] = train_cues.evaluate(m, c, val_det_img, emb)
+        if c != "A":
+            r["det_box"] = train_cues.evaluate(m, c, val_det, emb)
         if c != "A":
             r["all_box"] = train_cues.evaluate(m, c, vb["val_box"], emb)
         res["cue_" + c] = r
@@ -337,31 +401,30 @@ def main(argv=None):
         return
 
     # ---------------------------------------------------------------- target O (+ ablations)
-    runs = [] if a.skip_main else [("AMI", "lstm", "lstm")]
-    if a.ablations == "all":
-        runs += ABLATIONS
-    elif a.ablations != "none":
-        for x in a.ablations.split(","):
-            cset, _, var = x.partition("_")
-            runs.append((cset, "fc" if var else "lstm", "fc" if var == "fcall" else "lstm"))
     targets = {}
     for (cset, target, subnet) in runs:
         name = model_name(cset, target, subnet)
         m = cues.TargetNet(cset, target=target, subnet=subnet)
+        pixel_free = "A" not in cset
+        pool = train_px_t if pixel_free else train_tgt_t
         if subnet == "lstm":
             for c in cset:
-                m.sub[c].load_state_dict(sub[c].state_dict())
+                use_px = (pixel_free or a.target_samples == "detector") and c in sub_px
+                m.sub[c].load_state_dict((sub_px if use_px else sub)[c].state_dict())
         else:  # FC sub-networks: pretrain them like the LSTM ones (fewer epochs)
             for c in cset:
-                tr = train_A_t if c == "A" else train_box_t
+                tr = train_A_t if c == "A" else pool
                 train_cues.train(m.sub[c], c, tr, emb, {}, a.ablation_epochs, log, step=a.lr_step, seed=a.seed,
                                  name=name + "/pre_" + c)
         ep = a.target_epochs if name == "target_AMI" else a.ablation_epochs
-        hist_all[name] = train_cues.train(m, None, train_box_t, emb, {"val_img": vb["val_img"]}, ep, log,
+        hist_all[name] = train_cues.train(m, None, pool, emb, {"val_img": vb["val_img"]}, ep, log,
                                           step=a.lr_step, seed=a.seed, name=name)
         r = {s: train_cues.evaluate(m, None, d, emb) for s, d in vis.items()}
         r["all_img"] = train_cues.evaluate(m, None, vb["val_img"], emb)
         r["runtime_img"] = train_cues.evaluate(m, None, vrt, emb)
+        r["det_img"] = train_cues.evaluate(m, None, val_det_img, emb)
+        if "A" not in cset:
+            r["det_box"] = train_cues.evaluate(m, None, val_det, emb)
         res[name] = r
         log("%s val %s" % (name, r))
         write_tensors(os.path.join(a.out, name + ".ctw"), cues.tensors_of_target(m))

@@ -163,6 +163,47 @@ class DetectorSampleTest(unittest.TestCase):
         np.testing.assert_allclose(d["cvel"][pos, 0], np.log1p(2 * 25 / 60.0), atol=1e-5)
         np.testing.assert_allclose(d["cvel"][pos, 1], 0, atol=1e-6)
 
+    def test_runtime_pairs_are_the_detector_boxes(self):
+        """History, candidates and grids come from det.txt boxes above the score floor; the
+        detector's misses are the history's gaps."""
+        det = {}
+        for f in range(1, 101):
+            rows, sc = [], []
+            if f % 3:  # person 1 walks right, missed every third frame
+                rows.append([10.0 + 2 * f, 50, 20, 60]); sc.append(1.0)
+            rows.append([400, 50, 20, 60]); sc.append(1.0)      # person 2 stands
+            rows.append([200, 300, 20, 60]); sc.append(-0.3)    # a false alarm below the floor
+            if f == 50:
+                rows.append([410, 52, 20, 60]); sc.append(0.5)  # a duplicate of person 2
+            det[f] = (np.array(rows), np.array(sc))
+
+        class Seq:  # 100 frames at 10 fps
+            name = "synthetic"
+            info = {"width": 640, "height": 480, "fps": 10.0}
+            frames = {f: (np.array([1, 2]), np.array([[10.0 + 2 * f, 50, 20, 60], [400, 50, 20, 60]]))
+                      for f in range(1, 101)}
+            tracks = {1: (np.arange(1, 101), np.array([[10.0 + 2 * f, 50, 20, 60] for f in range(1, 101)]), np.ones(100)),
+                      2: (np.arange(1, 101), np.array([[400.0, 50, 20, 60]] * 100), np.ones(100))}
+            crop_index = None
+            dets = {f: v[0] for f, v in det.items()}
+            det_scores = {f: v[1] for f, v in det.items()}
+            _det_tracks = {}
+            det_tracks = samples.SeqData.det_tracks
+        sd = Seq()
+        tracks, kept = sd.det_tracks(0.0)
+        self.assertEqual(sorted(tracks), [1, 2])
+        self.assertNotIn(3, set(tracks[1][0] % 3))             # the misses are not in the track
+        self.assertTrue(all((sd.dets[f][kept[f]][:, 1] != 300).all() for f in kept))  # the false alarm is dropped
+        d = samples.make_runtime_pairs(sd, 300, np.random.RandomState(0))
+        self.assertEqual(len(d["L"]), 600)
+        self.assertTrue((d["app"] == -1).all() and (d["capp"] == -1).all())
+        # person 1's positives: 2 px per frame over gaps of 1 or 2 frames at h 60 and 10 fps -> 1/3 h/s
+        pos1 = (d["label"] == 1) & (np.abs(d["cvel"][:, 0] - np.log1p(2 * 10 / 60.0)) < 1e-5)
+        self.assertGreater(pos1.sum(), 50)
+        # every grid is made of the other kept boxes: person 2's only neighbour is far, except the duplicate
+        self.assertEqual(d["grid"][:, :, 24].max(), 1.0)       # the duplicate sits in person 2's centre cell
+        self.assertLess(d["grid"][:, :, 24].mean(), 0.05)
+
 
 @unittest.skipUnless(os.path.exists(os.path.join(MODELS, "golden")), "no models/golden")
 class GoldenTest(unittest.TestCase):
