@@ -4,7 +4,10 @@
 - every relative link resolves, to a file and, for a Markdown page, to one of its headings;
 - no issue numbers, dated timestamps or load averages (git keeps the history);
 - no other page repeats a table row of a configuration key (`section.key`) of docs/config.md;
-- and no issue numbers in the code, CMake files and scripts either (comments say what the thing is).
+- no issue numbers in the code, CMake files and scripts either (comments say what the thing is);
+- and tests mirror sources file for file: tests/<dir>/X_test.cc tests <dir>/X.cc or <dir>/X.h, or is a further
+  test file of that source named X_<aspect>_test.cc (say mdp_tracker_cue_test.cc); whole binaries (integration/),
+  fuzz targets (fuzz/) and shared helpers (support/) are not mirrors.
 
     docs_test.py   (exit 0 = pass, 1 = fail with every finding listed)
 """
@@ -43,8 +46,35 @@ def code_files():
                     yield os.path.join(root, f)
 
 
-def main():
+# tests/ folders that mirror no source folder.
+NOT_MIRRORS = ("integration", "fuzz", "support", "viewer", "docs", "bench", "training", "tools")
+
+
+def mirror_findings():
+    """Every tests/<dir>/X_test.cc names its source <dir>/X.(cc|h), or <dir>/S.(cc|h) with X = S_<aspect>."""
     found = []
+    tests = os.path.join(REPO, "tests")
+    for root, dirs, files in os.walk(tests):
+        rel_dir = os.path.relpath(root, tests)
+        if rel_dir.split(os.sep)[0] in NOT_MIRRORS:
+            dirs[:] = []
+            continue
+        src_dir = os.path.join(REPO, rel_dir)
+        stems = {os.path.splitext(f)[0] for f in os.listdir(src_dir)
+                 if f.endswith((".cc", ".h"))} if os.path.isdir(src_dir) else set()
+        for f in sorted(files):
+            if not f.endswith("_test.cc"):
+                continue
+            x = f[:-len("_test.cc")]
+            parts = x.split("_")
+            if not any("_".join(parts[:k]) in stems for k in range(len(parts), 0, -1)):
+                found.append("tests/%s/%s: no source %s/%s.cc or .h (tests mirror sources file for file: name it "
+                             "after the file it tests, or X_<aspect>_test.cc)" % (rel_dir, f, rel_dir, x))
+    return found
+
+
+def main():
+    found = mirror_findings()
     for p in code_files():
         for n, line in enumerate(open(p, encoding="utf-8", errors="replace"), 1):
             m = FORBIDDEN[0][0].search(line)

@@ -2,7 +2,7 @@
 # the sink that feeds it, and `cuetrack watch`. Loopback only, ephemeral
 # ports, bounded waits.
 cuetrack_add_test(test_net
-  SOURCES messages_test.cc server_test.cc stream_sink_test.cc unix_socket_test.cc watch_test.cc
+  SOURCES messages_test.cc stream_sink_test.cc track_server_test.cc track_server_unix_socket_test.cc watch_test.cc
   LIBS cuetrack_net nlohmann_json::nlohmann_json)
 # MQTT output against a real mosquitto broker each test starts on a free
 # loopback port (skips when /usr/sbin/mosquitto is absent). Bounded waits.

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Writes golden/scene_det.txt: the committed detection file that the golden
-replays of the trackers run on (tests/pipeline/association/tracker_test.cc).
+replays of the trackers run on (tests/pipeline/association/tracker_golden_test.cc).
 
 A synthetic 640x480 scene, 150 frames, in MOTChallenge det.txt format: six
 people (two crossing, one hidden for 13 frames, one standing, one entering

@@ -6,7 +6,7 @@
 //   - the product default (MDP + hand-crafted similarity);
 //   - the full model (MDP + learned A+M+I; without pixels its pairs use the
 //     committed pixel-free fallback target_MI.ctw). The full model with pixels
-//     and the CNN has its own golden (mdp_cue_test.cc, mdp_learned_scene.txt).
+//     and the CNN has its own golden (mdp_tracker_cue_test.cc, mdp_learned_scene.txt).
 // After an intended change of a tracker or the models, regenerate with
 //   CUETRACK_UPDATE_GOLDEN=1 build/tests/association_test --gtest_filter='TrackerGolden.*'
 // and review the diff of tests/pipeline/association/golden/.

@@ -1,4 +1,4 @@
 cuetrack_add_test(capture_test SOURCES source_test.cc LIBS cuetrack_capture opencv_imgcodecs opencv_videoio)
-cuetrack_add_test(capture_v4l2_test SOURCES v4l2_test.cc LIBS cuetrack_capture opencv_imgproc opencv_videoio)
+cuetrack_add_test(capture_v4l2_test SOURCES v4l2_source_test.cc LIBS cuetrack_capture opencv_imgproc opencv_videoio)
 cuetrack_add_test(capture_reconnect_test SOURCES reconnect_test.cc LIBS cuetrack_capture)
-cuetrack_add_test(capture_rtsp_test SOURCES rtsp_test.cc LIBS cuetrack_capture opencv_core)
+cuetrack_add_test(capture_rtsp_test SOURCES source_rtsp_test.cc LIBS cuetrack_capture opencv_core)

@@ -15,6 +15,22 @@
 
 namespace cuetrack::testing {
 
+// Random inputs: uniform in [lo, hi), and L2-normalised.
+inline std::vector<float> rand_vec(std::mt19937& rng, std::size_t n, float lo = -1, float hi = 1) {
+  std::uniform_real_distribution<float> u(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = u(rng);
+  return v;
+}
+
+inline std::vector<float> unit_vec(std::mt19937& rng, std::size_t n) {
+  auto v = rand_vec(rng, n);
+  double s = 0;
+  for (float x : v) s += double(x) * x;
+  for (auto& x : v) x = float(x / std::sqrt(s));
+  return v;
+}
+
 struct RandomModelSpec {
   std::string cues = "AMI";
   std::string variant = "lstm";  // lstm | fcO | fcall
