@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <regex>
 #include <set>
 #include <thread>
@@ -123,6 +124,71 @@ bool eventually(Pred pred, double timeout_s) {
   return pred();
 }
 
+// SIGTERM: the daemon drains, flushes and exits 0 within timeout_s.
+void expect_clean_stop(Process& d, double timeout_s = 30) {
+  d.signal(SIGTERM);
+  const auto rc = d.wait(timeout_s);
+  ASSERT_TRUE(rc.has_value()) << "no exit within " << timeout_s << " s: " << d.err();
+  EXPECT_EQ(*rc, 0) << d.err();
+}
+
+// The HTTP port the daemon logs once it serves ("http: metrics, health and
+// viewer on http://HOST:PORT/"); 0 when it logs none within 30 s.
+int http_port_from_log(Process& d) {
+  const std::regex re("http: metrics, health and viewer on http://[^:]+:([0-9]+)/");
+  std::smatch m;
+  std::string err;
+  return eventually([&] { return std::regex_search(err = d.err(), m, re); }, 30) ? std::stoi(m[1].str()) : 0;
+}
+
+// Why the MQTT tests cannot run here ("" when they can).
+std::string mosquitto_missing() {
+  for (const char* f : {"/usr/sbin/mosquitto", "/usr/bin/mosquitto_sub", "/usr/bin/mosquitto_pub"})
+    if (!fs::exists(f)) return std::string(f) + " not installed (mosquitto, mosquitto-clients)";
+  return "";
+}
+
+// A mosquitto broker on a free loopback port, and a mosquitto_sub of
+// `prefix`/# that listens (a probe it is subscribed to came back) unless
+// error says otherwise. Both die with the object.
+struct Broker {
+  Broker(const fs::path& dir, const std::string& prefix) {
+    {
+      const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in a{};
+      a.sin_family = AF_INET;
+      a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      socklen_t len = sizeof a;
+      ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+      port = ntohs(a.sin_port);
+      ::close(fd);
+    }
+    std::ofstream(dir / "m.conf") << "listener " << port << " 127.0.0.1\nallow_anonymous true\n";
+    broker = std::make_unique<Process>(std::vector<std::string>{"/usr/sbin/mosquitto", "-c", (dir / "m.conf").string()},
+                                       (dir / "bo").string(), (dir / "be").string());
+    if (!eventually([&] { return LineClient(port).connected(); }, 10)) {
+      error = "broker did not start";
+      return;
+    }
+    sub = std::make_unique<Process>(std::vector<std::string>{"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p",
+                                                             std::to_string(port), "-t", prefix + "/#", "-v"},
+                                    (dir / "sub.txt").string(), (dir / "se").string());
+    if (!eventually(
+            [&] {
+              testing_util::run({"/usr/bin/mosquitto_pub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t",
+                                 prefix + "/probe", "-m", "probe"},
+                                nullptr, nullptr, 10);
+              return sub->out().find(prefix + "/probe") != std::string::npos;
+            },
+            30))
+      error = "mosquitto_sub did not subscribe: " + sub->err();
+  }
+  int port = 0;
+  std::unique_ptr<Process> broker, sub;
+  std::string error;
+};
+
 // Runs cuetrackd on `config_yaml` with one client, then `cuetrack track`
 // with the same config, and compares.
 void daemon_matches_cli(const std::string& name, const std::string& config_yaml, int expect_frames) {
@@ -232,10 +298,7 @@ TEST(Daemon, SigtermDrainsAndKeepsResults) {
   LineClient c(port);
   ASSERT_TRUE(c.connected());
   for (int i = 0; i < 10; ++i) ASSERT_TRUE(c.next(30).has_value()) << d.err();  // frames flow: stop mid-feed
-  d.signal(SIGTERM);
-  auto rc = d.wait(20);
-  ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << d.err();
+  expect_clean_stop(d, 20);
   // Every line is complete and frames are whole: the file parses.
   const auto rows = rows_of(res);
   ASSERT_GT(rows.size(), 0u);
@@ -319,10 +382,7 @@ TEST(Daemon, SighupWithBrokenConfigKeepsRunningThenReloadsAGoodOne) {
     b_seen = nlohmann::json::parse(*line)["source"] == "b";
   }
   EXPECT_TRUE(b_seen) << d.err();
-  d.signal(SIGTERM);
-  auto rc = d.wait(20);
-  ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << d.err();
+  expect_clean_stop(d, 20);
 }
 
 // A reload that rebinds the stream server while /metrics is being read: the
@@ -337,11 +397,9 @@ TEST(Daemon, ReloadRebindingTheStreamWhileHttpIsPolledIsSafe) {
   std::ofstream(cfg) << "source: {name: a, uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\n";
   Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
   ASSERT_GT(port_from_log(d, 30), 0) << d.err();
-  const std::regex re("http: metrics, health and viewer on http://[^:]+:([0-9]+)/");
-  std::smatch m;
-  std::string err;
-  ASSERT_TRUE(eventually([&] { return std::regex_search(err = d.err(), m, re); }, 30)) << err;
-  const std::string url = "http://127.0.0.1:" + m[1].str() + "/metrics";
+  const int http_port = http_port_from_log(d);
+  ASSERT_GT(http_port, 0) << d.err();
+  const std::string url = "http://127.0.0.1:" + std::to_string(http_port) + "/metrics";
   std::atomic<bool> done{false};
   std::atomic<int> answered{0};
   std::thread poller([&] {
@@ -365,10 +423,7 @@ TEST(Daemon, ReloadRebindingTheStreamWhileHttpIsPolledIsSafe) {
   EXPECT_TRUE(eventually([&] { return answered.load() > before + 2; }, 30)) << "HTTP stopped answering after the reload";
   done = true;
   poller.join();
-  d.signal(SIGTERM);
-  auto rc = d.wait(30);
-  ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << d.err();
+  expect_clean_stop(d, 30);
 }
 
 TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
@@ -379,16 +434,10 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
   std::ofstream(cfg) << "source: {name: mot4, uri: " << seq << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\n";
   Process d({kBin + "/cuetrackd", "--config", cfg}, (dir / "o").string(), (dir / "e").string());
   ASSERT_GT(port_from_log(d, 30), 0) << d.err();
-  const std::regex re("http: metrics, health and viewer on http://[^:]+:([0-9]+)/");
-  std::smatch m;
-  std::string err;
-  for (int i = 0; i < 200 && !std::regex_search(err, m, re); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    err = d.err();
-  }
-  ASSERT_TRUE(std::regex_search(err, m, re)) << err;
-  const std::string base = "http://127.0.0.1:" + m[1].str();
-  std::string out;
+  const int http_port = http_port_from_log(d);
+  ASSERT_GT(http_port, 0) << d.err();
+  const std::string base = "http://127.0.0.1:" + std::to_string(http_port);
+  std::string out, err;
   EXPECT_TRUE(eventually(
       [&] {
         return testing_util::run({"/usr/bin/curl", "-sf", base + "/metrics"}, &out, &err, 10) == 0 &&
@@ -418,52 +467,18 @@ TEST(Daemon, HttpReportsMetricsAndHealthOfItsFeeds) {
   EXPECT_LT(j[0]["frames"].get<long>(), 120) << "the first reading came after the window filled: " << out;
   EXPECT_GT(j[0]["fps"].get<double>(), 0.0) << out;
   EXPECT_LT(j[0]["fps"].get<double>(), 60.0) << out;
-  d.signal(SIGTERM);
-  auto rc = d.wait(20);
-  ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << d.err();
+  expect_clean_stop(d, 20);
 }
 
 TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
   const std::string seq = kMot + "/TUD-Campus";
   if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
-  if (!fs::exists("/usr/sbin/mosquitto") || !fs::exists("/usr/bin/mosquitto_sub") || !fs::exists("/usr/bin/mosquitto_pub"))
-    GTEST_SKIP() << "mosquitto / mosquitto-clients not installed";
-  // A free loopback port for the broker.
-  int port = 0;
-  {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    socklen_t len = sizeof a;
-    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-    port = ntohs(a.sin_port);
-    ::close(fd);
-  }
+  if (const std::string why = mosquitto_missing(); !why.empty()) GTEST_SKIP() << why;
   const fs::path dir = scratch("mqtt");
-  std::ofstream(dir / "m.conf") << "listener " << port << " 127.0.0.1\nallow_anonymous true\n";
-  Process broker({"/usr/sbin/mosquitto", "-c", (dir / "m.conf").string()}, (dir / "bo").string(), (dir / "be").string());
-  bool up = false;
-  for (int i = 0; i < 100 && !up; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));
-    LineClient probe(port);
-    up = probe.connected();
-  }
-  ASSERT_TRUE(up) << "broker did not start";
-  Process sub({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "cuetrack/#", "-v"},
-              (dir / "sub.txt").string(), (dir / "se").string());
-  // The subscriber is listening once a probe it is subscribed to comes back.
-  ASSERT_TRUE(eventually(
-      [&] {
-        testing_util::run({"/usr/bin/mosquitto_pub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t",
-                           "cuetrack/probe", "-m", "probe"},
-                          nullptr, nullptr, 10);
-        return sub.out().find("cuetrack/probe") != std::string::npos;
-      },
-      30))
-      << "mosquitto_sub did not subscribe: " << sub.err();
+  Broker mq(dir, "cuetrack");
+  ASSERT_EQ(mq.error, "");
+  const int port = mq.port;
+  Process& sub = *mq.sub;
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "source: {name: tud, uri: " << seq << "}\nserver: {port: 0}\nhttp: {port: 0}\n"
                      << "mqtt: {enabled: true, port: " << port << ", instance: box1}\n";
@@ -491,8 +506,6 @@ TEST(Daemon, PublishesTracksAndEventsToARealMqttBroker) {
   EXPECT_GT(topics["cuetrack/box1/tud/events"], 0);
   EXPECT_GT(topics["cuetrack/box1/tud/state"], 0);
   EXPECT_TRUE(offline) << "availability 'offline' after a clean shutdown";
-  broker.signal(SIGTERM);
-  broker.wait(5);
 }
 
 // SIGHUP compares each feed's configuration with the running one. First a
@@ -587,10 +600,7 @@ TEST(Daemon, ReloadKeepsUnchangedFeedsRunningWithTheirIds) {
       << d.err();
   EXPECT_EQ(frames["gone"], gone_frames);
   EXPECT_FALSE(restarted_at_1["steady"]);
-  d.signal(SIGTERM);
-  auto rc = d.wait(30);
-  ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << d.err();
+  expect_clean_stop(d, 30);
 
   // The steady feed's results equal an uninterrupted run's first frames.
   const std::string cli_res = (dir / "cli.txt").string(), one = (dir / "one.yaml").string();
@@ -616,35 +626,12 @@ TEST(Daemon, ReloadKeepsUnchangedFeedsRunningWithTheirIds) {
 TEST(Daemon, TwoDaemonsShareOneBrokerAndKeepTheirOwnTopicsAndLastWill) {
   const std::string seq = kMot + "/MOT17-04-DPM";
   if (!fs::exists(seq)) GTEST_SKIP() << "shared data not found: " << seq;
-  if (!fs::exists("/usr/sbin/mosquitto") || !fs::exists("/usr/bin/mosquitto_sub") || !fs::exists("/usr/bin/mosquitto_pub"))
-    GTEST_SKIP() << "mosquitto / mosquitto-clients not installed";
-  int port = 0;
-  {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    socklen_t len = sizeof a;
-    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-    port = ntohs(a.sin_port);
-    ::close(fd);
-  }
+  if (const std::string why = mosquitto_missing(); !why.empty()) GTEST_SKIP() << why;
   const fs::path dir = scratch("two_daemons");
-  std::ofstream(dir / "m.conf") << "listener " << port << " 127.0.0.1\nallow_anonymous true\n";
-  Process broker({"/usr/sbin/mosquitto", "-c", (dir / "m.conf").string()}, (dir / "bo").string(), (dir / "be").string());
-  ASSERT_TRUE(eventually([&] { return LineClient(port).connected(); }, 10)) << "broker did not start";
-  Process sub({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "site/#", "-v"},
-              (dir / "sub.txt").string(), (dir / "se").string());
-  ASSERT_TRUE(eventually(
-      [&] {
-        testing_util::run({"/usr/bin/mosquitto_pub", "-h", "127.0.0.1", "-p", std::to_string(port), "-t", "site/probe",
-                           "-m", "probe"},
-                          nullptr, nullptr, 10);
-        return sub.out().find("site/probe") != std::string::npos;
-      },
-      30))
-      << "mosquitto_sub did not subscribe: " << sub.err();
+  Broker mq(dir, "site");
+  ASSERT_EQ(mq.error, "");
+  const int port = mq.port;
+  Process& sub = *mq.sub;
   auto config = [&](const std::string& instance) {
     const std::string cfg = (dir / (instance + ".yaml")).string();
     std::ofstream(cfg) << "source: {name: cam, uri: " << seq << ", realtime: true}\nserver: {port: 0}\n"
@@ -679,10 +666,7 @@ TEST(Daemon, TwoDaemonsShareOneBrokerAndKeepTheirOwnTopicsAndLastWill) {
   const int b_frames = count("site/host-b/cam/tracks ");
   EXPECT_TRUE(eventually([&] { return count("site/host-b/cam/tracks ") >= b_frames + 10; }, 30)) << "b goes on";
 
-  b.signal(SIGTERM);
-  const auto rc = b.wait(30);
-  ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << b.err();
+  expect_clean_stop(b);
   EXPECT_TRUE(eventually([&] { return count("site/host-b/availability offline") == 1; }, 10));
   // A late subscriber finds both availabilities retained, one per daemon.
   std::string out, err;
@@ -693,8 +677,4 @@ TEST(Daemon, TwoDaemonsShareOneBrokerAndKeepTheirOwnTopicsAndLastWill) {
       << err;
   EXPECT_NE(out.find("site/host-a/availability offline"), std::string::npos) << out;
   EXPECT_NE(out.find("site/host-b/availability offline"), std::string::npos) << out;
-  sub.signal(SIGTERM);
-  sub.wait(5);
-  broker.signal(SIGTERM);
-  broker.wait(5);
 }

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <random>
 #include <sstream>
 
@@ -85,6 +86,21 @@ Models models() {
   m.ok = std::filesystem::exists(m.dir + "/target_AMI.ctw") && std::filesystem::exists(m.dir + "/appearance_cnn_b1.onnx");
   return m;
 }
+
+// Every test: the committed models (skipped without them) and the product's CNN on them.
+class MdpCue : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    m = models();
+    if (!m.ok) GTEST_SKIP() << "no trained model in " << m.dir;
+    FeaturesConfig fc;
+    fc.kind = "cnn";
+    fc.model = m.dir + "/appearance_cnn_b1.onnx";
+    cnn = std::make_unique<CnnAppearanceExtractor>(fc);
+  }
+  Models m;
+  std::unique_ptr<CnnAppearanceExtractor> cnn;
+};
 
 // Both trackers search MDP's reference region (3 target widths; the default, 1, was chosen on
 // pixel-free training sequences), so that the scenes test what decides inside it.
@@ -167,17 +183,11 @@ std::vector<Walker> occlusion_scene() {
   return {p, d};
 }
 
-TEST(MdpCue, AfterALongOcclusionTheLearnedModelKeepsTheIdAndTheHandcraftedDoesNot) {
-  const Models m = models();
-  if (!m.ok) GTEST_SKIP() << "no trained model in " << m.dir;
-  FeaturesConfig fc;
-  fc.kind = "cnn";
-  fc.model = m.dir + "/appearance_cnn_b1.onnx";
-  CnnAppearanceExtractor cnn(fc);
+TEST_F(MdpCue, AfterALongOcclusionTheLearnedModelKeepsTheIdAndTheHandcraftedDoesNot) {
   ColorHistogramExtractor hist(FeaturesConfig{});
   const auto ws = occlusion_scene();
 
-  const SceneRun learned = run_scene(ws, 70, learned_cfg(m.dir), cnn);
+  const SceneRun learned = run_scene(ws, 70, learned_cfg(m.dir), *cnn);
   const int p_id = learned.id_of[10][0];
   ASSERT_GT(p_id, 0);
   for (int f = 48; f <= 70; ++f) {
@@ -197,25 +207,19 @@ TEST(MdpCue, AfterALongOcclusionTheLearnedModelKeepsTheIdAndTheHandcraftedDoesNo
 // and come back having crossed, 80 px apart: each one's detection is now the farther from its last
 // box (68 px against 12), which the learned motion cue reads as the less likely; appearance must
 // break the tie.
-TEST(MdpCue, APairThatCrossesBehindAnOccluderKeepsItsIdsByAppearance) {
-  const Models m = models();
-  if (!m.ok) GTEST_SKIP() << "no trained model in " << m.dir;
-  FeaturesConfig fc;
-  fc.kind = "cnn";
-  fc.model = m.dir + "/appearance_cnn_b1.onnx";
-  CnnAppearanceExtractor cnn(fc);
+TEST_F(MdpCue, APairThatCrossesBehindAnOccluderKeepsItsIdsByAppearance) {
   Walker a{kRed, 250, {}, 25, 40}, b{kGreen, 250, {}, 25, 40};
   for (int f = 1; f <= 60; ++f) a.cx[f] = 200 + 4 * (f - 1), b.cx[f] = 440 - 4 * (f - 1);  // 292 / 348 at 24
   const std::vector<Walker> ws = {a, b};
   // Motion alone (M+I) swaps them, or loses them.
   TrackerConfig mi = learned_cfg(m.dir);
   mi.learned.cues = "MI";
-  const SceneRun r_mi = run_scene(ws, 60, mi, cnn);
+  const SceneRun r_mi = run_scene(ws, 60, mi, *cnn);
   int kept_mi = 0;
   for (int f = 43; f <= 60; ++f) kept_mi += r_mi.id_of[std::size_t(f)][0] == r_mi.id_of[20][0];
   EXPECT_LT(kept_mi, 18) << "M+I alone kept A's id: the scene does not need appearance";
 
-  const SceneRun r = run_scene(ws, 60, learned_cfg(m.dir), cnn);
+  const SceneRun r = run_scene(ws, 60, learned_cfg(m.dir), *cnn);
   const int ia = r.id_of[20][0], ib = r.id_of[20][1];
   ASSERT_GT(ia, 0);
   ASSERT_GT(ib, 0);
@@ -226,16 +230,10 @@ TEST(MdpCue, APairThatCrossesBehindAnOccluderKeepsItsIdsByAppearance) {
   }
 }
 
-TEST(MdpCue, GoldenReplayOfMdpAndLearned) {
-  const Models m = models();
-  if (!m.ok) GTEST_SKIP() << "no trained model in " << m.dir;
-  FeaturesConfig fc;
-  fc.kind = "cnn";
-  fc.model = m.dir + "/appearance_cnn_b1.onnx";
-  CnnAppearanceExtractor cnn(fc);
+TEST_F(MdpCue, GoldenReplayOfMdpAndLearned) {
   const auto ws = occlusion_scene();
-  const std::string a = run_scene(ws, 70, learned_cfg(m.dir), cnn).dump;
-  const std::string b = run_scene(ws, 70, learned_cfg(m.dir), cnn).dump;
+  const std::string a = run_scene(ws, 70, learned_cfg(m.dir), *cnn).dump;
+  const std::string b = run_scene(ws, 70, learned_cfg(m.dir), *cnn).dump;
   ASSERT_FALSE(a.empty());
   EXPECT_EQ(a, b) << "two runs differ";
   const std::string golden = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/association/golden/mdp_learned_scene.txt";

@@ -13,16 +13,14 @@ data/native_ops_io.ctw holds `input` (2, 3, 17, 9) and `output` (2, 7).
 
     /usr/bin/python3 tests/pipeline/nn/make_native_fixture.py
 """
-import os
-
 import numpy as np
-import onnx
 from onnx import TensorProto, helper, numpy_helper
+
+from fixture_common import save_model, torch_reference, weights, write_io
 
 
 def main():
-    r = np.random.RandomState(0)
-    f = lambda *s: r.uniform(-0.5, 0.5, s).astype(np.float32)
+    r, f = weights()
     x = helper.make_tensor_value_info("input", TensorProto.FLOAT, [2, 3, 17, 9])
     y = helper.make_tensor_value_info("out", TensorProto.FLOAT, [2, 7])
     init = {
@@ -52,23 +50,11 @@ def main():
         helper.make_node("Relu", ["a11"], ["a12"]),
         helper.make_node("Gemm", ["a12", "g2.w", "g2.c"], ["out"], transB=1),
     ]
-    g = helper.make_graph(nodes, "native_ops", [x], [y], [numpy_helper.from_array(v, k) for k, v in init.items()])
-    m = helper.make_model(g, opset_imports=[helper.make_opsetid("", 11)], producer_name="cuetrack-test")
-    m.ir_version = 6
-    onnx.checker.check_model(m)
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "native_ops.onnx")
-    onnx.save(m, out)
-    print(out)
+    save_model("native_ops", nodes, [x], [y], [numpy_helper.from_array(v, k) for k, v in init.items()])
 
     # The expected output, computed with torch from the same weights.
-    import sys
-    import torch
-    import torch.nn.functional as F
-    sys.path.insert(0, os.path.join(os.path.dirname(out), "..", "..", "..", ".."))
-    from training.common import write_tensors
-    t = {k: torch.from_numpy(v).double() for k, v in init.items()}
+    torch, F, t, bn = torch_reference(init)
     xin = torch.from_numpy(r.uniform(0, 255, (2, 3, 17, 9)).astype(np.float32))
-    bn = lambda z, p, eps: F.batch_norm(z, t[p + ".m"], t[p + ".v"], t[p + ".s"], t[p + ".b"], False, 0.0, eps)
     a0 = bn(xin.double(), "bn0", 1e-3)
     a2 = F.relu(F.conv2d(F.pad(a0, (0, 1, 1, 0)), t["c1.w"], t["c1.b"], stride=(2, 1)))
     a4 = bn(F.conv2d(a2, t["c2.w"], None, padding=1), "bn2", 1e-5)
@@ -77,9 +63,7 @@ def main():
     a10 = (a7 + a7).mean(dim=(2, 3))
     a12 = F.relu(0.5 * a10 @ t["g1.w"] + 2.0 * t["g1.c"])
     res = a12 @ t["g2.w"].T + t["g2.c"]
-    io = os.path.join(os.path.dirname(out), "native_ops_io.ctw")
-    write_tensors(io, [("input", xin.numpy()), ("output", res.float().numpy())])
-    print(io)
+    write_io("native_ops", xin, res)
 
 
 if __name__ == "__main__":

@@ -16,17 +16,14 @@ data/xnnpack_ops_io.ctw holds `input` (2, 3, 19, 11) and `output` (2, 5).
 
     /usr/bin/python3 tests/pipeline/nn/make_xnnpack_fixture.py
 """
-import os
-import sys
-
 import numpy as np
-import onnx
 from onnx import TensorProto, helper, numpy_helper
+
+from fixture_common import save_model, torch_reference, weights, write_io
 
 
 def main():
-    r = np.random.RandomState(0)
-    f = lambda *s: r.uniform(-0.5, 0.5, s).astype(np.float32)
+    r, f = weights()
     x = helper.make_tensor_value_info("input", TensorProto.FLOAT, ["batch", 3, 19, 11])
     y = helper.make_tensor_value_info("out", TensorProto.FLOAT, ["batch", 5])
     init = {
@@ -85,21 +82,10 @@ def main():
         helper.make_node("MatMul", ["a20", "mm.w"], ["a21"]),
         helper.make_node("Add", ["a21", "add.c"], ["out"]),
     ]
-    g = helper.make_graph(nodes, "xnnpack_ops", [x], [y], tensors)
-    m = helper.make_model(g, opset_imports=[helper.make_opsetid("", 11)], producer_name="cuetrack-test")
-    m.ir_version = 6
-    onnx.checker.check_model(m)
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "xnnpack_ops.onnx")
-    onnx.save(m, out)
-    print(out)
+    save_model("xnnpack_ops", nodes, [x], [y], tensors)
 
-    import torch
-    import torch.nn.functional as F
-    sys.path.insert(0, os.path.join(os.path.dirname(out), "..", "..", "..", ".."))
-    from training.common import write_tensors
-    t = {k: torch.from_numpy(v).double() for k, v in init.items()}
+    torch, F, t, bn = torch_reference(init)
     xin = torch.from_numpy(r.uniform(0, 255, (2, 3, 19, 11)).astype(np.float32))
-    bn = lambda z, p, eps: F.batch_norm(z, t[p + ".m"], t[p + ".v"], t[p + ".s"], t[p + ".b"], False, 0.0, eps)
     a0 = bn(xin.double(), "bn0", 1e-3)
     a1 = F.conv2d(F.pad(a0, (0, 1, 1, 1)), t["c1.w"], t["c1.b"], stride=2)
     a3 = bn(a1, "bn1", 1e-5).clamp(0, 6)
@@ -117,9 +103,7 @@ def main():
     a18 = 0.5 * a17 @ t["g1.w"] + 2.0 * t["g1.c"]
     a20 = F.relu(F.batch_norm(a18, t["bn2.m"], t["bn2.v"], t["bn2.s"], t["bn2.b"], False, 0.0, 1e-5))
     res = a20 @ t["mm.w"] + t["add.c"]
-    io = os.path.join(os.path.dirname(out), "xnnpack_ops_io.ctw")
-    write_tensors(io, [("input", xin.numpy()), ("output", res.float().numpy())])
-    print(io)
+    write_io("xnnpack_ops", xin, res)
 
 
 if __name__ == "__main__":

@@ -21,39 +21,14 @@
 #include "pipeline/nn/ctw.h"
 #include "pipeline/nn/isa.h"
 #include "pipeline/nn/native_cnn.h"
+#include "tests/pipeline/nn/cnn_test_util.h"
 
 using namespace cuetrack;
+using namespace cuetrack::testing;
 
 namespace {
 
-const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
-                                                                : std::string(CUETRACK_SOURCE_DIR) + "/models";
-const std::string kFixture = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/nn/data/native_ops.onnx";
-const std::string kOsnet = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
-
-std::vector<char> bytes_of(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::vector<char>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-std::vector<float> random_input(std::size_t n, double lo, double hi, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(lo, hi);
-  std::vector<float> v(n);
-  for (auto& x : v) x = float(u(rng));
-  return v;
-}
-
-FeaturesConfig cfg_for(const std::string& model, int w, int h, int batch, const std::string& engine) {
-  FeaturesConfig c;
-  c.kind = "cnn";
-  c.model = model;
-  c.input_width = w;
-  c.input_height = h;
-  c.batch = batch;
-  c.engine = engine;
-  return c;
-}
+const std::string kFixture = kNnData + "native_ops.onnx";
 
 // Raw outputs of one batch through both engines, every native kernel; max |diff| relative to max |ref|.
 void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, double lo, double hi) {
@@ -62,8 +37,7 @@ void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, dou
   const auto in = random_input(std::size_t(batch) * 3 * h * w, lo, hi, 7);
   std::vector<float> want;
   ref.forward_raw(in.data(), want);
-  double scale = 0;
-  for (float v : want) scale = std::max(scale, double(std::abs(v)));
+  const double scale = max_abs(want);
   ASSERT_GT(scale, 0) << model;
   for (int level : {2, 1, 0}) {
     limit_kernel_isa(level);
@@ -82,11 +56,10 @@ void expect_same_as_cvdnn(const std::string& model, int w, int h, int batch, dou
 }  // namespace
 
 TEST(NativeCnn, EveryOpFormMatchesTorchWithEveryKernel) {
-  const CtwFile io = CtwFile::load(std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/nn/data/native_ops_io.ctw");
+  const CtwFile io = CtwFile::load(kNnData + "native_ops_io.ctw");
   const CtwTensor& in = io.get("input", {2, 3, 17, 9});
   const CtwTensor& want = io.get("output", {2, 7});
-  double scale = 0;
-  for (float v : want.data) scale = std::max(scale, double(std::abs(v)));
+  const double scale = max_abs(want.data);
   for (int level : {2, 1, 0}) {
     limit_kernel_isa(level);
     CnnAppearanceExtractor nat(cfg_for(kFixture, 9, 17, 2, "native"));
@@ -103,15 +76,9 @@ TEST(NativeCnn, EveryOpFormMatchesTorchWithEveryKernel) {
 }
 
 TEST(NativeCnn, BothProjectCnnsMatchCvDnnWithEveryKernel) {
-  int found = 0;
-  for (const std::string& dir : {kModels, kModels + "/cuenet-s2"})
-    for (int batch : {1, 16}) {
-      const std::string model = dir + "/appearance_cnn_b" + std::to_string(batch) + ".onnx";
-      if (!std::filesystem::exists(model)) continue;
-      ++found;
-      expect_same_as_cvdnn(model, 64, 128, batch, 0, 255);
-    }
-  if (!found) GTEST_SKIP() << "no project CNN under " << kModels;
+  const auto cnns = project_cnns();
+  if (cnns.empty()) GTEST_SKIP() << "no project CNN under " << kModels;
+  for (const auto& [model, batch] : cnns) expect_same_as_cvdnn(model, 64, 128, batch, 0, 255);
 }
 
 TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndXnnpackForOtherGraphs) {
@@ -147,54 +114,17 @@ TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndXnnpackForOtherGraphs) {
 TEST(NativeCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
   const auto good = bytes_of(kFixture);
   ASSERT_GT(good.size(), 1000u);
-  std::string why;
-  auto full = NativeCnn::load(good, 3, 17, 9, &why);
-  ASSERT_TRUE(full) << why;
   const auto in = random_input(3 * 17 * 9, 0, 255, 3);
-  std::vector<float> want(full->output_size()), scratch(full->scratch_size());
-  full->forward(in.data(), want.data(), scratch.data());
-  // Every cut: refused, or (a cut after the graph: the opset list alone lost) the same model.
-  for (std::size_t n = 0; n < good.size(); ++n) {
-    const std::vector<char> cut(good.begin(), good.begin() + std::ptrdiff_t(n));
-    auto m = NativeCnn::load(cut, 3, 17, 9, &why);
-    if (!m) {
-      EXPECT_FALSE(why.empty());
-      continue;
-    }
-    ASSERT_EQ(m->output_size(), want.size()) << n;
-    std::vector<float> got(m->output_size()), s2(m->scratch_size());
-    m->forward(in.data(), got.data(), s2.data());
-    for (std::size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i], want[i]) << "cut at " << n;
-  }
-  // Random byte changes: load or refuse, never crash.
-  std::mt19937 rng(1);
-  for (int k = 0; k < 3000; ++k) {
-    auto bad = good;
-    for (int j = 0; j < 1 + k % 4; ++j) bad[rng() % bad.size()] = char(rng());
-    auto m = NativeCnn::load(bad, 3, 17, 9, &why);
-    if (m) {
-      std::vector<float> got(m->output_size()), s2(m->scratch_size());
-      m->forward(in.data(), got.data(), s2.data());
-    }
-  }
+  // Every cut and 3000 changes.
+  expect_cuts_and_corruptions_refused(
+      good, 1, 3000, [](const std::vector<char>& b, std::string* why) { return NativeCnn::load(b, 3, 17, 9, why); },
+      [&](const NativeCnn& m) {
+        std::vector<float> got(m.output_size()), scratch(m.scratch_size());
+        m.forward(in.data(), got.data(), scratch.data());
+        return got;
+      });
+  std::string why;
   EXPECT_FALSE(NativeCnn::load(std::vector<char>{'x', 'y'}, 3, 17, 9, &why));
-}
-
-// A one-node model (Relu) built with ONNX's messages, edited by the test.
-std::vector<char> model_with(const std::function<void(onnx::GraphProto&)>& edit) {
-  onnx::ModelProto m;
-  m.set_ir_version(6);
-  m.add_opset_import()->set_version(11);
-  onnx::GraphProto& g = *m.mutable_graph();
-  g.add_input()->set_name("input");
-  g.add_output()->set_name("out");
-  onnx::NodeProto& n = *g.add_node();
-  n.set_op_type("Relu");
-  n.add_input("input");
-  n.add_output("out");
-  edit(g);
-  const std::string s = m.SerializeAsString();
-  return std::vector<char>(s.begin(), s.end());
 }
 
 // Found by native_cnn_fuzz (tests/fuzz/corpus/native_cnn_fuzz/found_nul_op_name.onnx):
@@ -202,12 +132,12 @@ std::vector<char> model_with(const std::function<void(onnx::GraphProto&)>& edit)
 // cut the message short. Control bytes from the file are written out.
 TEST(NativeCnn, ControlBytesInNamesAreWrittenOutInTheReason) {
   std::string why;
-  EXPECT_TRUE(NativeCnn::load(model_with([](onnx::GraphProto&) {}), 3, 16, 8, &why)) << why;
-  EXPECT_EQ(NativeCnn::load(model_with([](onnx::GraphProto& g) { g.mutable_node(0)->set_op_type(std::string(3, '\0')); }),
+  EXPECT_TRUE(NativeCnn::load(one_node_model([](onnx::GraphProto&) {}), 3, 16, 8, &why)) << why;
+  EXPECT_EQ(NativeCnn::load(one_node_model([](onnx::GraphProto& g) { g.mutable_node(0)->set_op_type(std::string(3, '\0')); }),
                             3, 16, 8, &why),
             nullptr);
   EXPECT_EQ(why, "op \\x00\\x00\\x00");
-  EXPECT_EQ(NativeCnn::load(model_with([](onnx::GraphProto& g) { g.mutable_node(0)->clear_output(); }), 3, 16, 8, &why),
+  EXPECT_EQ(NativeCnn::load(one_node_model([](onnx::GraphProto& g) { g.mutable_node(0)->clear_output(); }), 3, 16, 8, &why),
             nullptr);
   EXPECT_EQ(why, "Relu with 0 outputs");
 }
@@ -217,7 +147,7 @@ TEST(NativeCnn, ControlBytesInNamesAreWrittenOutInTheReason) {
 // buffer to memcpy (undefined behaviour, fatal under the UBSan suite).
 TEST(NativeCnn, AnEmptyRawTensorIsReadWithoutUndefinedBehaviour) {
   std::string why;
-  EXPECT_EQ(NativeCnn::load(model_with([](onnx::GraphProto& g) {
+  EXPECT_EQ(NativeCnn::load(one_node_model([](onnx::GraphProto& g) {
                               onnx::TensorProto& t = *g.add_initializer();
                               t.set_name("w");
                               t.set_data_type(onnx::TensorProto::FLOAT);

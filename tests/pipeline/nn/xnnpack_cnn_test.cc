@@ -21,39 +21,14 @@
 #include "pipeline/features/cnn_appearance.h"
 #include "pipeline/nn/ctw.h"
 #include "pipeline/nn/xnnpack_cnn.h"
+#include "tests/pipeline/nn/cnn_test_util.h"
 
 using namespace cuetrack;
+using namespace cuetrack::testing;
 
 namespace {
 
-const std::string kModels = std::getenv("CUETRACK_MODELS_DIR") ? std::getenv("CUETRACK_MODELS_DIR")
-                                                                : std::string(CUETRACK_SOURCE_DIR) + "/models";
-const std::string kData = std::string(CUETRACK_SOURCE_DIR) + "/tests/pipeline/nn/data/";
-const std::string kOsnet = std::string(CUETRACK_SHARED_DIR) + "/models/osnet_x0_25_msmt17.onnx";
-
-std::vector<char> bytes_of(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::vector<char>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-std::vector<float> random_input(std::size_t n, double lo, double hi, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(lo, hi);
-  std::vector<float> v(n);
-  for (auto& x : v) x = float(u(rng));
-  return v;
-}
-
-FeaturesConfig cfg_for(const std::string& model, int w, int h, int batch, const std::string& engine) {
-  FeaturesConfig c;
-  c.kind = "cnn";
-  c.model = model;
-  c.input_width = w;
-  c.input_height = h;
-  c.batch = batch;
-  c.engine = engine;
-  return c;
-}
+const std::string& kData = kNnData;
 
 FeaturesConfig osnet_cfg(const std::string& engine) {
   FeaturesConfig c = cfg_for(kOsnet, 128, 256, 1, engine);
@@ -61,12 +36,6 @@ FeaturesConfig osnet_cfg(const std::string& engine) {
   c.mean = {0.485, 0.456, 0.406};
   c.stddev = {0.229, 0.224, 0.225};
   return c;
-}
-
-double max_abs(const std::vector<float>& v) {
-  double m = 0;
-  for (float x : v) m = std::max(m, double(std::abs(x)));
-  return m;
 }
 
 // A fixture (its input and torch's output) through the XNNPACK path at the fixture's batch.
@@ -116,15 +85,9 @@ TEST(XnnpackCnn, EveryOpFormMatchesTorch) {
 }
 
 TEST(XnnpackCnn, ProjectCnnsMatchCvDnn) {
-  int found = 0;
-  for (const std::string& dir : {kModels, kModels + "/cuenet-s2"})
-    for (int batch : {1, 16}) {
-      const std::string model = dir + "/appearance_cnn_b" + std::to_string(batch) + ".onnx";
-      if (!std::filesystem::exists(model)) continue;
-      ++found;
-      expect_same_as_cvdnn(cfg_for(model, 64, 128, batch, "opencv"), 0, 255, 2e-5);
-    }
-  if (!found) GTEST_SKIP() << "no project CNN under " << kModels;
+  const auto cnns = project_cnns();
+  if (cnns.empty()) GTEST_SKIP() << "no project CNN under " << kModels;
+  for (const auto& [model, batch] : cnns) expect_same_as_cvdnn(cfg_for(model, 64, 128, batch, "opencv"), 0, 255, 2e-5);
 }
 
 TEST(XnnpackCnn, AutoRunsOsnetOnXnnpackWithCvDnnFeatures) {
@@ -169,35 +132,16 @@ TEST(XnnpackCnn, AnyBatchSizeGivesEachCropItsOwnRowFromAnyThread) {
 TEST(XnnpackCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
   const auto good = bytes_of(kData + "xnnpack_ops.onnx");
   ASSERT_GT(good.size(), 1000u);
-  std::string why;
-  auto full = XnnpackCnn::load(good, 3, 19, 11, &why);
-  ASSERT_TRUE(full) << why;
   const auto in = random_input(3 * 19 * 11, 0, 255, 3);
-  std::vector<float> want(full->output_size());
-  full->forward(in.data(), 1, want.data());
-  // Every 7th cut (each one builds XNNPACK runtimes when it loads): refused, or the same model.
-  for (std::size_t n = 0; n < good.size(); n += 7) {
-    const std::vector<char> cut(good.begin(), good.begin() + std::ptrdiff_t(n));
-    auto m = XnnpackCnn::load(cut, 3, 19, 11, &why);
-    if (!m) {
-      EXPECT_FALSE(why.empty());
-      continue;
-    }
-    ASSERT_EQ(m->output_size(), want.size()) << n;
-    std::vector<float> got(m->output_size());
-    m->forward(in.data(), 1, got.data());
-    for (std::size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i], want[i]) << "cut at " << n;
-  }
-  std::mt19937 rng(1);
-  for (int k = 0; k < 500; ++k) {
-    auto bad = good;
-    for (int j = 0; j < 1 + k % 4; ++j) bad[rng() % bad.size()] = char(rng());
-    auto m = XnnpackCnn::load(bad, 3, 19, 11, &why);
-    if (m) {
-      std::vector<float> got(m->output_size());
-      m->forward(in.data(), 1, got.data());
-    }
-  }
+  // Every 7th cut and 500 changes (each load builds XNNPACK runtimes).
+  expect_cuts_and_corruptions_refused(
+      good, 7, 500, [](const std::vector<char>& b, std::string* why) { return XnnpackCnn::load(b, 3, 19, 11, why); },
+      [&](const XnnpackCnn& m) {
+        std::vector<float> got(m.output_size());
+        m.forward(in.data(), 1, got.data());
+        return got;
+      });
+  std::string why;
   EXPECT_FALSE(XnnpackCnn::load(std::vector<char>{'x', 'y'}, 3, 19, 11, &why));  // a valid message of nothing
   EXPECT_EQ(why, "no graph");
   EXPECT_FALSE(XnnpackCnn::load(std::vector<char>{'\x3a', '\x7f'}, 3, 19, 11, &why));  // a graph longer than the file
@@ -207,28 +151,13 @@ TEST(XnnpackCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
 // Names from the file appear in the reason with their control bytes written out,
 // and a tensor with a zero dimension and no data is read without touching a null buffer.
 TEST(XnnpackCnn, RefusalsNameTheCauseInPrintableText) {
-  auto model_with = [](const std::function<void(onnx::GraphProto&)>& edit) {
-    onnx::ModelProto m;
-    m.set_ir_version(6);
-    m.add_opset_import()->set_version(11);
-    onnx::GraphProto& g = *m.mutable_graph();
-    g.add_input()->set_name("input");
-    g.add_output()->set_name("out");
-    onnx::NodeProto& n = *g.add_node();
-    n.set_op_type("Relu");
-    n.add_input("input");
-    n.add_output("out");
-    edit(g);
-    std::string s = m.SerializeAsString();
-    return std::vector<char>(s.begin(), s.end());
-  };
   std::string why;
-  EXPECT_TRUE(XnnpackCnn::load(model_with([](onnx::GraphProto&) {}), 3, 8, 4, &why)) << why;
-  EXPECT_FALSE(XnnpackCnn::load(model_with([](onnx::GraphProto& g) {
+  EXPECT_TRUE(XnnpackCnn::load(one_node_model([](onnx::GraphProto&) {}), 3, 8, 4, &why)) << why;
+  EXPECT_FALSE(XnnpackCnn::load(one_node_model([](onnx::GraphProto& g) {
                                   g.mutable_node(0)->set_op_type(std::string("Ab\0\x01", 4));
                                 }), 3, 8, 4, &why));
   EXPECT_EQ(why, "op Ab\\x00\\x01");
-  EXPECT_FALSE(XnnpackCnn::load(model_with([](onnx::GraphProto& g) {
+  EXPECT_FALSE(XnnpackCnn::load(one_node_model([](onnx::GraphProto& g) {
                                   onnx::TensorProto& t = *g.add_initializer();
                                   t.set_name("w");
                                   t.set_data_type(onnx::TensorProto::FLOAT);
@@ -237,7 +166,7 @@ TEST(XnnpackCnn, RefusalsNameTheCauseInPrintableText) {
                                   g.mutable_node(0)->add_input("w");
                                 }), 3, 8, 4, &why));
   EXPECT_EQ(why, "Conv output channels are not a multiple of its groups");
-  EXPECT_FALSE(XnnpackCnn::load(model_with([](onnx::GraphProto& g) {
+  EXPECT_FALSE(XnnpackCnn::load(one_node_model([](onnx::GraphProto& g) {
                                   onnx::TensorProto& t = *g.add_initializer();
                                   t.set_name("w");
                                   t.set_data_type(onnx::TensorProto::FLOAT);
@@ -245,7 +174,7 @@ TEST(XnnpackCnn, RefusalsNameTheCauseInPrintableText) {
                                   t.set_data_location(onnx::TensorProto::EXTERNAL);
                                 }), 3, 8, 4, &why));
   EXPECT_EQ(why, "tensor 'w' has external data");
-  EXPECT_FALSE(XnnpackCnn::load(model_with([](onnx::GraphProto& g) { g.mutable_output(0)->set_name("input"); }), 3, 8,
+  EXPECT_FALSE(XnnpackCnn::load(one_node_model([](onnx::GraphProto& g) { g.mutable_output(0)->set_name("input"); }), 3, 8,
                                 4, &why));
   EXPECT_EQ(why, "the output is the input");
 }
