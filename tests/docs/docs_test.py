@@ -5,6 +5,7 @@
 - no issue numbers, dated timestamps or load averages (git keeps the history);
 - no other page repeats a table row of a configuration key (`section.key`) of docs/config.md;
 - no issue numbers in the code, CMake files and scripts either (comments say what the thing is);
+- the README's layout map names every folder of the tree that holds code, and only folders and files that exist;
 - and tests mirror sources file for file: tests/<dir>/X_test.cc tests <dir>/X.cc or <dir>/X.h, or is a further
   test file of that source named X_<aspect>_test.cc (say mdp_tracker_cue_test.cc); whole binaries (integration/),
   fuzz targets (fuzz/) and shared helpers (support/) are not mirrors.
@@ -73,8 +74,40 @@ def mirror_findings():
     return found
 
 
+def layout_findings():
+    """The README's map (the indented block under "## Layout"): each folder in it exists, each file it names
+    (x.h, x.py) exists in that folder, and each folder of the tree with code (the top level, pipeline/) is in it."""
+    text = open(os.path.join(REPO, "README.md"), encoding="utf-8").read()
+    section = text.split("## Layout", 1)[1].split("\n## ", 1)[0]
+    found, mapped, parents, current = [], set(), {}, None
+    for line in section.splitlines():
+        m = re.match(r"^    ( *)([a-z_]+/) ", line)
+        if m:
+            depth = len(m.group(1)) // 2
+            parents[depth] = m.group(2)
+            current = "".join(parents[d] for d in range(depth + 1))
+            mapped.add(current.rstrip("/"))
+            if not os.path.isdir(os.path.join(REPO, current)):
+                found.append("README.md layout: %s: no such folder" % current)
+        elif not line.startswith("    "):
+            current = None
+        if current:
+            for name in re.findall(r"\b([a-z_0-9]+\.(?:h|py))\b", line):
+                hits = [r for r, _, fs in os.walk(os.path.join(REPO, current)) if name in fs]
+                if not hits:
+                    found.append("README.md layout: %s names %s, which is not in that folder" % (current, name))
+    code_dirs = [d for d in os.listdir(REPO) if os.path.isdir(os.path.join(REPO, d)) and not d.startswith(".")
+                 and d not in ("build", "tests", "cmake") and not d.startswith("build-")]
+    code_dirs += ["pipeline/" + d for d in os.listdir(os.path.join(REPO, "pipeline"))
+                  if os.path.isdir(os.path.join(REPO, "pipeline", d))]
+    for d in sorted(code_dirs):
+        if d not in mapped:
+            found.append("README.md layout: the folder %s/ is not in the map" % d)
+    return found
+
+
 def main():
-    found = mirror_findings()
+    found = mirror_findings() + layout_findings()
     for p in code_files():
         for n, line in enumerate(open(p, encoding="utf-8", errors="replace"), 1):
             m = FORBIDDEN[0][0].search(line)
