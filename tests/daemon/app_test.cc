@@ -1,0 +1,103 @@
+// daemon/app: what cuetrack and cuetrackd share: the one pass that resolves a
+// feed (source name, a MOTChallenge folder's det.txt, the learned cue's
+// frame rate), building a pipeline that runs, and the run summary in words
+// and as JSON.
+#include "daemon/app.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/support/input_error.h"
+
+using namespace cuetrack;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A MOTChallenge folder without images: seqinfo.ini and a det.txt of two boxes per frame.
+fs::path make_sequence(const std::string& name, int n) {
+  const fs::path dir = fs::temp_directory_path() / ("cuetrack_app_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir / "det");
+  std::ofstream(dir / "seqinfo.ini") << "[Sequence]\nname=" << name << "\nimDir=img1\nframeRate=14\nseqLength=" << n
+                                     << "\nimWidth=320\nimHeight=240\nimExt=.jpg\n";
+  std::ofstream det(dir / "det" / "det.txt");
+  for (int f = 1; f <= n; ++f)
+    for (int k = 0; k < 2; ++k) det << f << ",-1," << 10 + 2 * f << "," << 40 + 100 * k << ",30,80,0.9,-1,-1,-1\n";
+  return dir;
+}
+
+TEST(ResolveFeed, AMotFolderNamesTheFeedAndBringsItsDetections) {
+  const fs::path dir = make_sequence("seq-a", 3);
+  FeedConfig c;
+  c.source.uri = dir.string();
+  const std::string what = resolve_feed(c);
+  EXPECT_EQ(c.source.name, "seq-a");
+  EXPECT_EQ(c.detector.kind, "file");
+  EXPECT_EQ(c.detector.det_file, (dir / "det" / "det.txt").string());
+  EXPECT_NE(what.find("detections from " + c.detector.det_file), std::string::npos) << what;
+  // Again: nothing else changes; a given name is kept.
+  FeedConfig again = c;
+  resolve_feed(again);
+  EXPECT_EQ(again.detector.det_file, c.detector.det_file);
+  FeedConfig named;
+  named.source.uri = dir.string();
+  named.source.name = "entrance";
+  resolve_feed(named);
+  EXPECT_EQ(named.source.name, "entrance");
+}
+
+TEST(ResolveFeed, TheLearnedCueTakesTheSourceRateUnlessTheConfigGivesOne) {
+  FeedConfig c;
+  c.source.uri = make_sequence("seq-b", 2).string();
+  c.tracker.learned.fps = 0;
+  resolve_feed(c);  // the rate is not known yet
+  EXPECT_EQ(c.tracker.learned.fps, 0);
+  resolve_feed(c, 14);
+  EXPECT_EQ(c.tracker.learned.fps, 14);
+  resolve_feed(c, 30);  // given (or resolved once): kept
+  EXPECT_EQ(c.tracker.learned.fps, 14);
+}
+
+TEST(BuildPipeline, RunsAResolvedFeedAndRefusesABadOneNamingTheKey) {
+  FeedConfig c;
+  c.source.uri = make_sequence("seq-c", 12).string();
+  auto p = build_pipeline(c, {});
+  std::atomic<bool> stop{false};
+  const RunSummary s = p->run(stop);
+  EXPECT_EQ(s.frames, 12);
+  EXPECT_EQ(s.last_frame, 12);
+  c.tracker.baseline.max_age = 0;
+  const std::string msg = cuetrack::testing::message_of([&] { build_pipeline(c, {}); });
+  EXPECT_NE(msg.find("tracker.baseline.max_age"), std::string::npos) << msg;
+}
+
+TEST(Summary, InWordsAndAsJson) {
+  RunSummary s;
+  s.frames = 10;
+  s.last_frame = 10;
+  s.seconds = 2;
+  s.hz = 5;
+  s.dropped = 3;
+  for (int k = 1; k <= 10; ++k) s.latency.total.add(double(k));
+  std::ostringstream out;
+  print_summary(out, s);
+  EXPECT_NE(out.str().find("frames 10 in 2.00 s: 5.0 Hz (3 live frames dropped)"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("  total "), std::string::npos) << out.str();
+  const auto j = nlohmann::json::parse(summary_json(s, "cam"));
+  EXPECT_EQ(j["source"], "cam");
+  EXPECT_EQ(j["frames"], 10);
+  EXPECT_EQ(j["dropped"], 3);
+  EXPECT_DOUBLE_EQ(j["hz"].get<double>(), 5.0);
+  EXPECT_DOUBLE_EQ(j["latency_ms"]["total"]["max"].get<double>(), 10.0);
+  EXPECT_DOUBLE_EQ(j["latency_ms"]["total"]["mean"].get<double>(), 5.5);
+  for (int i = 0; i < kStageCount; ++i) EXPECT_TRUE(j["latency_ms"].contains(stage_name(i))) << stage_name(i);
+}
+
+}  // namespace
