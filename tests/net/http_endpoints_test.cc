@@ -24,27 +24,6 @@ using testing::ParsedMetrics;
 using testing::fake_status;
 using testing::parse_metrics;
 
-TEST(LatencyHistogramBuckets, CumulativeCountsAtEdges) {
-  LatencyHistogram h;
-  h.add(0);      // below range
-  h.add(0.5);
-  h.add(1.5);
-  h.add(20);
-  h.add(2e5);    // above range
-  EXPECT_EQ(h.count_at_or_below(1e-4), 0u);
-  EXPECT_EQ(h.count_at_or_below(1e-3), 1u);
-  EXPECT_EQ(h.count_at_or_below(1.0), 2u);
-  EXPECT_EQ(h.count_at_or_below(10.0), 3u);
-  EXPECT_EQ(h.count_at_or_below(100.0), 4u);
-  EXPECT_EQ(h.count_at_or_below(1e5), 4u);
-  EXPECT_EQ(h.count_at_or_below(INFINITY), 5u);
-  EXPECT_DOUBLE_EQ(h.sum(), 0 + 0.5 + 1.5 + 20 + 2e5);
-  EXPECT_NEAR(LatencyHistogram::bucket_upper_ms(LatencyHistogram::kBuckets / 8 * 3), 1.0, 1e-9);
-  // Existing behaviour is unchanged.
-  EXPECT_EQ(h.count(), 5u);
-  EXPECT_DOUBLE_EQ(h.max(), 2e5);
-}
-
 TEST(HttpMetrics, EveryFamilyTypedAndSamplesMatchStatus) {
   DaemonStatus st = fake_status();
   HttpServer::Stats hs;

@@ -7,4 +7,4 @@ add_subdirectory(scoring)
 add_subdirectory(association)
 add_subdirectory(output)
 
-cuetrack_add_test(pipeline_test SOURCES pipeline_test.cc LIBS cuetrack_pipeline)
+cuetrack_add_test(pipeline_test SOURCES latency_stats_test.cc pipeline_test.cc LIBS cuetrack_pipeline)

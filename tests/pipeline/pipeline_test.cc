@@ -355,13 +355,3 @@ TEST(Pipeline, BadConfigNamesKey) {
     EXPECT_NE(std::string(e.what()).find("pipeline.max_in_flight"), std::string::npos);
   }
 }
-
-TEST(LatencyHistogram, QuantilesWithinBucketResolution) {
-  LatencyHistogram h;
-  for (int i = 1; i <= 1000; ++i) h.add(i * 0.01);  // 0.01 .. 10 ms
-  EXPECT_NEAR(h.quantile(0.5), 5.0, 5.0 * 0.02);
-  EXPECT_NEAR(h.quantile(0.99), 9.9, 9.9 * 0.02);
-  EXPECT_NEAR(h.mean(), 5.005, 1e-9);
-  EXPECT_DOUBLE_EQ(h.max(), 10.0);
-  EXPECT_EQ(LatencyHistogram{}.quantile(0.5), 0.0);
-}

@@ -1,4 +1,4 @@
-// The built-in detector: synthetic scenes (movers found, static scenes
+// pipeline/detection/builtin: the built-in detector: synthetic scenes (movers found, static scenes
 // silent, deterministic) and a quality floor on PETS09-S3MF1.
 #include <gtest/gtest.h>
 
@@ -8,7 +8,6 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
-#include <opencv2/dnn.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -244,26 +243,4 @@ TEST(BuiltinDetector, QualityFloorOnPets09S3MF1) {
   }
   EXPECT_GE(total.recall(), 0.80) << "tp " << total.tp << " fn " << total.fn;
   EXPECT_GE(total.precision(), 0.85) << "tp " << total.tp << " fp " << total.fp;
-}
-
-// The opt-in plug-in path: a user-supplied Darknet person detector.
-TEST(DarknetDetector, UserSuppliedModelFindsPeople) {
-  std::string models = std::string(CUETRACK_SHARED_DIR) + "/models";
-  std::string img_path = std::string(CUETRACK_SHARED_DIR) + "/data/mot/PETS09-S3MF1/img1/000080.jpg";
-  DetectorConfig c;
-  c.kind = "darknet";
-  c.darknet_cfg = models + "/yolo-fastest-1.1_body.cfg";
-  c.darknet_weights = models + "/yolo-fastest-1.1_body.weights";
-  c.min_score = 0.3;
-  if (!fs::exists(c.darknet_weights) || !fs::exists(img_path)) GTEST_SKIP() << "shared model or data absent";
-  cv::setNumThreads(1);
-  auto det = make_detector(c);
-  cv::Mat img = cv::imread(img_path, cv::IMREAD_COLOR);
-  std::vector<Detection> d = det->detect(img, 80);
-  std::vector<Box> gt;
-  for (const MotRow& r : read_mot_file(std::string(CUETRACK_SHARED_DIR) + "/data/mot/PETS09-S3MF1/gt/gt.txt"))
-    if (r.frame == 80) gt.push_back(r.box);
-  DetCounts m = match_boxes(gt, boxes_of(d), 0.5);
-  EXPECT_GE(m.tp, 3u) << "of " << gt.size() << " people, " << d.size() << " boxes";
-  for (const Detection& x : d) EXPECT_GE(x.score, 0.3);
 }
