@@ -14,14 +14,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-// The fraction of b's area inside a W x H image (1 when the size is unknown).
-double inside_fraction(const Box& b, int W, int H) {
-  if (W <= 0 || H <= 0 || !(b.w > 0 && b.h > 0)) return 1.0;
-  const double w = std::max(0.0, std::min(b.x + b.w, double(W)) - std::max(b.x, 0.0));
-  const double h = std::max(0.0, std::min(b.y + b.h, double(H)) - std::max(b.y, 0.0));
-  return w * h / (b.w * b.h);
-}
-
 static_assert(kMdpTemplates == 10, "mdp_params.h validates tracker.mdp.templates in [1, 10]");
 
 // Frame f's place in a ring of n frames.

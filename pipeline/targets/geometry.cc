@@ -1,5 +1,6 @@
 #include "pipeline/targets/geometry.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace cuetrack {
@@ -7,6 +8,13 @@ namespace cuetrack {
 bool usable_box(const Box& b) {
   return std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.w) && std::isfinite(b.h) && b.w > 0 &&
          b.h > 0;
+}
+
+double inside_fraction(const Box& b, int W, int H) {
+  if (W <= 0 || H <= 0 || !(b.w > 0 && b.h > 0)) return 1.0;
+  const double w = std::max(0.0, std::min(b.x + b.w, double(W)) - std::max(b.x, 0.0));
+  const double h = std::max(0.0, std::min(b.y + b.h, double(H)) - std::max(b.y, 0.0));
+  return w * h / (b.w * b.h);
 }
 
 void last_box_iou_cost(const std::vector<const Target*>& targets, const std::vector<Detection>& dets,

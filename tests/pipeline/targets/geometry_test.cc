@@ -16,6 +16,15 @@ TEST(UsableBox, NeedsAFinitePositiveBox) {
   EXPECT_FALSE(usable_box(Box{0, 0, std::numeric_limits<double>::infinity(), 10}));
 }
 
+TEST(InsideFraction, OfTheBoxAreaInTheFrame) {
+  EXPECT_DOUBLE_EQ(inside_fraction(Box{10, 10, 20, 40}, 100, 100), 1.0);
+  EXPECT_DOUBLE_EQ(inside_fraction(Box{-10, 0, 20, 40}, 100, 100), 0.5);        // half out on the left
+  EXPECT_DOUBLE_EQ(inside_fraction(Box{90, 80, 20, 40}, 100, 100), 0.25);       // a quarter in, bottom right
+  EXPECT_DOUBLE_EQ(inside_fraction(Box{200, 200, 20, 40}, 100, 100), 0.0);      // wholly outside
+  EXPECT_DOUBLE_EQ(inside_fraction(Box{-500, -500, 20, 40}, 0, 0), 1.0);        // unknown frame size
+  EXPECT_DOUBLE_EQ(inside_fraction(Box{10, 10, 0, 40}, 100, 100), 1.0);         // empty box
+}
+
 TEST(SecondStage, IouWithTheLastObservedBox) {
   Target a(4);
   a.history.push().box = Box{0, 0, 40, 100};
