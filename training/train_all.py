@@ -62,10 +62,10 @@ def main(argv=None):
     ap.add_argument("--cnn-only", action="store_true", help="stop after the CNN (trained, cached, exported, re-id figures)")
     ap.add_argument("--pretrain-only", default="", help="e.g. MI: pretrain only these cue nets into the cache, then stop")
     ap.add_argument("--tag", default="", help="suffix of metrics/histories files (parallel runs)")
-    ap.add_argument("--pixelfree-samples", default="detector", choices=["detector", "gt"],
-                    help="pool of the networks without A (cue M, cue I, target_MI/M/I): detector = the detector's "
-                         "boxes as the tracker sees them (samples.make_runtime_pairs), gt = the gt-box pool of the "
-                         "targets with A (samples.make_pairs)")
+    ap.add_argument("--pixelfree-samples", default="gt", choices=["gt", "detector", "mixed"],
+                    help="pool of the networks without A (cue M, cue I, target_MI/M/I): gt = the gt-box pool of the "
+                         "targets with A (samples.make_pairs, the committed files); detector = the detector's boxes "
+                         "as the tracker sees them (samples.make_runtime_pairs); mixed = both, half each")
     ap.add_argument("--target-samples", default="gt", choices=["gt", "detector"],
                     help="pool of the targets with A: gt = samples.make_pairs (gt boxes, synthetic appearance on "
                          "the box sequences); detector = samples.make_runtime_pairs on every training sequence (the "
@@ -279,18 +279,23 @@ def main(argv=None):
     app_only = samples.appearance_pairs(groups_ordered, a.n_hist // 2, srng, emb_np, ordered=True)
     app_multi = samples.appearance_pairs(groups_multi, a.n_hist // 2, srng, emb_np, ordered=False)
     train_A = samples.concat([app_only, app_multi, samples.concat(tr_parts[len(common.TRAIN_SEQS_BOXES):])])
-    if a.pixelfree_samples == "detector":
-        px_seqs = a.pixelfree_seqs.split(",") if a.pixelfree_seqs else common.TRAIN_SEQS_BOXES
-        bad = [s for s in px_seqs if s not in common.TRAIN_SEQS_BOXES]
-        if bad:
-            raise SystemExit("--pixelfree-seqs: %s not a training box sequence (%s)" % (bad, common.TRAIN_SEQS_BOXES))
+    px_seqs = a.pixelfree_seqs.split(",") if a.pixelfree_seqs else common.TRAIN_SEQS_BOXES
+    bad = [s for s in px_seqs if s not in common.TRAIN_SEQS_BOXES]
+    if bad:
+        raise SystemExit("--pixelfree-seqs: %s not a training box sequence (%s)" % (bad, common.TRAIN_SEQS_BOXES))
+    if a.pixelfree_samples in ("detector", "mixed"):
         n_px = a.pixelfree_hist or a.n_hist // len(common.TRAIN_SEQS_BOXES)
-        train_px = samples.concat([samples.make_runtime_pairs(samples.SeqData(s), n_px, srng) for s in px_seqs])
+        half = 2 if a.pixelfree_samples == "mixed" else 1
+        train_px = samples.concat([samples.make_runtime_pairs(samples.SeqData(s), n_px // half, srng) for s in px_seqs] +
+                                  [samples.make_pairs(samples.SeqData(s), n_px // 2, srng, app_fn)
+                                   for s in px_seqs if half == 2])
+    elif a.pixelfree_seqs:  # the gt-box pool of those sequences only
+        train_px = samples.concat([samples.make_pairs(samples.SeqData(s), n_box, srng, app_fn) for s in px_seqs])
     else:
         train_px = train_box
     if a.target_samples == "detector":
-        if a.pixelfree_samples != "detector":
-            raise SystemExit("--target-samples detector needs --pixelfree-samples detector (M and I of that pool)")
+        if a.pixelfree_samples == "gt":
+            raise SystemExit("--target-samples detector needs --pixelfree-samples detector or mixed (M and I of that pool)")
         n_px = a.pixelfree_hist or a.n_hist // len(common.TRAIN_SEQS_BOXES)
         train_tgt = samples.concat(
             [samples.make_runtime_pairs(samples.SeqData(s), n_px, srng, app_fn) for s in common.TRAIN_SEQS_BOXES] +
@@ -328,7 +333,7 @@ def main(argv=None):
     log("samples %s" % metrics["samples"])
     T = train_cues.to_torch
     train_box_t, train_A_t = T(train_box), T(train_A)
-    train_px_t = train_box_t if a.pixelfree_samples == "gt" else T(train_px)
+    train_px_t = train_box_t if train_px is train_box else T(train_px)
     train_tgt_t = train_box_t if a.target_samples == "gt" else T(train_tgt)
     vb = {"val_box": T(val_box_all), "val_img": T(val_img_all)}
     vbs = {s: T(d) for s, d in val_box.items()}
@@ -360,7 +365,7 @@ def main(argv=None):
     sub, sub_px = {}, {}  # sub: the sub-networks of the targets with A; sub_px: of those without
     res = {}
     # M and I pretrained on the pixel-free pool too (cached as cue_X_px.pt) when it differs
-    need_px = a.pixelfree_samples != "gt" and (any("A" not in r[0] for r in runs) or a.pretrain_only or
+    need_px = train_px is not train_box and (any("A" not in r[0] for r in runs) or a.pretrain_only or
                                                 a.target_samples == "detector")
     pre = [(c, False) for c in "MIA"] + ([(c, True) for c in "MI"] if need_px else [])
     for c, px in pre:
