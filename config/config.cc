@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -15,15 +16,20 @@
 namespace cuetrack {
 namespace {
 
-// When set, every key path the readers ask for is appended here
-// (config_keys() uses it to list the schema without a second copy of it).
-thread_local std::vector<std::string>* t_key_log = nullptr;
-
-// What one parse shares: the file name errors start with, and the warnings.
+// What one parse shares: the file name errors start with, the warnings, and
+// the line of every key given (validation errors name it).
 struct ParseContext {
   std::string file;
   std::vector<std::string> warnings;
+  std::map<std::string, int> lines;  // key path -> 1-based line
+
+  std::string where(const std::string& path) const {
+    const auto it = lines.find(path);
+    return it == lines.end() ? file : file + ":" + std::to_string(it->second);
+  }
 };
+
+int line_of(const YAML::Node& n) { return n && n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
 
 std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
 
@@ -38,16 +44,13 @@ class Section {
 
   [[noreturn]] void fail(const std::string& key, const std::string& why) const {
     const std::string where = key.empty() ? path_ : join(path_, key);
-    throw InputError(ctx_.file + ": " + (where.empty() ? "" : where + ": ") + why);
+    throw InputError(ctx_.where(where) + ": " + (where.empty() ? "" : where + ": ") + why);
   }
 
   template <class T>
   void get(const std::string& key, T& out) {
-    seen_.insert(key);
-    if (t_key_log) t_key_log->push_back(join(path_, key));
-    if (!node_ || !node_.IsMap()) return;
-    const YAML::Node v = node_[key];
-    if (!v || v.IsNull()) return;
+    const YAML::Node v = given(key);
+    if (!v) return;
     if (!v.IsScalar()) fail(key, "must be a single value");
     try {
       if constexpr (std::is_same_v<T, bool>) {
@@ -56,6 +59,7 @@ class Section {
         // Read as double first so "2.5" is an error, not 2.
         const double d = v.as<double>();
         if (d != std::floor(d) || std::fabs(d) > 2e9) fail(key, "must be an integer, got '" + v.Scalar() + "'");
+        if (std::is_unsigned_v<T> && d < 0) fail(key, "must be >= 0, got '" + v.Scalar() + "'");
         out = T(d);
       } else if constexpr (std::is_floating_point_v<T>) {
         const std::string& s = v.Scalar();
@@ -75,11 +79,8 @@ class Section {
 
   // A list of numbers, e.g. `mean: [0.485, 0.456, 0.406]`.
   void get_list(const std::string& key, std::vector<double>& out, std::size_t size) {
-    seen_.insert(key);
-    if (t_key_log) t_key_log->push_back(join(path_, key));
-    if (!node_ || !node_.IsMap()) return;
-    const YAML::Node v = node_[key];
-    if (!v || v.IsNull()) return;
+    const YAML::Node v = given(key);
+    if (!v) return;
     if (!v.IsSequence() || v.size() != size) fail(key, "must be a list of " + std::to_string(size) + " numbers");
     std::vector<double> vals;
     for (const auto& e : v) {
@@ -94,7 +95,9 @@ class Section {
 
   Section child(const std::string& key) {
     seen_.insert(key);
-    return Section(node_ && node_.IsMap() ? node_[key] : YAML::Node(), join(path_, key), ctx_);
+    const YAML::Node v = node_ && node_.IsMap() ? static_cast<const YAML::Node&>(node_)[key] : YAML::Node();
+    if (const int line = line_of(v)) ctx_.lines[join(path_, key)] = line;
+    return Section(v, join(path_, key), ctx_);
   }
 
   // The old spelling `old_key` of `new_key` (a path below this section, "learned.fps"): its value
@@ -131,14 +134,27 @@ class Section {
       // A list or mapping as a key ("[a]: 1", "? {x: 1}") is valid YAML but
       // names nothing; as<std::string>() would throw a yaml-cpp exception.
       if (!kv.first.IsScalar())
-        fail("", "line " + std::to_string(kv.first.Mark().line + 1) +
-                     ": a key must be a plain name, not a list or mapping");
+        throw InputError(ctx_.file + ":" + std::to_string(line_of(kv.first)) + ": " + (path_.empty() ? "" : path_ + ": ") +
+                         "a key must be a plain name, not a list or mapping");
       const std::string k = kv.first.as<std::string>();
-      if (!seen_.count(k)) fail(k, "unknown key");
+      if (!seen_.count(k)) {
+        ctx_.lines[join(path_, k)] = line_of(kv.first);
+        fail(k, "unknown key");
+      }
     }
   }
 
  private:
+  // The value given for `key` (remembered as read, its line kept), or an invalid node when none is.
+  YAML::Node given(const std::string& key) {
+    seen_.insert(key);
+    if (!node_ || !node_.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    const YAML::Node v = static_cast<const YAML::Node&>(node_)[key];
+    if (!v || v.IsNull()) return YAML::Node(YAML::NodeType::Undefined);
+    if (const int line = line_of(v)) ctx_.lines[join(path_, key)] = line;
+    return v;
+  }
+
   YAML::Node node_;
   std::string path_;
   ParseContext& ctx_;
@@ -184,123 +200,6 @@ void read_options(Section s, S& options) {
   YamlReader::read_options(std::move(s), options);
 }
 
-void read_source(Section s, SourceConfig& c) {
-  s.get("name", c.name);
-  s.get("uri", c.uri);
-  s.get("kind", c.kind);
-  s.get("loop", c.loop);
-  s.get("max_frames", c.max_frames);
-  s.get("realtime", c.realtime);
-  s.get("width", c.width);
-  s.get("height", c.height);
-  s.get("fps", c.fps);
-  s.get("pixel_format", c.pixel_format);
-  s.get("buffers", c.buffers);
-  s.get("reconnect", c.reconnect);
-  s.get("reconnect_initial_ms", c.reconnect_initial_ms);
-  s.get("reconnect_max_ms", c.reconnect_max_ms);
-  s.get("read_timeout_ms", c.read_timeout_ms);
-  s.get("open_timeout_ms", c.open_timeout_ms);
-  s.done();
-}
-
-void read_detector(Section s, DetectorConfig& c) {
-  s.get("kind", c.kind);
-  s.get("det_file", c.det_file);
-  s.get("min_score", c.min_score);
-  s.get("family", c.family);
-  {
-    Section b = s.child("builtin");
-    BuiltinDetectorConfig& d = c.builtin;
-    b.get("scale", d.scale);
-    b.get("history", d.history);
-    b.get("var_threshold", d.var_threshold);
-    b.get("detect_shadows", d.detect_shadows);
-    b.get("background_ratio", d.background_ratio);
-    b.get("max_learning_rate", d.max_learning_rate);
-    b.get("warmup_frames", d.warmup_frames);
-    b.get("aspect", d.aspect);
-    b.get("min_height", d.min_height);
-    b.get("max_height", d.max_height);
-    b.get("min_fill", d.min_fill);
-    b.get("pad_x", d.pad_x);
-    b.get("pad_y", d.pad_y);
-    b.get("learn_perspective", d.learn_perspective);
-    b.get("persp_a", d.persp_a);
-    b.get("persp_b", d.persp_b);
-    b.get("persp_min_samples", d.persp_min_samples);
-    b.done();
-  }
-  s.get("darknet_cfg", c.darknet_cfg);
-  s.get("darknet_weights", c.darknet_weights);
-  s.get("darknet_input", c.darknet_input);
-  s.get("darknet_class", c.darknet_class);
-  s.get("darknet_nms", c.darknet_nms);
-  s.done();
-}
-
-void read_features(Section s, FeaturesConfig& c) {
-  s.get("kind", c.kind);
-  s.get("hue_bins", c.hue_bins);
-  s.get("sat_bins", c.sat_bins);
-  s.get("val_bins", c.val_bins);
-  s.get("grain", c.grain);
-  s.get("model", c.model);
-  s.get("input_width", c.input_width);
-  s.get("input_height", c.input_height);
-  s.get("batch", c.batch);
-  s.get("rgb", c.rgb);
-  s.get("scale", c.scale);
-  s.get_list("mean", c.mean, 3);
-  s.get_list("std", c.stddev, 3);
-  s.get("nets", c.nets);
-  s.get("engine", c.engine);
-  s.done();
-}
-
-void read_server(Section s, ServerConfig& c) {
-  s.get("host", c.host);
-  s.get("port", c.port);
-  s.get("client_queue", c.client_queue);
-  s.get("slow_client_policy", c.slow_client_policy);
-  s.get("max_clients", c.max_clients);
-  s.get("send_buffer_bytes", c.send_buffer_bytes);
-  s.get("token", c.token);
-  s.get("auth_timeout_ms", c.auth_timeout_ms);
-  s.get("unix_path", c.unix_path);
-  s.done();
-}
-
-void read_http(Section s, HttpConfig& c) {
-  s.get("enabled", c.enabled);
-  s.get("host", c.host);
-  s.get("port", c.port);
-  s.get("viewer_fps", c.viewer_fps);
-  s.get("jpeg_quality", c.jpeg_quality);
-  s.get("max_clients", c.max_clients);
-  s.get("viewer_max_width", c.viewer_max_width);
-  s.get("viewer_trail", c.viewer_trail);
-  s.done();
-}
-
-void read_mqtt(Section s, MqttConfig& c) {
-  s.get("enabled", c.enabled);
-  s.get("host", c.host);
-  s.get("port", c.port);
-  s.get("topic_prefix", c.topic_prefix);
-  s.get("instance", c.instance);
-  s.get("client_id", c.client_id);
-  s.get("qos", c.qos);
-  s.get("keepalive_s", c.keepalive_s);
-  s.get("username", c.username);
-  s.get("password", c.password);
-  s.get("max_queued", c.max_queued);
-  s.get("reconnect_min_s", c.reconnect_min_s);
-  s.get("reconnect_max_s", c.reconnect_max_s);
-  s.get("shutdown_timeout_ms", c.shutdown_timeout_ms);
-  s.done();
-}
-
 // `feeds:` is a list; each entry starts from the top-level sections and
 // overrides what it names. Names must be unique: they label the stream,
 // metrics and topics.
@@ -313,13 +212,7 @@ void read_feeds(const YAML::Node& list, ParseContext& ctx, Config& cfg) {
     Section f(list[i], path, ctx);
     FeedConfig fc = cfg.top_feed();
     fc.source.name.clear();
-    read_source(f.child("source"), fc.source);
-    read_detector(f.child("detector"), fc.detector);
-    read_features(f.child("features"), fc.features);
-    read_options(f.child("tracker"), fc.tracker);
-    read_options(f.child("pipeline"), fc.pipeline);
-    read_options(f.child("output"), fc.output);
-    f.done();
+    read_options(f, fc);
     if (fc.source.uri.empty()) f.fail("source.uri", "required for every feed");
     if (fc.source.name.empty()) f.fail("source.name", "required for every feed (it labels the stream)");
     if (!names.insert(fc.source.name).second) f.fail("source.name", "duplicate feed name '" + fc.source.name + "'");
@@ -401,22 +294,13 @@ Config parse_config(const std::string& yaml, const std::string& name) {
     throw InputError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
   Config cfg;
-  ParseContext ctx{name, {}};
-  Section top(root, "", ctx);
-  read_source(top.child("source"), cfg.source);
-  read_detector(top.child("detector"), cfg.detector);
-  read_features(top.child("features"), cfg.features);
-  read_options(top.child("tracker"), cfg.tracker);
-  read_options(top.child("pipeline"), cfg.pipeline);
-  read_server(top.child("server"), cfg.server);
-  read_http(top.child("http"), cfg.http);
-  read_mqtt(top.child("mqtt"), cfg.mqtt);
-  read_options(top.child("output"), cfg.output);
-  read_options(top.child("log"), cfg.log);
-  read_options(top.child("state"), cfg.state);
-  read_feeds(static_cast<const YAML::Node&>(root)["feeds"], ctx, cfg);
-  top.ignore("feeds");
-  top.done();
+  ParseContext ctx{name, {}, {}};
+  {
+    Section top(root, "", ctx);
+    top.ignore("feeds");
+    read_options(top, cfg);
+  }
+  read_feeds(root.IsMap() ? static_cast<const YAML::Node&>(root)["feeds"] : YAML::Node(), ctx, cfg);
   {
     FeedConfig top_feed = cfg.top_feed();
     resolve_model_paths(top_feed);
@@ -428,7 +312,11 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   try {
     validate_config(cfg);
   } catch (const InputError& e) {
-    throw InputError(name + ": " + e.what());
+    // "feeds[1].tracker.mdp.max_lost: ..." is at that key's line, or at the top-level key the feed inherited.
+    const std::string what = e.what();
+    std::string key = what.substr(0, what.find(": "));
+    if (!ctx.lines.count(key) && key.rfind("feeds[", 0) == 0) key = key.substr(key.find("].") + 2);
+    throw InputError(ctx.where(key) + ": " + what);
   }
   cfg.warnings = std::move(ctx.warnings);
   return cfg;
@@ -466,30 +354,27 @@ class SchemaLister : public OptionVisitor<SchemaLister> {
   }
 
  private:
-  static std::string value_text(bool v) { return v ? "true" : "false"; }
-  static std::string value_text(const std::string& v) { return v.empty() ? "\"\"" : v; }
-  static std::string value_text(double v) { return std::isinf(v) ? (v < 0 ? "-inf" : "inf") : Range::num(v); }
-  static std::string value_text(int v) { return std::to_string(v); }
-  static std::string value_text(const std::vector<double>& v) {
-    std::string s;
-    for (double x : v) s += (s.empty() ? "" : ", ") + value_text(x);
-    return "[" + s + "]";
+  template <class T>
+  static std::string value_text(const T& v) {
+    if constexpr (std::is_same_v<T, bool>) {
+      return v ? "true" : "false";
+    } else if constexpr (std::is_integral_v<T>) {
+      return std::to_string(v);
+    } else if constexpr (std::is_floating_point_v<T>) {
+      return std::isinf(v) ? (v < 0 ? "-inf" : "inf") : Range::num(v);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      return v.empty() ? "\"\"" : v;
+    } else {
+      std::string s;
+      for (double x : v) s += (s.empty() ? "" : ", ") + value_text(x);
+      return "[" + s + "]";
+    }
   }
 
   std::string path_;
   std::vector<ConfigKey>& keys_;
   std::vector<std::pair<std::string, std::string>>& renamed_;
 };
-
-// The sections declared by a schema, as the top level and every feed has them.
-template <class V>
-void visit_schema_sections(Config& c, V& v) {
-  v.section("tracker", c.tracker);
-  v.section("pipeline", c.pipeline);
-  v.section("output", c.output);
-  v.section("log", c.log);
-  v.section("state", c.state);
-}
 
 }  // namespace
 
@@ -502,26 +387,21 @@ Schema list_schema() {
   Schema s;
   Config defaults;
   SchemaLister l("", s.keys, s.renamed);
-  visit_schema_sections(defaults, l);
+  defaults.visit(l);
   return s;
 }
 }  // namespace
 
 std::vector<ConfigKey> config_schema() { return list_schema().keys; }
+
+std::string config_key_row(const ConfigKey& k) {
+  std::string doc = k.doc;
+  for (std::size_t i = doc.find('|'); i != std::string::npos; i = doc.find('|', i + 2)) doc.replace(i, 1, "\\|");
+  return "| `" + k.key + "` | `" + k.default_value + "` | " + doc + (k.allowed.empty() ? "" : ", " + k.allowed) + " |";
+}
 std::vector<std::pair<std::string, std::string>> config_renamed_keys() { return list_schema().renamed; }
 
-std::vector<std::string> config_keys() {
-  std::vector<std::string> keys;
-  t_key_log = &keys;
-  try {
-    parse_config("", "");
-  } catch (...) {
-    t_key_log = nullptr;
-    throw;
-  }
-  t_key_log = nullptr;
-  return keys;
-}
+std::vector<std::string> config_keys() { return option_keys(Config{}); }
 
 Config load_config(const std::string& path) {
   std::ifstream in(path);

@@ -53,12 +53,30 @@ struct StateConfig {
 
   template <class V>
   void visit(V& v) {
-    v.field("dir", dir, "state directory for tracker snapshots (\"\" = $STATE_DIRECTORY or none; \"none\" = off)");
-    v.field("interval_s", interval_s, closed(0.05, 3600), "seconds between two snapshots of a live feed");
-    v.field("max_age_s", max_age_s, closed(0, 86400), "a live feed restores its targets from a snapshot at most this old");
+    v.field("dir", dir,
+            "the state directory (created when missing); `\"\"`: `$STATE_DIRECTORY` when set, else no snapshots; "
+            "`none`: no snapshots even under systemd");
+    v.field("interval_s", interval_s, closed(0.05, 3600),
+            "seconds between two snapshots of a live feed: what a kill -9 can lose");
+    v.field("max_age_s", max_age_s, closed(0, 86400),
+            "a live feed restores its targets from a snapshot at most this many seconds old; an older one restores "
+            "the ids only. 10 covers `interval_s`, the unit's `RestartSec=2` after a crash and the start; the people "
+            "are where the snapshot saw them only if they stood still, the others are found again by the tracker's "
+            "own gates or get new ids");
   }
   bool operator==(const StateConfig&) const = default;
 };
+
+// The sections of one feed, in file order, as FeedConfig and the top level of Config both have them.
+template <class V, class C>
+void visit_feed_sections(V& v, C& c) {
+  v.section("source", c.source);
+  v.section("detector", c.detector);
+  v.section("features", c.features);
+  v.section("tracker", c.tracker);
+  v.section("pipeline", c.pipeline);
+  v.section("output", c.output);
+}
 
 // Everything one feed's pipeline needs.
 struct FeedConfig {
@@ -69,6 +87,10 @@ struct FeedConfig {
   PipelineConfig pipeline;
   OutputConfig output;
 
+  template <class V>
+  void visit(V& v) {
+    visit_feed_sections(v, *this);
+  }
   bool operator==(const FeedConfig&) const = default;
 };
 
@@ -98,10 +120,21 @@ struct Config {
   std::vector<FeedConfig> all_feeds() const;
   // The top-level sections as one feed.
   FeedConfig top_feed() const;
+
+  // Every section of the schema, in file order (`feeds:` is read apart: each entry is a FeedConfig).
+  template <class V>
+  void visit(V& v) {
+    visit_feed_sections(v, *this);
+    v.section("server", server);
+    v.section("http", http);
+    v.section("mqtt", mqtt);
+    v.section("log", log);
+    v.section("state", state);
+  }
 };
 
-// Parses YAML text; `name` prefixes error messages. Validates every section
-// (the same checks the stages make), so a config that loads will start.
+// Parses YAML text; `name` prefixes error messages ("name:LINE: key: why" where the key is in the
+// text). Validates every section (the same checks the stages make), so a config that loads will start.
 Config parse_config(const std::string& yaml, const std::string& name);
 // Reads and parses a file. Throws InputError.
 Config load_config(const std::string& path);
@@ -111,7 +144,7 @@ Config load_config(const std::string& path);
 // tracker.lifecycle mdp). The paper's full model is features.kind cnn plus
 // tracker.similarity learned; with the committed models it measured lower.
 Config default_product_config();
-// Every key path the loader reads ("tracker.baseline.max_age", ...), in file order.
+// Every key path the loader reads ("tracker.baseline.max_age", ...), in file order: the schema's keys.
 std::vector<std::string> config_keys();
 // The keys declared by an options schema (core/options.h), in file order: what
 // docs/config.md lists (`cuetrack config-keys` prints its rows) and what its check compares.
@@ -122,6 +155,8 @@ struct ConfigKey {
   std::string doc;
 };
 std::vector<ConfigKey> config_schema();
+// A key's row of the tables in docs/config.md: "| `key` | `default` | doc, allowed |".
+std::string config_key_row(const ConfigKey& k);
 // Old spellings still read with a warning: (old key path, new key path).
 std::vector<std::pair<std::string, std::string>> config_renamed_keys();
 // Relative model paths ("models/x.onnx") are looked up in the working

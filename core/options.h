@@ -17,7 +17,7 @@
 //
 // What a visitor gets from visit():
 //   field(key, bool& / std::string& m, doc)
-//   field(key, int& / double& m, Range, doc)      numbers and their range
+//   field(key, int& / std::size_t& / double& m, Range, doc)  numbers and their range
 //   field(key, std::string& m, Choices, doc)      one of a list of names
 //   field(key, std::vector<double>& m, ListOf, doc)  a list of n numbers
 //   section(key, Sub& s, used = true, old_prefix = nullptr)
@@ -130,6 +130,8 @@ class OptionValidator : public OptionVisitor<OptionValidator> {
       if (!rule.contains(double(m))) fail(key, "must be " + rule.requirement() + ", got " + Range::num(double(m)));
     } else if constexpr (std::is_same_v<R, Choices>) {
       if (!rule.contains(m)) fail(key, "unknown '" + m + "' (known: " + rule.text() + ")");
+    } else if constexpr (std::is_same_v<R, ListOf>) {
+      if (m.size() != rule.n) fail(key, "must be a list of " + std::to_string(rule.n) + " numbers");
     }
   }
   template <class S>

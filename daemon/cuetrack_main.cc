@@ -121,12 +121,7 @@ int print_config_keys(std::ostream& out, bool renamed) {
       out << "| `" << old_key << "` | `" << new_key << "` |\n";
     return 0;
   }
-  for (const auto& k : cuetrack::config_schema()) {
-    std::string doc = k.doc;
-    for (std::size_t i = doc.find('|'); i != std::string::npos; i = doc.find('|', i + 2)) doc.replace(i, 1, "\\|");
-    out << "| `" << k.key << "` | `" << k.default_value << "` | " << doc << (k.allowed.empty() ? "" : ", " + k.allowed)
-        << " |\n";
-  }
+  for (const auto& k : cuetrack::config_schema()) out << cuetrack::config_key_row(k) << "\n";
   return 0;
 }
 

@@ -478,20 +478,7 @@ void HttpServerImpl::broadcast(int feed, std::shared_ptr<const std::string> msg,
 
 // ---------------------------------------------------------------------------
 
-void validate(const HttpConfig& c) {
-  if (c.host.empty()) throw InputError("http.host: must not be empty");
-  if (c.port < 0 || c.port > 65535) throw InputError("http.port: " + std::to_string(c.port) + " is not a port (0..65535)");
-  if (c.viewer_fps < 1 || c.viewer_fps > 60)
-    throw InputError("http.viewer_fps: " + std::to_string(c.viewer_fps) + " is out of range (1..60)");
-  if (c.jpeg_quality < 1 || c.jpeg_quality > 100)
-    throw InputError("http.jpeg_quality: " + std::to_string(c.jpeg_quality) + " is out of range (1..100)");
-  if (c.max_clients < 1 || c.max_clients > 10000)
-    throw InputError("http.max_clients: " + std::to_string(c.max_clients) + " is out of range (1..10000)");
-  if (c.viewer_max_width < 0 || (c.viewer_max_width > 0 && c.viewer_max_width < 16))
-    throw InputError("http.viewer_max_width: " + std::to_string(c.viewer_max_width) + " must be 0 (no limit) or >= 16");
-  if (c.viewer_trail < 0 || c.viewer_trail > 1000)
-    throw InputError("http.viewer_trail: " + std::to_string(c.viewer_trail) + " is out of range (0..1000)");
-}
+void validate(const HttpConfig& c) { validate_options("http", c); }
 
 HttpServer::HttpServer(const HttpConfig& config, StatusProvider status, const Clock& clock)
     : impl_(std::make_unique<Impl>(config, std::move(status), clock)) {

@@ -24,6 +24,7 @@
 #include <string>
 
 #include "core/clock.h"
+#include "core/options.h"
 #include "net/status.h"
 #include "pipeline/output/sink.h"
 
@@ -33,23 +34,41 @@ struct HttpConfig {
   // false: the server binds nothing, port() is 0 and the viewer sinks drop
   // every frame at once (so the daemon can wire it unconditionally).
   bool enabled = true;
-  std::string host = "127.0.0.1";  // address (or name) to listen on
-  int port = 8080;                 // 0 = ephemeral (tests); see port()
-  int viewer_fps = 5;              // viewer frames per second per feed (1..60)
-  int jpeg_quality = 70;           // 1..100
+  std::string host = "127.0.0.1";
+  int port = 8080;  // 0 = ephemeral (tests); see port()
+  int viewer_fps = 5;
+  int jpeg_quality = 70;
   // Connections served at once (HTTP and WebSocket together); further ones
   // get "503 too many clients" and are closed.
   int max_clients = 16;
   // Frames wider than this are scaled down before JPEG encoding (boxes keep
   // source coordinates; the page scales). 0 = never scale.
   int viewer_max_width = 1280;
-  int viewer_trail = 20;  // trail length per track id, in frames (0 = no trails)
+  int viewer_trail = 20;
 
+  template <class V>
+  void visit(V& v) {
+    v.field("enabled", enabled, "serve HTTP at all (`false`: nothing is bound, viewer sinks drop frames at once)");
+    v.field("host", host, "address or name to listen on (localhost only by default)");
+    v.check("host", host.empty() ? "must not be empty" : "");
+    v.field("port", port, closed(0, 65535),
+            "port of `/metrics`, `/healthz`, `/api/sources` and the viewer at `/` (0 = any free port, logged)");
+    v.field("viewer_fps", viewer_fps, closed(1, 60),
+            "viewer frames per second per feed; frames are JPEG-encoded only while a viewer watches");
+    v.field("jpeg_quality", jpeg_quality, closed(1, 100), "JPEG quality of viewer frames");
+    v.field("max_clients", max_clients, closed(1, 10000), "concurrent HTTP and WebSocket clients");
+    v.field("viewer_max_width", viewer_max_width, closed(0, 100000),
+            "viewer frames wider than this are downscaled before encoding (0 = never; else >= 16)");
+    v.check("viewer_max_width", viewer_max_width > 0 && viewer_max_width < 16
+                                    ? "must be 0 (no limit) or >= 16, got " + std::to_string(viewer_max_width)
+                                    : "");
+    v.field("viewer_trail", viewer_trail, closed(0, 1000), "trail length per track id, in frames (0 = no trails)");
+  }
   bool operator==(const HttpConfig&) const = default;
 };
 
 // Checks every key without binding. Throws InputError naming the key
-// ("http.port: 70000 is not a port (0..65535)").
+// ("http.port: must be in [0, 65535], got 70000").
 void validate(const HttpConfig& config);
 
 class HttpServer {

@@ -49,10 +49,6 @@ void lib_init() {
   std::call_once(once, [] { mosquitto_lib_init(); });
 }
 
-[[noreturn]] void bad(const char* key, const std::string& what) {
-  throw InputError(std::string("mqtt.") + key + ": " + what);
-}
-
 bool utf8_ok(const std::string& s) {
   return s.size() <= 65535 && mosquitto_validate_utf8(s.c_str(), int(s.size())) == MOSQ_ERR_SUCCESS;
 }
@@ -91,47 +87,43 @@ std::string describe(int rc) {
 
 }  // namespace
 
-void validate(const MqttConfig& c) {
-  if (c.host.empty()) bad("host", "must not be empty");
-  if (has_space_or_control(c.host)) bad("host", "\"" + c.host + "\" contains spaces or control characters");
-  if (c.port < 1 || c.port > 65535) bad("port", std::to_string(c.port) + " is not a port (1..65535)");
-  if (c.topic_prefix.empty()) bad("topic_prefix", "must not be empty");
-  if (c.topic_prefix.size() > 1024) bad("topic_prefix", "longer than 1024 bytes");
-  if (!utf8_ok(c.topic_prefix)) bad("topic_prefix", "is not valid UTF-8");
-  if (c.topic_prefix.find_first_of("+#") != std::string::npos)
-    bad("topic_prefix", "\"" + c.topic_prefix + "\" contains an MQTT wildcard ('+' or '#')");
-  if (c.topic_prefix.front() == '/' || c.topic_prefix.back() == '/')
-    bad("topic_prefix", "\"" + c.topic_prefix + "\" must not start or end with '/'");
-  if (c.topic_prefix.find("//") != std::string::npos)
-    bad("topic_prefix", "\"" + c.topic_prefix + "\" contains an empty topic level (\"//\")");
-  if (std::any_of(c.topic_prefix.begin(), c.topic_prefix.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
-    bad("topic_prefix", "contains control characters");
-  if (!c.instance.empty()) {
-    if (c.instance.size() > 256) bad("instance", "longer than 256 bytes");
-    if (!utf8_ok(c.instance)) bad("instance", "is not valid UTF-8");
-    if (c.instance.find_first_of("/+#") != std::string::npos)
-      bad("instance", "\"" + c.instance + "\" must be one topic level (no '/', '+' or '#')");
-    if (std::any_of(c.instance.begin(), c.instance.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
-      bad("instance", "contains control characters");
+std::string mqtt_config_problem(const MqttConfig& c, const std::string& key) {
+  auto has_control = [](const std::string& s) {
+    return std::any_of(s.begin(), s.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; });
+  };
+  if (key == "host") {
+    if (c.host.empty()) return "must not be empty";
+    if (has_space_or_control(c.host)) return "\"" + c.host + "\" contains spaces or control characters";
+  } else if (key == "topic_prefix") {
+    const std::string& p = c.topic_prefix;
+    if (p.empty()) return "must not be empty";
+    if (p.size() > 1024) return "longer than 1024 bytes";
+    if (!utf8_ok(p)) return "is not valid UTF-8";
+    if (p.find_first_of("+#") != std::string::npos) return "\"" + p + "\" contains an MQTT wildcard ('+' or '#')";
+    if (p.front() == '/' || p.back() == '/') return "\"" + p + "\" must not start or end with '/'";
+    if (p.find("//") != std::string::npos) return "\"" + p + "\" contains an empty topic level (\"//\")";
+    if (has_control(p)) return "contains control characters";
+  } else if (key == "instance") {
+    const std::string& i = c.instance;
+    if (i.empty()) return "";
+    if (i.size() > 256) return "longer than 256 bytes";
+    if (!utf8_ok(i)) return "is not valid UTF-8";
+    if (i.find_first_of("/+#") != std::string::npos) return "\"" + i + "\" must be one topic level (no '/', '+' or '#')";
+    if (has_control(i)) return "contains control characters";
+  } else if (key == "client_id") {
+    if (c.client_id.size() > 256) return "longer than 256 bytes";
+    if (!utf8_ok(c.client_id)) return "is not valid UTF-8";
+    if (has_space_or_control(c.client_id)) return "\"" + c.client_id + "\" contains spaces or control characters";
+  } else if (key == "username") {
+    if (!utf8_ok(c.username)) return "is not valid UTF-8";
+  } else if (key == "password") {
+    if (c.password.size() > 65535) return "longer than 65535 bytes";
+    if (c.username.empty() && !c.password.empty()) return "set without mqtt.username (MQTT does not allow that)";
   }
-  if (c.client_id.size() > 256) bad("client_id", "longer than 256 bytes");
-  if (!utf8_ok(c.client_id)) bad("client_id", "is not valid UTF-8");
-  if (has_space_or_control(c.client_id)) bad("client_id", "\"" + c.client_id + "\" contains spaces or control characters");
-  if (c.qos < 0 || c.qos > 2) bad("qos", std::to_string(c.qos) + " is not a QoS level (0, 1 or 2)");
-  if (c.keepalive_s < 5 || c.keepalive_s > 65535)
-    bad("keepalive_s", std::to_string(c.keepalive_s) + " is out of range (5..65535 seconds)");
-  if (!utf8_ok(c.username)) bad("username", "is not valid UTF-8");
-  if (c.password.size() > 65535) bad("password", "longer than 65535 bytes");
-  if (c.username.empty() && !c.password.empty()) bad("password", "set without mqtt.username (MQTT does not allow that)");
-  if (c.max_queued < 1 || c.max_queued > 10'000'000)
-    bad("max_queued", std::to_string(c.max_queued) + " is out of range (1..10000000)");
-  if (c.reconnect_min_s < 1 || c.reconnect_min_s > 3600)
-    bad("reconnect_min_s", std::to_string(c.reconnect_min_s) + " is out of range (1..3600 seconds)");
-  if (c.reconnect_max_s < c.reconnect_min_s || c.reconnect_max_s > 3600)
-    bad("reconnect_max_s", std::to_string(c.reconnect_max_s) + " is out of range (mqtt.reconnect_min_s..3600 seconds)");
-  if (c.shutdown_timeout_ms < 0 || c.shutdown_timeout_ms > 60000)
-    bad("shutdown_timeout_ms", std::to_string(c.shutdown_timeout_ms) + " is out of range (0..60000)");
+  return "";
 }
+
+void validate(const MqttConfig& c) { validate_options("mqtt", c); }
 
 std::string mqtt_source_level(const std::string& source) {
   if (source.empty()) return "_";

@@ -17,10 +17,16 @@
 #include <string>
 
 #include "core/clock.h"
+#include "core/options.h"
 #include "pipeline/frame.h"
 #include "pipeline/output/sink.h"
 
 namespace cuetrack {
+
+struct MqttConfig;
+// What is wrong with one of mqtt's text keys (host, topic_prefix, instance, client_id, username,
+// password), "" when nothing: the schema's check.
+std::string mqtt_config_problem(const MqttConfig& c, const std::string& key);
 
 struct MqttConfig {
   bool enabled = false;  // whether the daemon creates a publisher at all
@@ -31,13 +37,12 @@ struct MqttConfig {
   // share one broker and one prefix (docs/mqtt.md, "Many hosts, one broker").
   std::string topic_prefix = "cuetrack";
   // This daemon's topic level: "" = the host name (made a safe level as
-  // source names are, mqtt_source_level). Set: one topic level, non-empty,
-  // without '/', '+', '#', control characters or invalid UTF-8.
+  // source names are, mqtt_source_level).
   std::string instance;
   std::string client_id = "";  // empty: cuetrack-<hostname>-<pid> (+ -N for further publishers in a process)
-  int qos = 0;                 // 0, 1 or 2, for every message (and the last will)
-  int keepalive_s = 30;        // 5..65535
-  std::string username, password;  // empty username: anonymous (then password must be empty too)
+  int qos = 0;
+  int keepalive_s = 30;
+  std::string username, password;
   // Messages waiting for the network (queued + handed to libmosquitto but not
   // yet written / acknowledged). Beyond this, new tracks/events messages are
   // dropped and counted; retained state messages are never dropped.
@@ -50,11 +55,49 @@ struct MqttConfig {
   // "offline" availability before it disconnects anyway.
   int shutdown_timeout_ms = 2000;
 
+  template <class V>
+  void visit(V& v) {
+    v.field("enabled", enabled, "publish to a broker at all");
+    v.field("host", host, "broker address or name");
+    v.check("host", mqtt_config_problem(*this, "host"));
+    v.field("port", port, closed(1, 65535), "broker port");
+    v.field("topic_prefix", topic_prefix,
+            "topics are `<prefix>/<instance>/<source>/{tracks,events,state}`, `<prefix>/<instance>/availability` "
+            "and `<prefix>/<instance>/reload`; no `+`/`#`, no leading or trailing `/`, no empty level");
+    v.check("topic_prefix", mqtt_config_problem(*this, "topic_prefix"));
+    v.field("instance", instance,
+            "this daemon's topic level, so that daemons on several hosts can share one broker and one prefix "
+            "(docs/mqtt.md); empty: the host name, made one safe level as source names are; set: one level, no `/`, "
+            "`+`, `#` or control characters");
+    v.check("instance", mqtt_config_problem(*this, "instance"));
+    v.field("client_id", client_id,
+            "empty: `cuetrack-<hostname>-<pid>` (two daemons must not share one: the broker would disconnect the "
+            "older)");
+    v.check("client_id", mqtt_config_problem(*this, "client_id"));
+    v.field("qos", qos, closed(0, 2), "QoS of every message (and of the last will)");
+    v.field("keepalive_s", keepalive_s, closed(5, 65535),
+            "MQTT keepalive in seconds; a silently dead connection is noticed within one to two of these");
+    v.field("username", username, "empty: anonymous");
+    v.check("username", mqtt_config_problem(*this, "username"));
+    v.field("password", password, "only with `username`");
+    v.check("password", mqtt_config_problem(*this, "password"));
+    v.field("max_queued", max_queued, closed(1, 10000000),
+            "messages waiting for the network while the broker is slow or down; beyond, `tracks`/`events` are "
+            "dropped and counted");
+    v.field("reconnect_min_s", reconnect_min_s, closed(1, 3600), "first reconnect wait, seconds");
+    v.field("reconnect_max_s", reconnect_max_s, closed(1, 3600), "longest reconnect wait, seconds, >= `reconnect_min_s`");
+    v.check("reconnect_max_s", reconnect_max_s >= reconnect_min_s
+                                   ? ""
+                                   : "must be >= mqtt.reconnect_min_s (" + std::to_string(reconnect_min_s) +
+                                         "), got " + std::to_string(reconnect_max_s));
+    v.field("shutdown_timeout_ms", shutdown_timeout_ms, closed(0, 60000),
+            "bound on delivering the queue and \"offline\" at shutdown");
+  }
   bool operator==(const MqttConfig&) const = default;
 };
 
 // Checks every key without connecting. Throws InputError naming the key,
-// e.g. "mqtt.qos: 3 is not a QoS level (0, 1 or 2)".
+// e.g. "mqtt.qos: must be in [0, 2], got 3".
 void validate(const MqttConfig& config);
 
 // The topic level used for a source name: '/', '+', '#' and control

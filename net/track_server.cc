@@ -422,27 +422,24 @@ struct TrackServer::Impl {
   }
 };
 
-void validate(const ServerConfig& config) {
-  if (config.slow_client_policy != "drop_oldest" && config.slow_client_policy != "disconnect")
-    throw InputError("server.slow_client_policy: unknown policy \"" + config.slow_client_policy +
-                     "\" (expected \"disconnect\" or \"drop_oldest\")");
-  if (config.port < 0 || config.port > 65535)
-    throw InputError("server.port: " + std::to_string(config.port) + " is not a port (0..65535)");
-  if (config.client_queue < 1) throw InputError("server.client_queue: must be >= 1");
-  if (config.max_clients < 1) throw InputError("server.max_clients: must be >= 1");
-  if (config.send_buffer_bytes < 0) throw InputError("server.send_buffer_bytes: must be >= 0");
-  if (config.auth_timeout_ms < 1) throw InputError("server.auth_timeout_ms: must be >= 1");
-  if (config.unix_path.size() >= sizeof(sockaddr_un::sun_path))
-    throw InputError("server.unix_path: longer than " + std::to_string(sizeof(sockaddr_un::sun_path) - 1) +
-                     " bytes: " + config.unix_path);
-  if (config.unix_path.find('\0') != std::string::npos)
-    throw InputError("server.unix_path: must not contain a NUL byte");
-  if (config.token.empty() && !is_loopback_host(config.host))
-    throw InputError("server.token: required when server.host is not a loopback address (host is \"" +
-                     config.host + "\")");
-  if (config.token.find_first_of("\r\n") != std::string::npos)
-    throw InputError("server.token: must not contain a line break");
+std::vector<std::string> slow_client_policies() { return {"disconnect", "drop_oldest"}; }
+
+std::string server_config_problem(const ServerConfig& c, const char* key) {
+  const std::string k = key;
+  if (k == "token") {
+    if (c.token.empty() && !is_loopback_host(c.host))
+      return "required when server.host is not a loopback address (host is \"" + c.host + "\")";
+    if (c.token.find_first_of("\r\n") != std::string::npos) return "must not contain a line break";
+  }
+  if (k == "unix_path") {
+    if (c.unix_path.size() >= sizeof(sockaddr_un::sun_path))
+      return "longer than " + std::to_string(sizeof(sockaddr_un::sun_path) - 1) + " bytes: " + c.unix_path;
+    if (c.unix_path.find('\0') != std::string::npos) return "must not contain a NUL byte";
+  }
+  return "";
 }
+
+void validate(const ServerConfig& config) { validate_options("server", config); }
 
 TrackServer::TrackServer(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {
   Impl& m = *impl_;

@@ -16,21 +16,27 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "core/options.h"
 
 namespace cuetrack {
 
+// The names server.slow_client_policy accepts: "disconnect", "drop_oldest".
+std::vector<std::string> slow_client_policies();
+struct ServerConfig;
+// What is wrong across server's keys (token and host, the Unix path), "" when nothing: the schema's check.
+std::string server_config_problem(const ServerConfig& c, const char* key);
+
 struct ServerConfig {
-  std::string host = "127.0.0.1";  // address (or name) to listen on
-  int port = 7878;                 // 0 = ephemeral (tests); see TrackServer::port()
-  std::size_t client_queue = 1024;  // messages queued per client before the policy applies
+  std::string host = "127.0.0.1";
+  int port = 7878;                  // 0 = ephemeral (tests); see TrackServer::port()
+  std::size_t client_queue = 1024;
   // "disconnect": close a client whose queue is full (it sees a clean prefix
   // of the stream, then EOF). "drop_oldest": drop its oldest queued messages
   // (it stays connected and sees a seq gap).
   std::string slow_client_policy = "disconnect";
-  int max_clients = 64;  // further connections get one error line and are closed
-  // Kernel send buffer per client in bytes (SO_SNDBUF); 0 keeps the OS
-  // default. Smaller values make the policy act sooner on a stalled client
-  // instead of letting the kernel buffer megabytes for it.
+  int max_clients = 64;
   int send_buffer_bytes = 0;
   // Shared secret. Empty = no authentication, allowed only when `host` is a
   // loopback address (127.0.0.0/8, ::1, "localhost"). When set, a client's
@@ -38,18 +44,39 @@ struct ServerConfig {
   // auth_timeout_ms; until then it receives nothing. A wrong or missing
   // token gets one error line and is closed (clients_rejected).
   std::string token;
-  int auth_timeout_ms = 3000;  // >= 1
-  // Also serve the same stream on this Unix domain socket (empty = off).
+  int auth_timeout_ms = 3000;
   // Same queue, policies, seq, max_clients (shared with TCP) and token. The
   // socket file is created with mode 0660, a stale one (nobody listening) is
   // replaced, and it is removed on shutdown.
   std::string unix_path;
 
+  template <class V>
+  void visit(V& v) {
+    v.field("host", host,
+            "address or name to listen on (localhost only by default; `0.0.0.0` for all interfaces, which requires "
+            "`token`)");
+    v.field("port", port, closed(0, 65535), "TCP port (0 = any free port, logged at start)");
+    v.field("client_queue", client_queue, closed(1, 1e9),
+            "messages queued per client before the slow-client policy applies");
+    v.field("slow_client_policy", slow_client_policy, Choices{slow_client_policies()},
+            "`disconnect` the slow client, or `drop_oldest` of its queued messages");
+    v.field("max_clients", max_clients, at_least(1),
+            "concurrent clients, TCP and Unix socket together; further connections get one error line and are "
+            "closed");
+    v.field("send_buffer_bytes", send_buffer_bytes, at_least(0),
+            "kernel send buffer per client, SO_SNDBUF (0 = OS default; smaller makes the policy act sooner on a "
+            "stalled client)");
+    v.field("token", token, "shared token a client must send as its first line; required when `host` is not loopback");
+    v.check("token", server_config_problem(*this, "token"));
+    v.field("auth_timeout_ms", auth_timeout_ms, at_least(1), "time a client has to send the token");
+    v.field("unix_path", unix_path, "also serve the stream on this Unix socket (mode 0660; empty = off)");
+    v.check("unix_path", server_config_problem(*this, "unix_path"));
+  }
   bool operator==(const ServerConfig&) const = default;
 };
 
 // Checks every key without binding. Throws InputError naming the key
-// ("server.port: 70000 is not a port (0..65535)", "server.token: required
+// ("server.port: must be in [0, 65535], got 70000", "server.token: required
 // when server.host is not a loopback address").
 void validate(const ServerConfig& config);
 

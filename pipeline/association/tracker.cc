@@ -1,6 +1,7 @@
 #include "pipeline/association/tracker.h"
 
 #include "core/error.h"
+#include "core/registry.h"
 #include "pipeline/association/baseline_tracker.h"
 #include "pipeline/association/mdp_tracker.h"
 
@@ -34,37 +35,22 @@ const SimilarityKind kSimilarities[] = {
      }},
 };
 
-template <class Kind, std::size_t N>
-std::vector<std::string> names(const Kind (&kinds)[N]) {
-  std::vector<std::string> out;
-  for (const Kind& k : kinds) out.emplace_back(k.name);
-  return out;
-}
-
-template <class Kind, std::size_t N>
-const Kind& find(const Kind (&kinds)[N], const std::string& name, const char* key) {
-  for (const Kind& k : kinds)
-    if (name == k.name) return k;
-  throw InputError(std::string("tracker.") + key + ": unknown '" + name + "' (known: " +
-                   Choices{names(kinds)}.text() + ")");
-}
-
 }  // namespace
 
-std::vector<std::string> tracker_lifecycles() { return names(kLifecycles); }
-std::vector<std::string> tracker_similarities() { return names(kSimilarities); }
+std::vector<std::string> tracker_lifecycles() { return registry_names(kLifecycles); }
+std::vector<std::string> tracker_similarities() { return registry_names(kSimilarities); }
 
 Tracker::~Tracker() = default;
 
 void validate(const TrackerConfig& c) { validate_options("tracker", c); }
 
 std::unique_ptr<Similarity> make_similarity(const TrackerConfig& c) {
-  return find(kSimilarities, c.similarity, "similarity").make(c);
+  return find_entry(kSimilarities, c.similarity, "tracker.similarity").make(c);
 }
 
 std::unique_ptr<Tracker> make_tracker(const TrackerConfig& c) {
   validate(c);
-  return find(kLifecycles, c.lifecycle, "lifecycle").make(c, make_similarity(c));
+  return find_entry(kLifecycles, c.lifecycle, "tracker.lifecycle").make(c, make_similarity(c));
 }
 
 }  // namespace cuetrack

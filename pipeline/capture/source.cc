@@ -9,6 +9,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "core/registry.h"
 #include "core/seqinfo.h"
 #include "pipeline/capture/reconnect.h"
 #include "pipeline/capture/v4l2_sim.h"
@@ -224,28 +225,7 @@ std::string resolve_source_kind(const std::string& uri) {
   return "video";
 }
 
-void validate(const SourceConfig& cfg) {
-  auto range = [](const char* key, long v, long lo, long hi) {
-    if (v < lo || v > hi)
-      throw InputError(std::string("source.") + key + ": must be in " + std::to_string(lo) + ".." +
-                       std::to_string(hi) + ", got " + std::to_string(v));
-  };
-  if (cfg.max_frames < 0) throw InputError("source.max_frames: must be >= 0, got " + std::to_string(cfg.max_frames));
-  if (cfg.width < 0 || cfg.height < 0)
-    throw InputError("source.width/height: must be >= 0, got " + std::to_string(cfg.width) + "x" +
-                     std::to_string(cfg.height));
-  if (!(cfg.fps >= 0) || cfg.fps > 1000) throw InputError("source.fps: must be in 0..1000, got " + std::to_string(cfg.fps));
-  if (cfg.pixel_format != "auto" && cfg.pixel_format != "mjpeg" && cfg.pixel_format != "yuyv")
-    throw InputError("source.pixel_format: unknown value '" + cfg.pixel_format + "' (expected auto|mjpeg|yuyv)");
-  range("buffers", cfg.buffers, 2, 32);
-  range("reconnect_initial_ms", cfg.reconnect_initial_ms, 1, 3600000);
-  range("reconnect_max_ms", cfg.reconnect_max_ms, 1, 3600000);
-  if (cfg.reconnect_max_ms < cfg.reconnect_initial_ms)
-    throw InputError("source.reconnect_max_ms: must be >= reconnect_initial_ms (" +
-                     std::to_string(cfg.reconnect_initial_ms) + "), got " + std::to_string(cfg.reconnect_max_ms));
-  range("read_timeout_ms", cfg.read_timeout_ms, 1, 3600000);
-  range("open_timeout_ms", cfg.open_timeout_ms, 1, 3600000);
-}
+void validate(const SourceConfig& cfg) { validate_options("source", cfg); }
 
 std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
   validate(cfg);
@@ -255,33 +235,60 @@ std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
 }
 
 namespace {
+
+// The registry of source kinds: source_kinds() lists it, open_unshaped() opens from it.
+struct SourceKind {
+  const char* name;
+  std::unique_ptr<FrameSource> (*open)(const SourceConfig&);
+};
+const SourceKind kSourceKinds[] = {
+    {"video",
+     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+       std::error_code ec;
+       if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
+       if (fs::is_directory(cfg.uri, ec)) throw InputError(cfg.uri + ": is a directory, not a video file");
+       return std::make_unique<VideoSource>(cfg, cv::CAP_ANY, false);
+     }},
+    {"images",
+     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+       std::error_code ec;
+       if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
+       auto files = list_images(cfg.uri);
+       if (files.empty()) throw InputError(cfg.uri + ": no images (.jpg, .png, ...) in folder");
+       const int n = int(files.size());
+       return std::make_unique<ImageSequenceSource>(std::move(files), "image folder " + cfg.uri, 0.0, cfg.loop, n, 0,
+                                                    0, std::string());
+     }},
+    {"mot",
+     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+       std::error_code ec;
+       if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
+       return open_mot(cfg);
+     }},
+    {"v4l2",
+     [](const SourceConfig& cfg) {
+       return open_v4l2_source(cfg, cfg.uri.rfind("sim:", 0) == 0 ? simulated_camera(cfg.uri) : system_v4l2_device());
+     }},
+    {"stream",
+     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+       ReconnectPolicy policy{cfg.reconnect, cfg.reconnect_initial_ms, cfg.reconnect_max_ms};
+       return std::make_unique<ReconnectingSource>(
+           [cfg] { return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true); }, policy, "stream " + cfg.uri,
+           cfg.fps);
+     }},
+};
+
 std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg) {
   if (cfg.uri.empty()) throw InputError("source.uri: no input given");
   const std::string kind = cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
-  std::error_code ec;
-  if (kind == "stream") {
-    ReconnectPolicy policy{cfg.reconnect, cfg.reconnect_initial_ms, cfg.reconnect_max_ms};
-    return std::make_unique<ReconnectingSource>(
-        [cfg] { return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true); }, policy, "stream " + cfg.uri,
-        cfg.fps);
-  }
-  if (kind == "v4l2")
-    return open_v4l2_source(cfg, cfg.uri.rfind("sim:", 0) == 0 ? simulated_camera(cfg.uri) : system_v4l2_device());
-  if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
-  if (kind == "video") {
-    if (fs::is_directory(cfg.uri, ec)) throw InputError(cfg.uri + ": is a directory, not a video file");
-    return std::make_unique<VideoSource>(cfg, cv::CAP_ANY, false);
-  }
-  if (kind == "mot") return open_mot(cfg);
-  if (kind == "images") {
-    auto files = list_images(cfg.uri);
-    if (files.empty()) throw InputError(cfg.uri + ": no images (.jpg, .png, ...) in folder");
-    const int n = int(files.size());
-    return std::make_unique<ImageSequenceSource>(std::move(files), "image folder " + cfg.uri, 0.0, cfg.loop, n, 0, 0,
-                                                 std::string());
-  }
-  throw InputError("source.kind: unknown value '" + cfg.kind + "' (expected auto|video|images|mot|v4l2|stream)");
+  return find_entry(kSourceKinds, kind, "source.kind").open(cfg);
 }
 }  // namespace
+
+std::vector<std::string> source_kinds() {
+  std::vector<std::string> kinds{"auto"};
+  for (const std::string& k : registry_names(kSourceKinds)) kinds.push_back(k);
+  return kinds;
+}
 
 }  // namespace cuetrack

@@ -14,30 +14,66 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "core/options.h"
 #include "pipeline/frame.h"
 
 namespace cuetrack {
 
-struct SourceConfig {
-  std::string name;            // shown in the stream; defaults to the input's file name
-  std::string uri;             // path, device (/dev/video0), rtsp:// / http:// URL, or sim:bars | sim:<video>
-  std::string kind = "auto";   // auto | video | images | mot | v4l2 | stream
-  bool loop = false;           // restart a finite source at its end (daemon demos)
-  int max_frames = 0;          // stop after this many frames (0 = no limit)
-  bool realtime = false;       // pace a finite source at its frame rate, as a camera would deliver it
-  int width = 0, height = 0;   // requested capture size for devices (0 = driver default)
-  double fps = 0;              // requested device rate (0 = driver default)
-  // V4L2 devices (docs/capture.md).
-  std::string pixel_format = "auto";  // auto | mjpeg | yuyv: preferred, the other one is the fallback
-  int buffers = 4;                    // mmap buffers queued in the driver (2..32)
-  // Live sources (v4l2, stream): loss handling.
-  bool reconnect = true;              // re-open a lost feed with backoff; false: a loss ends the feed
-  int reconnect_initial_ms = 500;     // first wait after a loss; doubles per failed attempt
-  int reconnect_max_ms = 10000;       // ceiling of the wait
-  int read_timeout_ms = 5000;         // no frame for this long = the feed is lost
-  int open_timeout_ms = 10000;        // bound on opening (FFmpeg connect, V4L2 first frame)
+// The kinds open_source() knows ("auto" first: it picks one from the URI), from its one registry.
+std::vector<std::string> source_kinds();
 
+struct SourceConfig {
+  std::string name;
+  std::string uri;
+  std::string kind = "auto";
+  bool loop = false;
+  int max_frames = 0;
+  bool realtime = false;
+  int width = 0, height = 0;
+  double fps = 0;
+  // V4L2 devices (docs/capture.md).
+  std::string pixel_format = "auto";
+  int buffers = 4;
+  // Live sources (v4l2, stream): loss handling.
+  bool reconnect = true;
+  int reconnect_initial_ms = 500;
+  int reconnect_max_ms = 10000;
+  int read_timeout_ms = 5000;
+  int open_timeout_ms = 10000;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("name", name, "name of the feed in the stream, metrics and logs (\"\": the file name of `uri`)");
+    v.field("uri", uri,
+            "video file, image folder, MOTChallenge sequence folder, `/dev/videoN`, `rtsp://` / `http://` URL, or "
+            "`sim:bars` / `sim:<video file>` (a simulated V4L2 camera)");
+    v.field("kind", kind, Choices{source_kinds()}, "what `uri` is; `auto`: from the URI");
+    v.field("loop", loop,
+            "restart a finite source at its end, indefinitely: frame numbers restart at 1 in a new `segment` "
+            "(docs/stream.md), every target ends at the wrap and ids keep growing");
+    v.field("max_frames", max_frames, at_least(0), "stop after this many frames (0 = no limit)");
+    v.field("realtime", realtime, "pace a finite source at its frame rate, as a camera would deliver it");
+    v.field("width", width, at_least(0), "requested capture width of a device (0 = the driver's current)");
+    v.field("height", height, at_least(0), "requested capture height of a device (0 = the driver's current)");
+    v.field("fps", fps, closed(0, 1000), "requested frame rate of a device (0 = the driver's current)");
+    v.field("pixel_format", pixel_format, Choices{{"auto", "mjpeg", "yuyv"}},
+            "V4L2: `auto` or `mjpeg` prefer MJPEG, `yuyv` prefers YUYV; the other is the fallback");
+    v.field("buffers", buffers, closed(2, 32), "V4L2: mmap buffers queued in the driver");
+    v.field("reconnect", reconnect,
+            "live sources: re-open a lost device or stream with backoff (false: a loss ends the feed, \"failed\")");
+    v.field("reconnect_initial_ms", reconnect_initial_ms, closed(1, 3600000),
+            "first wait after a loss; doubles per failed attempt");
+    v.field("reconnect_max_ms", reconnect_max_ms, closed(1, 3600000), "ceiling of the wait, >= `reconnect_initial_ms`");
+    v.check("reconnect_max_ms", reconnect_max_ms >= reconnect_initial_ms
+                                    ? ""
+                                    : "must be >= reconnect_initial_ms (" + std::to_string(reconnect_initial_ms) +
+                                          "), got " + std::to_string(reconnect_max_ms));
+    v.field("read_timeout_ms", read_timeout_ms, closed(1, 3600000), "no frame for this long: the feed is lost");
+    v.field("open_timeout_ms", open_timeout_ms, closed(1, 3600000),
+            "bound on opening (FFmpeg connect, V4L2 first frame)");
+  }
   bool operator==(const SourceConfig&) const = default;
 };
 

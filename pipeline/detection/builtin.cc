@@ -13,10 +13,6 @@
 namespace cuetrack {
 namespace {
 
-[[noreturn]] void bad(const std::string& key, const std::string& why) {
-  throw InputError("detector.builtin." + key + ": " + why);
-}
-
 // Box heights outside [kMinFit, kMaxFit] x expected are not one person (a
 // bag, a limb, noise; or an unsplittable crowd) once perspective is known.
 constexpr double kMinFit = 0.5;
@@ -36,31 +32,7 @@ struct Sample {
 
 }  // namespace
 
-void validate(const BuiltinDetectorConfig& c) {
-  if (!(c.scale > 0 && c.scale <= 1)) bad("scale", "must be in (0, 1], got " + std::to_string(c.scale));
-  if (c.history < 1) bad("history", "must be >= 1, got " + std::to_string(c.history));
-  if (!(c.var_threshold > 0) || !std::isfinite(c.var_threshold))
-    bad("var_threshold", "must be > 0, got " + std::to_string(c.var_threshold));
-  if (c.warmup_frames < 0) bad("warmup_frames", "must be >= 0, got " + std::to_string(c.warmup_frames));
-  if (!(c.aspect > 1 && c.aspect < 10)) bad("aspect", "must be in (1, 10), got " + std::to_string(c.aspect));
-  if (!(c.min_height >= 1) || !std::isfinite(c.min_height))
-    bad("min_height", "must be >= 1 pixel, got " + std::to_string(c.min_height));
-  if (!(c.max_height >= 0) || !std::isfinite(c.max_height))
-    bad("max_height", "must be >= 0 (0 = frame height), got " + std::to_string(c.max_height));
-  if (c.max_height > 0 && c.max_height < c.min_height)
-    bad("max_height", "must be >= min_height (" + std::to_string(c.min_height) + "), got " + std::to_string(c.max_height));
-  if (!(c.background_ratio > 0 && c.background_ratio <= 1))
-    bad("background_ratio", "must be in (0, 1], got " + std::to_string(c.background_ratio));
-  if (!(c.max_learning_rate > 0 && c.max_learning_rate <= 1))
-    bad("max_learning_rate", "must be in (0, 1], got " + std::to_string(c.max_learning_rate));
-  if (!(c.min_fill >= 0 && c.min_fill <= 1)) bad("min_fill", "must be in [0, 1], got " + std::to_string(c.min_fill));
-  if (!(c.pad_x >= 0 && c.pad_x <= 1)) bad("pad_x", "must be in [0, 1], got " + std::to_string(c.pad_x));
-  if (!(c.pad_y >= 0 && c.pad_y <= 1)) bad("pad_y", "must be in [0, 1], got " + std::to_string(c.pad_y));
-  if (!std::isfinite(c.persp_a) || !std::isfinite(c.persp_b)) bad("persp_a", "persp_a and persp_b must be finite");
-  if (!c.learn_perspective && (c.persp_a != 0 || c.persp_b != 0) && !(c.persp_a > -1 && c.persp_a < 4))
-    bad("persp_a", "must be in (-1, 4), got " + std::to_string(c.persp_a));
-  if (c.persp_min_samples < 3) bad("persp_min_samples", "must be >= 3, got " + std::to_string(c.persp_min_samples));
-}
+void validate(const BuiltinDetectorConfig& c) { validate_options("detector.builtin", c); }
 
 struct BuiltinDetector::Impl {
   BuiltinDetectorConfig cfg;

@@ -7,20 +7,15 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "core/registry.h"
 #include "core/tsan.h"
 #include "pipeline/features/cnn_appearance.h"
 
 namespace cuetrack {
 
-ColorHistogramExtractor::ColorHistogramExtractor(const FeaturesConfig& cfg) : cfg_(cfg) {
-  auto check = [](int v, const char* key) {
-    if (v < 1 || v > 64) throw InputError(std::string("features.") + key + ": must be in 1..64, got " + std::to_string(v));
-  };
-  check(cfg.hue_bins, "hue_bins");
-  check(cfg.sat_bins, "sat_bins");
-  check(cfg.val_bins, "val_bins");
-  if (cfg.grain < 1) throw InputError("features.grain: must be >= 1");
-}
+void validate(const FeaturesConfig& cfg) { validate_options("features", cfg); }
+
+ColorHistogramExtractor::ColorHistogramExtractor(const FeaturesConfig& cfg) : cfg_(cfg) { validate(cfg); }
 
 std::size_t ColorHistogramExtractor::dimension() const {
   return std::size_t(2 * cfg_.hue_bins * cfg_.sat_bins * cfg_.val_bins);
@@ -71,11 +66,32 @@ void ColorHistogramExtractor::extract(const cv::Mat& bgr, std::vector<Detection>
   tsan_acquire(&dets);
 }
 
+namespace {
+
+// The registry of feature kinds: appearance_kinds() lists it, make_appearance_extractor() builds from it.
+struct AppearanceKind {
+  const char* name;
+  std::unique_ptr<AppearanceExtractor> (*make)(const FeaturesConfig&);
+};
+const AppearanceKind kAppearanceKinds[] = {
+    {"histogram",
+     [](const FeaturesConfig& c) -> std::unique_ptr<AppearanceExtractor> {
+       return std::make_unique<ColorHistogramExtractor>(c);
+     }},
+    {"cnn",
+     [](const FeaturesConfig& c) -> std::unique_ptr<AppearanceExtractor> {
+       return std::make_unique<CnnAppearanceExtractor>(c);
+     }},
+    {"none", [](const FeaturesConfig&) -> std::unique_ptr<AppearanceExtractor> { return nullptr; }},
+};
+
+}  // namespace
+
+std::vector<std::string> appearance_kinds() { return registry_names(kAppearanceKinds); }
+
 std::unique_ptr<AppearanceExtractor> make_appearance_extractor(const FeaturesConfig& cfg) {
-  if (cfg.kind == "none") return nullptr;
-  if (cfg.kind == "histogram") return std::make_unique<ColorHistogramExtractor>(cfg);
-  if (cfg.kind == "cnn") return std::make_unique<CnnAppearanceExtractor>(cfg);
-  throw InputError("features.kind: unknown value '" + cfg.kind + "' (expected histogram|cnn|none)");
+  validate(cfg);
+  return find_entry(kAppearanceKinds, cfg.kind, "features.kind").make(cfg);
 }
 
 }  // namespace cuetrack

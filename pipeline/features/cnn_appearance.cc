@@ -99,28 +99,16 @@ struct CnnAppearanceExtractor::Impl {
   }
 };
 
+std::vector<std::string> cnn_engines() { return {"auto", "native", "xnnpack", "opencv"}; }
+
 CnnAppearanceExtractor::CnnAppearanceExtractor(const FeaturesConfig& cfg) : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.cfg = cfg;
-  auto bad = [](const std::string& key, const std::string& why) { throw InputError("features." + key + ": " + why); };
-  if (cfg.model.empty()) bad("model", "an ONNX file is needed for kind: cnn");
-  if (cfg.input_width < 4 || cfg.input_width > 4096) bad("input_width", "must be in 4..4096, got " + std::to_string(cfg.input_width));
-  if (cfg.input_height < 4 || cfg.input_height > 4096)
-    bad("input_height", "must be in 4..4096, got " + std::to_string(cfg.input_height));
-  if (cfg.batch < 1 || cfg.batch > 1024) bad("batch", "must be in 1..1024, got " + std::to_string(cfg.batch));
-  if (cfg.nets < 1 || cfg.nets > 64) bad("nets", "must be in 1..64, got " + std::to_string(cfg.nets));
-  if (!(std::isfinite(cfg.scale) && cfg.scale != 0)) bad("scale", "must be a finite non-zero number");
-  if (cfg.mean.size() != 3) bad("mean", "needs 3 values (one per channel, in the network's channel order)");
-  if (cfg.stddev.size() != 3) bad("std", "needs 3 values (one per channel, in the network's channel order)");
-  for (double v : cfg.mean)
-    if (!std::isfinite(v)) bad("mean", "values must be finite");
-  for (double v : cfg.stddev)
-    if (!(std::isfinite(v) && v != 0)) bad("std", "values must be finite and non-zero");
+  validate(cfg);
+  if (cfg.model.empty()) throw InputError("features.model: an ONNX file is needed for kind: cnn");
   std::ifstream f(cfg.model, std::ios::binary);
   if (!f) throw InputError(cfg.model + ": cannot open (features.model)");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (cfg.engine != "auto" && cfg.engine != "native" && cfg.engine != "xnnpack" && cfg.engine != "opencv")
-    bad("engine", "must be auto, native, xnnpack or opencv, got '" + cfg.engine + "'");
   std::string why;
   if (cfg.engine == "auto" || cfg.engine == "native") {
     s.native = NativeCnn::load(bytes, 3, cfg.input_height, cfg.input_width, &why);

@@ -82,15 +82,15 @@ TEST(Config, ReadsNestedValues) {
 }
 
 TEST(Config, UnknownKeyIsNamedWithItsPath) {
-  EXPECT_EQ(error_of("tracker:\n  baseline:\n    max_agee: 3\n"), "test.yaml: tracker.baseline.max_agee: unknown key");
-  EXPECT_EQ(error_of("trackr: {}\n"), "test.yaml: trackr: unknown key");
+  EXPECT_EQ(error_of("tracker:\n  baseline:\n    max_agee: 3\n"), "test.yaml:3: tracker.baseline.max_agee: unknown key");
+  EXPECT_EQ(error_of("trackr: {}\n"), "test.yaml:1: trackr: unknown key");
 }
 
 TEST(Config, WrongTypeNamesKey) {
-  EXPECT_EQ(error_of("tracker: {baseline: {max_age: lots}}\n"), "test.yaml: tracker.baseline.max_age: must be a number, got 'lots'");
-  EXPECT_EQ(error_of("tracker: {baseline: {max_age: 2.5}}\n"), "test.yaml: tracker.baseline.max_age: must be an integer, got '2.5'");
-  EXPECT_EQ(error_of("source: {loop: maybe}\n"), "test.yaml: source.loop: must be true or false, got 'maybe'");
-  EXPECT_EQ(error_of("tracker: [1, 2]\n"), "test.yaml: tracker: must be a mapping of keys to values");
+  EXPECT_EQ(error_of("tracker: {baseline: {max_age: lots}}\n"), "test.yaml:1: tracker.baseline.max_age: must be a number, got 'lots'");
+  EXPECT_EQ(error_of("tracker: {baseline: {max_age: 2.5}}\n"), "test.yaml:1: tracker.baseline.max_age: must be an integer, got '2.5'");
+  EXPECT_EQ(error_of("source: {loop: maybe}\n"), "test.yaml:1: source.loop: must be true or false, got 'maybe'");
+  EXPECT_EQ(error_of("tracker: [1, 2]\n"), "test.yaml:1: tracker: must be a mapping of keys to values");
 }
 
 TEST(Config, OutOfRangeValueNamesKey) {
@@ -122,42 +122,38 @@ TEST(Config, EveryKeyIsDocumented) {
   for (const auto& k : keys) EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
 }
 
-// The declared keys' rows in docs/config.md give the schema's defaults (`cuetrack config-keys` prints the rows),
-// and every old spelling still read is in its table.
-TEST(Config, DocumentedDefaultsAreTheSchemas) {
+// The key tables of docs/config.md are the schema: each key's row is the one `cuetrack config-keys` prints
+// (default, doc line and allowed values from the one declaration), and every old spelling still read is in its
+// table.
+TEST(Config, DocumentedRowsAreTheSchemas) {
   std::ifstream in(std::string(CUETRACK_SOURCE_DIR) + "/docs/config.md");
-  std::map<std::string, std::string> documented;  // key -> default column
+  std::map<std::string, std::string> documented;  // key -> its row; old key -> new key
+  std::map<std::string, std::string> second_column;
   for (std::string line; std::getline(in, line);) {
     if (line.rfind("| `", 0) != 0) continue;
     const auto k_end = line.find('`', 3);
     const auto d_begin = line.find("| `", k_end);
     if (k_end == std::string::npos || d_begin == std::string::npos) continue;
     const auto d_end = line.find('`', d_begin + 3);
-    documented[line.substr(3, k_end - 3)] = line.substr(d_begin + 3, d_end - d_begin - 3);
+    documented[line.substr(3, k_end - 3)] = line;
+    second_column[line.substr(3, k_end - 3)] = line.substr(d_begin + 3, d_end - d_begin - 3);
   }
-  const auto same = [](const std::string& a, const std::string& b) {
-    char* ea = nullptr;
-    char* eb = nullptr;
-    const double x = std::strtod(a.c_str(), &ea), y = std::strtod(b.c_str(), &eb);
-    if (!a.empty() && !b.empty() && *ea == 0 && *eb == 0) return x == y || std::fabs(x - y) <= 1e-9 * std::fabs(y);
-    return a == b;
-  };
   const auto schema = config_schema();
-  EXPECT_GT(schema.size(), 50u);
+  EXPECT_GE(schema.size(), 150u);
   for (const auto& k : schema) {
     const auto it = documented.find(k.key);
     if (it == documented.end()) {
-      ADD_FAILURE() << k.key << " has no row in docs/config.md";
+      ADD_FAILURE() << k.key << " has no row in docs/config.md; `cuetrack config-keys` prints it:\n" << config_key_row(k);
       continue;
     }
-    EXPECT_TRUE(same(it->second, k.default_value))
-        << k.key << ": docs/config.md says " << it->second << ", the schema " << k.default_value;
+    EXPECT_EQ(it->second, config_key_row(k)) << k.key << ": docs/config.md's row is not the schema's "
+                                             << "(`cuetrack config-keys` prints the rows)";
   }
   const auto renamed = config_renamed_keys();
   EXPECT_GT(renamed.size(), 40u);
   for (const auto& [old_key, new_key] : renamed) {
-    const auto it = documented.find(old_key);
-    EXPECT_TRUE(it != documented.end() && it->second == new_key) << old_key << " -> " << new_key << " not in docs/config.md";
+    const auto it = second_column.find(old_key);
+    EXPECT_TRUE(it != second_column.end() && it->second == new_key) << old_key << " -> " << new_key << " not in docs/config.md";
   }
 }
 
@@ -180,8 +176,8 @@ TEST(Config, FeedsOverrideTopLevelSections) {
 TEST(Config, FeedErrorsNameTheEntry) {
   EXPECT_EQ(error_of("feeds:\n  - source: {name: a}\n"), "test.yaml: feeds[0].source.uri: required for every feed");
   EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n  - source: {name: a, uri: /b}\n"),
-            "test.yaml: feeds[1].source.name: duplicate feed name 'a'");
-  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    trackr: {}\n"), "test.yaml: feeds[0].trackr: unknown key");
+            "test.yaml:3: feeds[1].source.name: duplicate feed name 'a'");
+  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    trackr: {}\n"), "test.yaml:3: feeds[0].trackr: unknown key");
   EXPECT_EQ(error_of("feeds: 3\n"), "test.yaml: feeds: must be a list of feeds");
   EXPECT_NE(error_of("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {baseline: {max_age: 0}}\n").find("feeds[0].tracker.baseline.max_age"),
             std::string::npos);
@@ -192,12 +188,12 @@ TEST(Config, FeedErrorsNameTheEntry) {
 // as<std::string>() let a yaml-cpp "bad conversion" escape instead of an
 // InputError naming where it is.
 TEST(Config, NonScalarKeysAreInputErrors) {
-  EXPECT_EQ(error_of("[a]: 1\n"), "test.yaml: line 1: a key must be a plain name, not a list or mapping");
+  EXPECT_EQ(error_of("[a]: 1\n"), "test.yaml:1: a key must be a plain name, not a list or mapping");
   EXPECT_EQ(error_of("tracker:\n  {x: 1}: 2\n"),
-            "test.yaml: tracker: line 2: a key must be a plain name, not a list or mapping");
-  EXPECT_EQ(error_of("? [a, b]\n: c\n"), "test.yaml: line 1: a key must be a plain name, not a list or mapping");
+            "test.yaml:2: tracker: a key must be a plain name, not a list or mapping");
+  EXPECT_EQ(error_of("? [a, b]\n: c\n"), "test.yaml:1: a key must be a plain name, not a list or mapping");
   EXPECT_EQ(error_of("feeds:\n  - {source: {name: a, uri: x}, [b]: 1}\n"),
-            "test.yaml: feeds[0]: line 2: a key must be a plain name, not a list or mapping");
+            "test.yaml:2: feeds[0]: a key must be a plain name, not a list or mapping");
 }
 
 TEST(Config, NonMappingFileNamesNoEmptyKey) {
@@ -224,11 +220,11 @@ TEST(Config, TrackerOptionsAreNestedByImplementation) {
   EXPECT_TRUE(c.warnings.empty());
   // An implementation's section is validated when it runs: the baseline's keys do not stop an MDP.
   EXPECT_EQ(error_of("tracker: {lifecycle: mdp, mdp: {flow: {grid: 1}}}\n"),
-            "test.yaml: tracker.mdp.flow.grid: must be in [2, 50], got 1");
+            "test.yaml:1: tracker.mdp.flow.grid: must be in [2, 50], got 1");
   EXPECT_EQ(error_of("tracker: {lifecycle: mdp, baseline: {max_age: 0}}\n"), "");
-  EXPECT_EQ(error_of("tracker: {lifecycle: sort}\n"), "test.yaml: tracker.lifecycle: unknown 'sort' (known: baseline, mdp)");
+  EXPECT_EQ(error_of("tracker: {lifecycle: sort}\n"), "test.yaml:1: tracker.lifecycle: unknown 'sort' (known: baseline, mdp)");
   EXPECT_EQ(error_of("tracker: {similarity: lstm}\n"),
-            "test.yaml: tracker.similarity: unknown 'lstm' (known: handcrafted, learned)");
+            "test.yaml:1: tracker.similarity: unknown 'lstm' (known: handcrafted, learned)");
 }
 
 TEST(Config, OldFlatTrackerKeysAreReadWithAWarning) {
@@ -258,14 +254,14 @@ TEST(Config, OldFlatTrackerKeysAreReadWithAWarning) {
   const Config f = parse_config("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {learned_min_prob: 0.4}\n", "t");
   EXPECT_DOUBLE_EQ(f.feeds[0].tracker.learned.min_prob, 0.4);
   EXPECT_EQ(f.warnings.size(), 1u);
-  EXPECT_EQ(error_of("tracker: {max_age: 0}\n"), "test.yaml: tracker.baseline.max_age: must be >= 1, got 0");
+  EXPECT_EQ(error_of("tracker: {max_age: 0}\n"), "test.yaml:1: tracker.baseline.max_age: must be >= 1, got 0");
   // Both spellings at once: which one was meant is unclear.
   EXPECT_EQ(error_of("tracker: {max_age: 5, baseline: {max_age: 6}}\n"),
             "test.yaml: tracker.max_age: is the old name of tracker.baseline.max_age, which is given too: keep one");
   EXPECT_EQ(error_of("tracker: {learned_fps: 5, learned: 3}\n"),
             "test.yaml: tracker.learned_fps: is the old name of tracker.learned.fps, but learned is not a mapping");
   // A key that never was flat stays unknown.
-  EXPECT_EQ(error_of("tracker: {flow_grid: 5}\n"), "test.yaml: tracker.flow_grid: unknown key");
+  EXPECT_EQ(error_of("tracker: {flow_grid: 5}\n"), "test.yaml:1: tracker.flow_grid: unknown key");
 }
 
 TEST(Config, EqualConfigsCompareEqual) {
@@ -273,4 +269,62 @@ TEST(Config, EqualConfigsCompareEqual) {
   EXPECT_TRUE(parse_config(yaml, "a").top_feed() == parse_config(yaml, "b").top_feed());
   EXPECT_FALSE(parse_config(yaml, "a").top_feed() == parse_config("tracker: {lifecycle: mdp}\n", "b").top_feed());
   EXPECT_FALSE(parse_config("tracker: {learned: {fps: 5}}\n", "a").top_feed() == parse_config("", "b").top_feed());
+}
+
+// Every section is read and checked from its schema: a bad value is named with its key path and the line it is on.
+TEST(Config, ValidationErrorsNameKeyAndLine) {
+  EXPECT_EQ(error_of("source:\n  uri: /x.avi\n  buffers: 1\n"), "test.yaml:3: source.buffers: must be in [2, 32], got 1");
+  EXPECT_EQ(error_of("source: {reconnect_initial_ms: 900, reconnect_max_ms: 800}\n"),
+            "test.yaml:1: source.reconnect_max_ms: must be >= reconnect_initial_ms (900), got 800");
+  EXPECT_EQ(error_of("source: {kind: tape}\n"),
+            "test.yaml:1: source.kind: unknown 'tape' (known: auto, video, images, mot, v4l2, stream)");
+  EXPECT_EQ(error_of("detector:\n  builtin:\n    scale: 2\n"), "test.yaml:3: detector.builtin.scale: must be in (0, 1], got 2");
+  EXPECT_EQ(error_of("detector: {kind: magic}\n"), "test.yaml:1: detector.kind: unknown 'magic' (known: file, builtin, darknet)");
+  EXPECT_EQ(error_of("detector: {kind: file}\n"), "test.yaml: detector.det_file: required when detector.kind is 'file'");
+  EXPECT_EQ(error_of("features: {hue_bins: 0}\n"), "test.yaml:1: features.hue_bins: must be in [1, 64], got 0");
+  EXPECT_EQ(error_of("features: {engine: tpu}\n"),
+            "test.yaml:1: features.engine: unknown 'tpu' (known: auto, native, xnnpack, opencv)");
+  EXPECT_EQ(error_of("features: {std: [1, 0, 1]}\n"), "test.yaml:1: features.std: values must be finite and non-zero");
+  EXPECT_EQ(error_of("server: {port: 70000}\n"), "test.yaml:1: server.port: must be in [0, 65535], got 70000");
+  EXPECT_EQ(error_of("server: {client_queue: -1}\n"), "test.yaml:1: server.client_queue: must be >= 0, got '-1'");
+  EXPECT_EQ(error_of("server:\n  host: 0.0.0.0\n"),
+            "test.yaml: server.token: required when server.host is not a loopback address (host is \"0.0.0.0\")");
+  EXPECT_EQ(error_of("http: {viewer_max_width: 8}\n"), "test.yaml:1: http.viewer_max_width: must be 0 (no limit) or >= 16, got 8");
+  EXPECT_EQ(error_of("mqtt: {qos: 3}\n"), "test.yaml:1: mqtt.qos: must be in [0, 2], got 3");
+  EXPECT_EQ(error_of("mqtt: {topic_prefix: a/#}\n"), "test.yaml:1: mqtt.topic_prefix: \"a/#\" contains an MQTT wildcard ('+' or '#')");
+  EXPECT_EQ(error_of("state: {interval_s: 0}\n"), "test.yaml:1: state.interval_s: must be in [0.05, 3600], got 0");
+  // A feed's value is found at its own line, or at the top-level key it inherited.
+  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    detector: {min_score: .nan}\n"),
+            "test.yaml:3: feeds[0].detector.min_score: must be a finite number or -inf, got nan");
+  EXPECT_EQ(error_of("features: {grain: 0}\nfeeds:\n  - source: {name: a, uri: /a}\n"),
+            "test.yaml:1: features.grain: must be >= 1, got 0");
+}
+
+// The names a kind key accepts are its registry's: each one validates (and make_*() builds from the same list).
+TEST(Config, KindNamesComeFromTheRegistries) {
+  for (const std::string& k : source_kinds()) EXPECT_EQ(error_of("source: {kind: " + k + "}\n"), "") << k;
+  for (const std::string& k : detector_kinds())
+    EXPECT_EQ(error_of("detector: {kind: " + k + ", det_file: d.txt, darknet_cfg: a, darknet_weights: b}\n"), "") << k;
+  for (const std::string& k : appearance_kinds()) {
+    if (k == "cnn") continue;  // it loads its model
+    EXPECT_EQ(error_of("features: {kind: " + k + "}\n"), "") << k;
+  }
+  for (const std::string& e : cnn_engines()) EXPECT_EQ(error_of("features: {engine: " + e + "}\n"), "") << e;
+  for (const std::string& p : slow_client_policies()) EXPECT_EQ(error_of("server: {slow_client_policy: " + p + "}\n"), "") << p;
+  EXPECT_EQ(source_kinds().front(), "auto");
+  EXPECT_EQ(detector_kinds(), (std::vector<std::string>{"file", "builtin", "darknet"}));
+}
+
+// Reload change detection compares sections with operator== (derived): a change anywhere is seen.
+TEST(Config, EverySectionComparesByValue) {
+  const Config a = parse_config("", "a");
+  for (const char* yaml : {"server: {port: 1}\n", "http: {viewer_fps: 6}\n", "mqtt: {qos: 1}\n", "log: {level: warn}\n",
+                           "state: {interval_s: 3}\n"}) {
+    const Config b = parse_config(yaml, "b");
+    EXPECT_FALSE(a.server == b.server && a.http == b.http && a.mqtt == b.mqtt && a.log == b.log && a.state == b.state)
+        << yaml;
+  }
+  for (const char* yaml : {"source: {fps: 5}\n", "detector: {builtin: {history: 5}}\n", "features: {grain: 2}\n",
+                           "pipeline: {threads: 3}\n", "output: {progress: false}\n"})
+    EXPECT_FALSE(a.top_feed() == parse_config(yaml, "b").top_feed()) << yaml;
 }

@@ -2,7 +2,7 @@
 // path load_config and `cuetrackd --check-config` take after reading the file).
 //
 // Contract: parse_config returns a Config or throws InputError whose message
-// starts with the file name ("fuzz.yaml: tracker.baseline.max_age: ..." or
+// starts with the file name ("fuzz.yaml:3: tracker.baseline.max_age: ..." or
 // "fuzz.yaml:LINE: YAML syntax error"); any other exception (a yaml-cpp
 // exception escaping, std::bad_alloc, ...) or a crash is a bug. A Config that
 // loads has at least one feed, and `feeds:` entries have unique, non-empty

@@ -38,7 +38,7 @@ TEST(MakeDetector, BadValuesNameTheKey) {
     return cuetrack::testing::message_of([&] { make_detector(c); });
   };
   std::string m = msg_for([](DetectorConfig& c) { c.kind = "x"; });
-  EXPECT_NE(m.find("detector.kind: unknown value 'x' (expected file|builtin|darknet)"), std::string::npos) << m;
+  EXPECT_NE(m.find("detector.kind: unknown 'x' (known: file, builtin, darknet)"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) { c.kind = "file"; });
   EXPECT_NE(m.find("detector.det_file"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) { c.min_score = std::nan(""); });

@@ -206,7 +206,7 @@ TEST(CnnAppearance, BadConfigAndModelFilesThrowInputError) {
   EXPECT_NE(message_of([&] { CnnAppearanceExtractor x(c); }).find("features.batch"), std::string::npos);
   c = tiny_cfg();
   c.kind = "vgg";
-  EXPECT_NE(message_of([&] { make_appearance_extractor(c); }).find("histogram|cnn|none"), std::string::npos);
+  EXPECT_NE(message_of([&] { make_appearance_extractor(c); }).find("features.kind: unknown 'vgg' (known: histogram, cnn, none)"), std::string::npos);
 }
 
 TEST(CnnAppearance, UserOsnetModelThroughConfigKeysAlone) {

@@ -108,7 +108,7 @@ TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndXnnpackForOtherGraphs) {
   } catch (const InputError& e) {
     msg = e.what();
   }
-  EXPECT_NE(msg.find("features.engine: must be auto, native, xnnpack or opencv"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("features.engine: unknown 'tensorrt' (known: auto, native, xnnpack, opencv)"), std::string::npos) << msg;
 }
 
 TEST(NativeCnn, CutOrCorruptedFilesAreRefusedNotCrashed) {
