@@ -41,13 +41,19 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SEQS_IMG = ["TUD-Campus", "PETS09-S3MF1"]
 SEQS_BOX = ["MOT17-02-DPM", "MOT17-10-DPM"]
 
+# The thresholds bench/tune_tracker.py chose for the MDP with the hand-crafted similarity on the training sequences
+# (docs/tracker-tuning.md), where they differ from the code's defaults (the full model's choice). The shipped
+# config holds them too while it runs that row.
+HANDCRAFTED_TUNED = {"mdp.search_widths": 2.0, "mdp.search_growth": 0.0, "mdp.ambiguity_weight": 0.0,
+                     "mdp.track_min_iou": 0.3}
+
 # name, label, paper table, tracker keys, relative to `tracker:` and dotted by section ("learned.cues")
 # (features kind cnn whenever the similarity is learned).
 ROWS = [
     ("baseline", "Baseline (foundation): hand-crafted similarity, baseline lifecycle, colour histograms", "-",
      {"lifecycle": "baseline", "similarity": "handcrafted"}),
     ("mdp_handcrafted", "MDP lifecycle + hand-crafted similarity, colour histograms", "-",
-     {"lifecycle": "mdp", "similarity": "handcrafted"}),
+     dict({"lifecycle": "mdp", "similarity": "handcrafted"}, **HANDCRAFTED_TUNED)),
     ("full", "**Full model**: MDP + CNN features + learned A+M+I (target LSTM)", "T2 / T3 'A+M+I'",
      {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "AMI", "learned.variant": "lstm"}),
     ("A", "MDP + learned A", "T3", {"lifecycle": "mdp", "similarity": "learned", "learned.cues": "A"}),

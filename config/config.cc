@@ -282,7 +282,9 @@ std::vector<FeedConfig> Config::all_feeds() const {
 Config default_product_config() {
   // The best row of docs/accuracy.md: the MDP with the hand-crafted similarity measured above the full
   // model (features.kind cnn, similarity learned) with the committed models.
-  return parse_config("features:\n  kind: histogram\ntracker:\n  lifecycle: mdp\n  similarity: handcrafted\n",
+  // Its MDP thresholds are the ones bench/tune_tracker.py chose for it on the training sequences.
+  return parse_config("features:\n  kind: histogram\ntracker:\n  lifecycle: mdp\n  similarity: handcrafted\n"
+                      "  mdp:\n    search_widths: 2\n    search_growth: 0\n    ambiguity_weight: 0\n    track_min_iou: 0.3\n",
                       "built-in defaults");
 }
 

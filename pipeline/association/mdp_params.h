@@ -22,9 +22,11 @@ struct MdpParams {
   // probability of those frames reaches its threshold. Not a key: build_pipeline sets it from
   // detector.family when accept_min_score is -inf (a finite one overrides the policy). "" = none.
   std::string active_policy;
-  double track_min_iou = 0.5;
+  // track_min_iou and max_unsupported_no_pixels: chosen by bench/tune_tracker.py on the training sequences
+  // (docs/tracker-tuning.md), with search_widths, search_growth and ambiguity_weight below.
+  double track_min_iou = 0.4;
   int max_unsupported = 1;
-  int max_unsupported_no_pixels = 1;
+  int max_unsupported_no_pixels = 2;
   int max_lost = 50;
   double max_lost_fps = 30;
   double exit_min_inside = 0.95;
@@ -58,11 +60,12 @@ struct MdpParams {
             "-0.5..5, modern 0..1); a finite value overrides the learned Active policy of `detector.family` "
             "(`-inf`: the policy decides)");
     v.field("track_min_iou", track_min_iou, left_open(0, 1),
-            "IoU (flow- or Kalman-predicted box, detection) that supports a Tracked or Active target");
+            "IoU (flow- or Kalman-predicted box, detection) that supports a Tracked or Active target (0.4 chosen on the "
+            "training sequences, docs/tracker-tuning.md)");
     v.field("max_unsupported", max_unsupported, closed(0, 1000),
             "frames a Tracked target may go on optical flow alone before it is Lost");
     v.field("max_unsupported_no_pixels", max_unsupported_no_pixels, closed(0, 1000),
-            "the same on Kalman prediction, without pixels");
+            "the same on Kalman prediction, without pixels (2 chosen on the training sequences)");
     v.field("max_lost", max_lost, closed(1, 100000),
             "frames Lost before Inactive (ended), counted at `max_lost_fps`");
     v.field("max_lost_fps", max_lost_fps, at_least(0),

@@ -47,7 +47,7 @@ struct LearnedParams {
   std::string model_no_appearance;
   double fps = 0;
   int window = 6;
-  double min_prob = 0.8;
+  double min_prob = 0.9;
   bool prefilter = true;
   double gate_min_iou = 0.3;
   double gate_max_center_dist = 0.2;

@@ -42,6 +42,7 @@ TEST(Config, ShippedDefaultConfigLoads) {
   EXPECT_EQ(c.tracker.lifecycle, d.tracker.lifecycle);
   EXPECT_EQ(c.tracker.similarity, d.tracker.similarity);
   EXPECT_EQ(c.tracker.learned.cues, d.tracker.learned.cues);
+  EXPECT_TRUE(c.tracker.mdp == d.tracker.mdp) << "the MDP thresholds of the shipped file and the built-in defaults differ";
 }
 
 TEST(Config, WithoutAFileTheProductRunsTheBestMeasuredModel) {

@@ -229,17 +229,19 @@ TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
       const FramePacket p = step(*tr, f, {});
       for (const TrackEnd& e : p.ended) {
         EXPECT_EQ(e.id, 1);
-        EXPECT_EQ(e.last_frame, 22);  // its one unsupported frame was still reported Tracked
+        // its unsupported frames (Kalman alone, no pixels) were still reported Tracked
+        EXPECT_EQ(e.last_frame, 21 + c.mdp.max_unsupported_no_pixels);
         ended_at = f, ++ends;
       }
       if (ended_at) EXPECT_EQ(find_id(p, 1), nullptr);
     }
     EXPECT_EQ(ends, 1) << kill;
     if (kill) {
-      EXPECT_GT(ended_at, 22);       // not at its first missed frame ...
+      EXPECT_GT(ended_at, 21 + c.mdp.max_unsupported_no_pixels);  // not at its first missed frame ...
       EXPECT_LT(ended_at, 22 + 20);  // ... but as soon as the prediction is past the right edge
     } else {
-      EXPECT_EQ(ended_at, 21 + 1 + c.mdp.max_lost + 1);  // 1 unsupported, mdp_max_lost Lost, then Inactive
+      // the unsupported frames, mdp_max_lost Lost, then Inactive
+      EXPECT_EQ(ended_at, 21 + c.mdp.max_unsupported_no_pixels + c.mdp.max_lost + 1);
     }
     EXPECT_EQ(tr->live_targets(), 0u);
   }
@@ -300,7 +302,8 @@ void occlusion_keeps_ids(bool pixels, int hidden_frames) {
   };
   ms[0].hide_from = 11;
   ms[0].hide_to = 10 + hidden_frames;
-  auto tr = make_mdp(mdp_cfg());
+  const TrackerConfig cfg = mdp_cfg();
+  auto tr = make_mdp(cfg);
   int id0 = 0, id1 = 0;
   bool saw_lost = false;
   for (int f = 1; f <= 30; ++f) {
@@ -319,7 +322,9 @@ void occlusion_keeps_ids(bool pixels, int hidden_frames) {
     if (ms[0].hidden(f) && tr->state_of(id0) == MdpState::Lost) saw_lost = true;
     EXPECT_TRUE(p.ended.empty()) << "frame " << f;
   }
-  EXPECT_TRUE(saw_lost);
+  // Hidden longer than its unsupported frames (Kalman or flow alone), it went Lost and came back.
+  const int unsupported = pixels ? cfg.mdp.max_unsupported : cfg.mdp.max_unsupported_no_pixels;
+  if (hidden_frames > unsupported) EXPECT_TRUE(saw_lost);
   EXPECT_EQ(tr->next_id(), 3);  // nothing else was ever started
 }
 
