@@ -14,22 +14,17 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/input_error.h"
+#include "tests/support/mot_sequence.h"
 
 using namespace cuetrack;
 namespace fs = std::filesystem;
 
 namespace {
 
-// A MOTChallenge folder without images: seqinfo.ini and a det.txt of two boxes per frame.
+// A det-only MOTChallenge folder `name` of n frames.
 fs::path make_sequence(const std::string& name, int n) {
-  const fs::path dir = fs::temp_directory_path() / ("cuetrack_app_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir / "det");
-  std::ofstream(dir / "seqinfo.ini") << "[Sequence]\nname=" << name << "\nimDir=img1\nframeRate=14\nseqLength=" << n
-                                     << "\nimWidth=320\nimHeight=240\nimExt=.jpg\n";
-  std::ofstream det(dir / "det" / "det.txt");
-  for (int f = 1; f <= n; ++f)
-    for (int k = 0; k < 2; ++k) det << f << ",-1," << 10 + 2 * f << "," << 40 + 100 * k << ",30,80,0.9,-1,-1,-1\n";
+  const fs::path dir = testing_util::scratch_dir("app_test", name);
+  testing_util::write_mot_sequence(dir, n, 14, false);
   return dir;
 }
 

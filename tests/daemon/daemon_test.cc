@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/net/test_client.h"
+#include "tests/support/mot_sequence.h"
 #include "tests/support/input_error.h"
 
 using namespace cuetrack;
@@ -27,22 +28,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("cuetrack_daemon_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using testing_util::write_mot_sequence;
 
-// A MOTChallenge sequence of n frames without images: two people walking right, at `fps`.
-void make_sequence(const fs::path& dir, int n, int fps = 25) {
-  fs::create_directories(dir / "det");
-  std::ofstream(dir / "seqinfo.ini") << "[Sequence]\nname=" << dir.filename().string() << "\nimDir=img1\nframeRate="
-                                     << fps << "\nseqLength=" << n << "\nimWidth=320\nimHeight=240\nimExt=.jpg\n";
-  std::ofstream det(dir / "det" / "det.txt");
-  for (int f = 1; f <= n; ++f)
-    for (int k = 0; k < 2; ++k) det << f << ",-1," << 10 + 2 * f << "," << 40 + 100 * k << ",30,80,0.9,-1,-1,-1\n";
-}
+fs::path scratch(const std::string& name) { return testing_util::scratch_dir("daemon_test", name); }
 
 std::string write_config(const fs::path& dir, const std::string& feeds) {
   const std::string path = (dir / "cuetrackd.yaml").string();
@@ -70,8 +58,8 @@ bool status_until(const Daemon& d, Pred pred) {
 
 TEST(Daemon, RunsEveryFeedToItsEndAndAClientSeesAllOfThem) {
   const fs::path dir = scratch("two");
-  make_sequence(dir / "a", 40);
-  make_sequence(dir / "b", 25);
+  write_mot_sequence(dir / "a", 40, 25, false);
+  write_mot_sequence(dir / "b", 25, 25, false);
   Daemon::Options o;
   o.config_path = write_config(dir, "  - source: {name: a, uri: " + (dir / "a").string() + "}\n" +
                                         "  - source: {name: b, uri: " + (dir / "b").string() + "}\n");
@@ -104,7 +92,7 @@ TEST(Daemon, RunsEveryFeedToItsEndAndAClientSeesAllOfThem) {
 
 TEST(Daemon, AFailedFeedLeavesTheOthersRunningAndSetsTheExitCode) {
   const fs::path dir = scratch("failed");
-  make_sequence(dir / "good", 50, 25);  // paced: two seconds running beside the failed one
+  write_mot_sequence(dir / "good", 50, 25, false);  // paced: two seconds running beside the failed one
   Daemon::Options o;
   o.config_path = write_config(dir, "  - source: {name: good, uri: " + (dir / "good").string() + ", realtime: true}\n" +
                                         "  - source: {name: gone, uri: " + (dir / "gone.avi").string() + "}\n");
@@ -125,7 +113,7 @@ TEST(Daemon, AFailedFeedLeavesTheOthersRunningAndSetsTheExitCode) {
 
 TEST(Daemon, StopEndsARunningFeed) {
   const fs::path dir = scratch("stop");
-  make_sequence(dir / "a", 3000, 25);  // realtime: two minutes at 25 fps
+  write_mot_sequence(dir / "a", 3000, 25, false);  // realtime: two minutes at 25 fps
   Daemon::Options o;
   o.config_path = write_config(dir, "  - source: {name: a, uri: " + (dir / "a").string() + ", realtime: true}\n");
   Daemon d(o);
@@ -148,7 +136,7 @@ TEST(Daemon, StopEndsARunningFeed) {
 
 TEST(Daemon, ABadConfigIsRefusedNamingTheKey) {
   const fs::path dir = scratch("bad");
-  make_sequence(dir / "a", 5);
+  write_mot_sequence(dir / "a", 5, 25, false);
   Daemon::Options o;
   o.config_path = write_config(dir, "  - source: {name: a, uri: " + (dir / "a").string() + "}\n" +
                                         "    tracker: {baseline: {max_age: 0}}\n");

@@ -20,6 +20,7 @@
 #include "core/mot_format.h"
 #include "net/messages.h"
 #include "tests/integration/process.h"
+#include "tests/support/mot_sequence.h"
 
 namespace fs = std::filesystem;
 using testing_util::LineClient;
@@ -36,11 +37,7 @@ struct Row {
   double x, y, w, h;
 };
 
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("cuetrack_it_" + std::to_string(getpid())) / name;
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch(const std::string& name) { return testing_util::scratch_dir("it", name); }
 
 struct Streamed {
   std::vector<Row> rows;  // "tracked" tracks of every frame message

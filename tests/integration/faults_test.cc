@@ -21,6 +21,7 @@
 #include "net/messages.h"
 #include "pipeline/association/tracker_snapshot.h"
 #include "tests/integration/process.h"
+#include "tests/support/mot_sequence.h"
 
 namespace fs = std::filesystem;
 using testing_util::LineClient;
@@ -31,36 +32,7 @@ namespace {
 
 const std::string kBin = CUETRACK_BIN_DIR;
 
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("cuetrack_faults_" + std::to_string(getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-// A MOTChallenge sequence of `n` synthetic frames (two boxes walking right,
-// drawn on grey) with its det.txt; frames are JPEGs when `images`, else the
-// sequence runs on its detections alone.
-void make_sequence(const fs::path& dir, int n, int fps, bool images) {
-  fs::create_directories(dir / "det");
-  std::ofstream(dir / "seqinfo.ini") << "[Sequence]\nname=" << dir.filename().string() << "\nimDir=img1\nframeRate="
-                                     << fps << "\nseqLength=" << n << "\nimWidth=320\nimHeight=240\nimExt=.jpg\n";
-  std::ofstream det(dir / "det" / "det.txt");
-  if (images) fs::create_directories(dir / "img1");
-  for (int f = 1; f <= n; ++f) {
-    cv::Mat img(240, 320, CV_8UC3, cv::Scalar(90, 90, 90));
-    for (int k = 0; k < 2; ++k) {
-      const int x = 10 + (f * 2 + k * 120) % 260, y = 60 + k * 40;
-      det << f << ",-1," << x << "," << y << ",30,80,0.9,-1,-1,-1\n";
-      cv::rectangle(img, cv::Rect(x, y, 30, 80), k ? cv::Scalar(0, 0, 200) : cv::Scalar(200, 0, 0), cv::FILLED);
-    }
-    if (images) {
-      char name[32];
-      std::snprintf(name, sizeof name, "%06d.jpg", f);
-      cv::imwrite((dir / "img1" / name).string(), img);
-    }
-  }
-}
+fs::path scratch(const std::string& name) { return testing_util::scratch_dir("faults", name); }
 
 // cuetrackd on `cfg`, holding its feeds until one stream client connects;
 // its stdout and stderr go to `dir`/o and `dir`/e.
@@ -82,8 +54,8 @@ std::vector<cuetrack::MotRow> rows_of(const std::string& path) { return cuetrack
 // and the other feeds go on; moved back, a SIGHUP brings it back.
 TEST(Faults, ImageFeedMovedAwayFailsNamingTheFileAndSighupBringsItBack) {
   const fs::path dir = scratch("moved");
-  make_sequence(dir / "cam", 200, 20, true);     // 10 s at 20 fps: moved away long before its end
-  make_sequence(dir / "keep", 3000, 30, false);  // runs for the whole test
+  testing_util::write_mot_sequence(dir / "cam", 200, 20, true);     // 10 s at 20 fps: moved away long before its end
+  testing_util::write_mot_sequence(dir / "keep", 3000, 30, false);  // runs for the whole test
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "server: {port: 0}\nhttp: {port: 0}\nfeeds:\n"
                      << "  - source: {name: cam, uri: " << (dir / "cam").string() << ", realtime: true}\n"
@@ -207,7 +179,7 @@ TEST(Faults, TruncatedDetFileIsRefusedNamingFileAndLine) {
 TEST(Faults, FullDiskForTheResultsFileFailsNamingTheFile) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "/dev/full not available";
   const fs::path dir = scratch("full");
-  make_sequence(dir / "seq", 100, 30, false);
+  testing_util::write_mot_sequence(dir / "seq", 100, 30, false);
   std::string out, err;
   EXPECT_EQ(testing_util::run({kBin + "/cuetrack", "track", (dir / "seq").string(), "--out", "/dev/full", "--quiet"},
                               &out, &err),
@@ -238,7 +210,7 @@ TEST(Faults, FullDiskForTheResultsFileFailsNamingTheFile) {
 // one processed, each complete, exactly as an uninterrupted run has them.
 TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
   const fs::path dir = scratch("sigterm");
-  make_sequence(dir / "seq", 600, 30, false);  // 20 s at 30 fps
+  testing_util::write_mot_sequence(dir / "seq", 600, 30, false);  // 20 s at 30 fps
   const std::string cfg = (dir / "c.yaml").string(), res = (dir / "daemon.txt").string();
   std::ofstream(cfg) << "source: {name: seq, uri: " << (dir / "seq").string()
                      << ", realtime: true}\nserver: {port: 0}\nhttp: {port: 0}\ntracker: {baseline: {min_hits: 1}}\n"
@@ -293,7 +265,7 @@ TEST(Faults, SigtermMidStreamLeavesResultsCompleteUpToTheLastFrame) {
 // half) and exits normally.
 TEST(Faults, LoopingFileReplaysIndefinitelyWithNewIdsEachPass) {
   const fs::path dir = scratch("loop");
-  make_sequence(dir / "LOOP-01", 20, 25, false);
+  testing_util::write_mot_sequence(dir / "LOOP-01", 20, 25, false);
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "source: {name: replay, uri: " << (dir / "LOOP-01").string()
                      << ", loop: true, realtime: true, max_frames: 70}\nserver: {port: 0}\nhttp: {enabled: false}\n";
