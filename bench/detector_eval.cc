@@ -27,6 +27,7 @@
 #include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/mot_format.h"
 #include "core/seqinfo.h"
@@ -35,11 +36,10 @@
 #include "pipeline/detection/detection_eval.h"
 
 using namespace cuetrack;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double ms_since(Clock::time_point t0) { return steady_clock().ms_since(t0); }  // core/clock.h
 
 // CPU time of this thread: on a shared machine wall time includes waiting
 // for a core, CPU time does not (with one OpenCV thread they agree when idle).
@@ -171,21 +171,21 @@ int main(int argc, char** argv) try {
     std::string path = seq + "/" + si.im_dir + name + si.im_ext;
     cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
     if (img.empty()) throw InputError(path + ": cannot read image");
-    auto t0 = Clock::now();
+    auto t0 = steady_clock().now();
     std::vector<Detection> d = det.detect(img, f);
     qb.ms += ms_since(t0);
     std::vector<Box> boxes;
     for (const Detection& x : d) boxes.push_back(x.box);
     accumulate(qb, gt[std::size_t(f)], boxes);
     if (dark) {
-      t0 = Clock::now();
+      t0 = steady_clock().now();
       std::vector<Box> db;
       for (const Detection& x : dark->detect(img, f)) db.push_back(x.box);
       qd.ms += ms_since(t0);
       accumulate(qd, gt[std::size_t(f)], db);
     }
     if (hog_on) {
-      t0 = Clock::now();
+      t0 = steady_clock().now();
       std::vector<Box> h = hog_detect(hog, img, hog_scale);
       qh.ms += ms_since(t0);
       qs.ms = qh.ms;
@@ -222,7 +222,7 @@ int main(int argc, char** argv) try {
   while ((video_frames <= 0 || int(n) < video_frames) && cap.read(frame)) {
     ++n;
     size = frame.size();
-    auto t0 = Clock::now();
+    auto t0 = steady_clock().now();
     double c0 = thread_cpu_ms();
     nd += live.detect(frame, int(n)).size();
     bcpu += thread_cpu_ms() - c0;
@@ -230,7 +230,7 @@ int main(int argc, char** argv) try {
     bms += ms;
     if (n > 1) worst = std::max(worst, ms);
     if (hog_on && int(n) <= hog_frames) {
-      t0 = Clock::now();
+      t0 = steady_clock().now();
       nh += hog_detect(hog, frame, hog_scale).size();
       hms += ms_since(t0);
       ++hn;

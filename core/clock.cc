@@ -10,6 +10,10 @@ class SteadyClock final : public Clock {
                   const std::function<bool()>& done) const override {
     return cv.wait_until(lk, deadline, done);
   }
+  std::int64_t unix_ms() const override {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  }
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Time for code whose behaviour depends on it: the pipeline's live queue and
 // stage timing, the reconnect backoff of live sources, the viewer's rate
-// limit and the MQTT publisher's reconnect timing. Each takes a Clock,
+// limit, the MQTT publisher's reconnect timing, and the daemon's own loops
+// (its fps gauge and uptime, the snapshot interval and a snapshot's age). Each takes a Clock,
 // steady_clock() by default; tests pass a fake one (tests/support/
 // fake_clock.h) and advance it instead of sleeping.
 //
@@ -42,6 +43,9 @@ class Clock {
   // Blocks the calling thread until this clock reaches `t`.
   void sleep_until(time_point t) const;
   void sleep_for(duration d) const { sleep_until(now() + d); }
+  // Wall-clock time, milliseconds since 1970: what outlives a process (the age of a tracker
+  // snapshot after a restart). The fake clock moves it with now().
+  virtual std::int64_t unix_ms() const = 0;
   // now() as nanoseconds since the clock's epoch (FramePacket::capture_steady_ns).
   std::int64_t now_ns() const {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(now().time_since_epoch()).count();

@@ -61,7 +61,7 @@ Daemon::Daemon(Options opt) : opt_(std::move(opt)), cfg_(load_config(opt_.config
   start_mqtt();
   start_http();
   resolve_state();
-  started_ = std::chrono::steady_clock::now();
+  started_ = opt_.clock->now();
 }
 
 void Daemon::resolve_state() {
@@ -77,7 +77,7 @@ void Daemon::resolve_state() {
 void Daemon::start_http() {
   http_.reset();
   if (!cfg_.http.enabled) return;
-  http_ = std::make_unique<HttpServer>(cfg_.http, [this] { return status(); });
+  http_ = std::make_unique<HttpServer>(cfg_.http, [this] { return status(); }, *opt_.clock);
   spdlog::info("http: metrics, health and viewer on http://{}:{}/", cfg_.http.host, http_->port());
 }
 
@@ -86,7 +86,7 @@ int Daemon::http_port() const { return http_ ? http_->port() : 0; }
 void Daemon::start_mqtt() {
   mqtt_.reset();
   if (!cfg_.mqtt.enabled) return;
-  mqtt_ = std::make_unique<MqttPublisher>(cfg_.mqtt);
+  mqtt_ = std::make_unique<MqttPublisher>(cfg_.mqtt, *opt_.clock);
   spdlog::info("publishing to MQTT {}:{} under '{}/{}/' as {}", cfg_.mqtt.host, cfg_.mqtt.port, cfg_.mqtt.topic_prefix,
                mqtt_->instance(), mqtt_->client_id());
 }
@@ -125,7 +125,7 @@ std::unique_ptr<Daemon::Feed> Daemon::launch(const FeedConfig& declared) {
   }
   // Opening a source can take long (a camera, a stream): do it on the
   // feed's own thread so other feeds start regardless.
-  f->thread = std::thread([f, what, state_dir = state_dir_, state = cfg_.state] {
+  f->thread = std::thread([f, what, state_dir = state_dir_, state = cfg_.state, clock = opt_.clock] {
     try {
       std::unique_ptr<MotResultWriter> writer;
       std::vector<FrameSink*> sinks{&f->relay};
@@ -135,11 +135,11 @@ std::unique_ptr<Daemon::Feed> Daemon::launch(const FeedConfig& declared) {
       }
       {
         auto p = build_pipeline(f->cfg, sinks, [&](PipelineStages& st) {
-          prepare_feed_state(st, f->cfg, state_dir, state, f->stop);
+          prepare_feed_state(st, f->cfg, state_dir, state, f->stop, *clock);
         });
         std::lock_guard lk(f->mu);
         f->pipeline = std::move(p);
-        f->fps.start(std::chrono::steady_clock::now());
+        f->fps.start(clock->now());
       }
       spdlog::info("feed '{}': {} ({})", f->cfg.source.name, f->cfg.source.uri, what);
       f->state = FeedState::Running;
@@ -294,7 +294,7 @@ DaemonStatus Daemon::status() const {
   std::lock_guard lk(feeds_mu_);  // also holds server_ still while a reload rebinds
   st.stream_clients = server_->client_count();
   st.stream = server_->stats();
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = opt_.clock->now();
   st.uptime_s = std::chrono::duration<double>(now - started_).count();
   for (const auto& f : feeds_) {
     FeedStatus fs;
@@ -349,7 +349,7 @@ void Daemon::publish_source_states() {
 
 void Daemon::sample_fps() {
   std::lock_guard lk(feeds_mu_);
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = opt_.clock->now();
   for (auto& f : feeds_) {
     std::lock_guard flk(f->mu);
     if (f->pipeline) f->fps.sample(now, std::uint64_t(f->pipeline->frames_done()));
@@ -359,7 +359,7 @@ void Daemon::sample_fps() {
 void Daemon::log_status(double dt) {
   std::lock_guard lk(feeds_mu_);
   std::string status;
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = opt_.clock->now();
   for (auto& f : feeds_) {
     std::lock_guard flk(f->mu);
     if (!f->pipeline) continue;
@@ -378,17 +378,17 @@ void Daemon::log_status(double dt) {
 int Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>& reload) {
   if (opt_.wait_for_clients > 0) {
     spdlog::info("waiting for {} client(s) before starting", opt_.wait_for_clients);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(opt_.wait_timeout_s);
+    const auto deadline = opt_.clock->now() + std::chrono::duration<double>(opt_.wait_timeout_s);
     while (int(server_->client_count()) < opt_.wait_for_clients && !stop.load() &&
-           std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+           opt_.clock->now() < deadline)
+      opt_.clock->sleep_for(std::chrono::milliseconds(10));
   }
   start_feeds();
   sd_notify(0, "READY=1");
-  auto last_log = std::chrono::steady_clock::now();
+  auto last_log = opt_.clock->now();
   int code = 0;
   while (!stop.load()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    opt_.clock->sleep_for(std::chrono::milliseconds(100));
     sd_notify(0, "WATCHDOG=1");
     publish_source_states();
     sample_fps();
@@ -397,7 +397,7 @@ int Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>& reload) {
       apply_reload();
       sd_notify(0, "READY=1");
     }
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = opt_.clock->now();
     const double dt = std::chrono::duration<double>(now - last_log).count();
     if (dt >= 5.0) {
       log_status(dt);

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "config/config.h"
+#include "core/clock.h"
 #include "net/status.h"
 
 namespace cuetrack {
@@ -28,6 +29,9 @@ class Daemon {
     int wait_for_clients = 0;   // hold the feeds until this many stream clients are connected
     double wait_timeout_s = 30;
     std::string state_dir;  // --state-dir: tracker snapshots (daemon/tracker_state.h); "" = state.dir, $STATE_DIRECTORY
+    // The daemon's loops, its fps gauges and uptime, the wait for clients, the snapshot interval and
+    // a snapshot's age, the viewer's rate limit and MQTT's backoff run on it (tests pass a fake one).
+    const Clock* clock = &steady_clock();
   };
 
   // Loads and validates the config; binds the servers. Throws InputError.
@@ -71,7 +75,7 @@ class Daemon {
   // pointer: status() runs on the HTTP thread while a reload may rebind.
   mutable std::mutex feeds_mu_;
   std::vector<std::unique_ptr<Feed>> feeds_;
-  std::chrono::steady_clock::time_point started_;
+  Clock::time_point started_;
 };
 
 }  // namespace cuetrack

@@ -4,12 +4,12 @@ namespace cuetrack {
 
 FpsGauge::FpsGauge(double window_s, double min_spacing_s) : window_(window_s), spacing_(min_spacing_s) {}
 
-void FpsGauge::start(Clock::time_point t, std::uint64_t frames) {
+void FpsGauge::start(time_point t, std::uint64_t frames) {
   samples_.clear();
   samples_.push_back({t, frames});
 }
 
-void FpsGauge::sample(Clock::time_point t, std::uint64_t frames) {
+void FpsGauge::sample(time_point t, std::uint64_t frames) {
   if (samples_.empty()) return;  // not started
   if (t < samples_.back().t) return;  // clocks are steady; ignore a stale caller
   if (samples_.size() >= 2 && t - samples_[samples_.size() - 2].t < spacing_)
@@ -20,7 +20,7 @@ void FpsGauge::sample(Clock::time_point t, std::uint64_t frames) {
   while (samples_.size() >= 2 && samples_[1].t <= t - window_) samples_.pop_front();
 }
 
-double FpsGauge::rate(Clock::time_point t, std::uint64_t frames) const {
+double FpsGauge::rate(time_point t, std::uint64_t frames) const {
   if (samples_.empty()) return 0;
   // The base: the newest sample at or before t - window, else the start.
   const Sample* base = &samples_.front();

@@ -19,18 +19,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Steady = std::chrono::steady_clock;
-
 // This thread's CPU time: what a snapshot costs, whatever else the machine runs.
 double thread_cpu_ms() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
-}
-
-std::int64_t unix_ms_now() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 // Hands every update to the real tracker, then lets the writer take its
@@ -142,12 +135,14 @@ std::string state_fingerprint(const FeedConfig& c, std::size_t feature_dim) {
   return s;
 }
 
-SnapshotWriter::SnapshotWriter(std::string path, std::string source, std::string fingerprint, double interval_s)
+SnapshotWriter::SnapshotWriter(std::string path, std::string source, std::string fingerprint, double interval_s,
+                               const Clock& clock)
     : path_(std::move(path)),
       source_(std::move(source)),
       fingerprint_(std::move(fingerprint)),
       interval_s_(interval_s),
-      next_(Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(interval_s))) {
+      clock_(clock),
+      next_(clock.now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(interval_s))) {
   thread_ = std::thread([this] { loop(); });
 }
 
@@ -170,7 +165,7 @@ TrackerSnapshot SnapshotWriter::take(const Tracker& t, bool final) {
   TrackerSnapshot s = t.snapshot();
   s.source = source_;
   s.config = fingerprint_;
-  s.saved_unix_ms = unix_ms_now();
+  s.saved_unix_ms = clock_.unix_ms();
   s.final = final;
   // The reserve: three times the most public ids given in one interval, at least 16.
   if (last_public_ > 0) max_issued_ = std::max(max_issued_, s.next_public_id - last_public_);
@@ -179,11 +174,11 @@ TrackerSnapshot SnapshotWriter::take(const Tracker& t, bool final) {
   return s;
 }
 
-double SnapshotWriter::after_update(const Tracker& t) {
-  const auto now = Steady::now();
-  if (now < next_) return 0;
+bool SnapshotWriter::after_update(const Tracker& t) {
+  const auto now = clock_.now();
+  if (now < next_) return false;
   const double cpu0 = thread_cpu_ms();
-  next_ = now + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(interval_s_));
+  next_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(interval_s_));
   TrackerSnapshot s = take(t, false);
   {
     std::lock_guard lk(mu_);
@@ -194,7 +189,7 @@ double SnapshotWriter::after_update(const Tracker& t) {
   ++taken_;
   copy_ms_sum_ += cpu;
   copy_ms_max_ = std::max(copy_ms_max_, cpu);
-  return std::chrono::duration<double, std::milli>(Steady::now() - now).count();
+  return true;
 }
 
 void SnapshotWriter::write_final(const Tracker& t) {
@@ -243,7 +238,7 @@ void SnapshotWriter::loop() {
 }
 
 void prepare_feed_state(PipelineStages& st, const FeedConfig& cfg, const std::string& state_dir,
-                        const StateConfig& state, const std::atomic<bool>& stop) {
+                        const StateConfig& state, const std::atomic<bool>& stop, const Clock& clock) {
   if (state_dir.empty() || !st.source->live()) return;  // a finite source replays from its first frame
   const std::string& name = st.name;
   std::error_code ec;
@@ -268,7 +263,7 @@ void prepare_feed_state(PipelineStages& st, const FeedConfig& cfg, const std::st
       spdlog::warn("feed '{}': snapshot refused, starting fresh: {} (kept as {}.refused)", name, e.what(), path);
     }
     if (s) {
-      const double age_s = double(unix_ms_now() - s->saved_unix_ms) / 1000.0;
+      const double age_s = double(clock.unix_ms() - s->saved_unix_ms) / 1000.0;
       std::string why;
       if (age_s > state.max_age_s) why = fmt::format("too old ({:.1f} s, state.max_age_s {})", age_s, state.max_age_s);
       else if (age_s < -1.0) why = fmt::format("from the future ({:.1f} s ahead: the clock changed?)", -age_s);
@@ -301,7 +296,7 @@ void prepare_feed_state(PipelineStages& st, const FeedConfig& cfg, const std::st
   }
   if (offset > 0) st.source = std::make_unique<FrameOffsetSource>(std::move(st.source), offset);
   st.tracker = std::make_unique<SnapshottingTracker>(
-      std::move(st.tracker), std::make_unique<SnapshotWriter>(path, name, fingerprint, state.interval_s), stop);
+      std::move(st.tracker), std::make_unique<SnapshotWriter>(path, name, fingerprint, state.interval_s, clock), stop);
   spdlog::info("feed '{}': snapshots every {} s to {}", name, state.interval_s, path);
 }
 

@@ -26,6 +26,7 @@
 #include <thread>
 
 #include "config/config.h"
+#include "core/clock.h"
 #include "pipeline/association/tracker.h"
 #include "pipeline/pipeline.h"
 
@@ -48,13 +49,14 @@ std::string state_fingerprint(const FeedConfig& cfg, std::size_t feature_dim);
 // Writes one feed's snapshots on its own thread.
 class SnapshotWriter {
  public:
-  SnapshotWriter(std::string path, std::string source, std::string fingerprint, double interval_s);
+  // The interval runs on `clock`, and a snapshot's saved_unix_ms is its unix_ms().
+  SnapshotWriter(std::string path, std::string source, std::string fingerprint, double interval_s,
+                 const Clock& clock = steady_clock());
   ~SnapshotWriter();  // writes what is pending, joins, and logs what the snapshots cost
 
   // The track stage, after each update: every interval, copies the
-  // tracker's state and hands it to the writer thread. Returns the
-  // milliseconds it took (0 between snapshots).
-  double after_update(const Tracker& t);
+  // tracker's state and hands it to the writer thread. Returns whether it did.
+  bool after_update(const Tracker& t);
   // The final snapshot (a drain): written before it returns.
   void write_final(const Tracker& t);
 
@@ -68,7 +70,8 @@ class SnapshotWriter {
 
   const std::string path_, source_, fingerprint_;
   const double interval_s_;
-  std::chrono::steady_clock::time_point next_{};
+  const Clock& clock_;
+  Clock::time_point next_{};
   int last_public_ = 0, max_issued_ = 0;  // public ids given per interval, for the reserve
   long taken_ = 0;                          // snapshots copied by the track stage,
   double copy_ms_sum_ = 0, copy_ms_max_ = 0;  // and what the copies took there (CPU time)
@@ -88,8 +91,9 @@ class SnapshotWriter {
 // The daemon's StageHook for one feed: restores the stages from the feed's
 // snapshot (see the top of this file) and wraps the tracker so that it
 // snapshots. `stop` is the feed's stop flag: a finish() while it is set is
-// a drain, snapshotted before the targets end. Logs what it did.
+// a drain, snapshotted before the targets end. A snapshot's age and the
+// interval run on `clock`. Logs what it did.
 void prepare_feed_state(PipelineStages& st, const FeedConfig& cfg, const std::string& state_dir,
-                        const StateConfig& state, const std::atomic<bool>& stop);
+                        const StateConfig& state, const std::atomic<bool>& stop, const Clock& clock = steady_clock());
 
 }  // namespace cuetrack

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "pipeline/association/lifecycle_common.h"
 #include "pipeline/targets/geometry.h"
@@ -12,8 +13,7 @@
 namespace cuetrack {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double ms_since(Clock::time_point t0) { return steady_clock().ms_since(t0); }  // core/clock.h
 
 }  // namespace
 
@@ -115,7 +115,7 @@ void BaselineTracker::update(FramePacket& p) {
   const std::vector<Detection>& dets = p.detections;
 
   {
-    const auto t0 = Clock::now();
+    const auto t0 = steady_clock().now();
     sim_->begin_frame(p);
     scoring_ms += ms_since(t0);
   }
@@ -152,7 +152,7 @@ void BaselineTracker::update(FramePacket& p) {
       group_idx_.push_back(int(i));
     }
     if (group_.empty() || dets.empty()) continue;
-    const auto t0 = Clock::now();
+    const auto t0 = steady_clock().now();
     if (pass < 2) sim_->score(group_, dets, cost_);
     else last_box_iou_cost(group_, dets, cfg_.baseline.second_stage_min_iou, cost_);
     scoring_ms += ms_since(t0);

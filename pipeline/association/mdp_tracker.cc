@@ -5,14 +5,14 @@
 #include <cmath>
 #include <string>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "pipeline/targets/geometry.h"
 
 namespace cuetrack {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double ms_since(Clock::time_point t0) { return steady_clock().ms_since(t0); }  // core/clock.h
 
 static_assert(kMdpTemplates == 10, "mdp_params.h validates tracker.mdp.templates in [1, 10]");
 
@@ -278,7 +278,7 @@ void MdpTracker::update(FramePacket& p) {
   if (policy_) policy_->begin_frame(dets, p.height, p.frame);
 
   {
-    const auto t0 = Clock::now();
+    const auto t0 = steady_clock().now();
     sim_->begin_frame(p);
     scoring_ms += ms_since(t0);
   }
@@ -332,7 +332,7 @@ void MdpTracker::update(FramePacket& p) {
       for (int i : group_idx_) follow_templates(live_[std::size_t(i)], p.frame);
     }
     if (group_.empty() || dets.empty()) continue;
-    const auto t0 = Clock::now();
+    const auto t0 = steady_clock().now();
     if (pass == 0) tracked_cost(dets);
     else if (pass == 2) lost_cost(dets);
     else iou_cost(dets);

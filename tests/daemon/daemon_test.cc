@@ -20,8 +20,9 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/net/test_client.h"
-#include "tests/support/mot_sequence.h"
+#include "tests/support/fake_clock.h"
 #include "tests/support/input_error.h"
+#include "tests/support/mot_sequence.h"
 
 using namespace cuetrack;
 namespace fs = std::filesystem;
@@ -142,6 +143,41 @@ TEST(Daemon, ABadConfigIsRefusedNamingTheKey) {
                                         "    tracker: {baseline: {max_age: 0}}\n");
   const std::string msg = cuetrack::testing::message_of([&] { Daemon d(o); });
   EXPECT_NE(msg.find("tracker.baseline.max_age"), std::string::npos) << msg;
+}
+
+// The daemon's own loop, its uptime and its fps gauges run on its clock: a
+// fake one moves them exactly, however long the feeds took in real time.
+TEST(Daemon, FpsAndUptimeRunOnTheDaemonsClock) {
+  const fs::path dir = scratch("clock");
+  write_mot_sequence(dir / "a", 30, 25, false);
+  write_mot_sequence(dir / "long", 3000, 25, false);  // realtime: keeps the daemon running
+  testing_util::FakeClock clock;
+  const auto t0 = clock.now();
+  Daemon::Options o;
+  o.clock = &clock;
+  o.config_path = write_config(dir, "  - source: {name: a, uri: " + (dir / "a").string() + "}\n" +
+                                        "  - source: {name: long, uri: " + (dir / "long").string() + ", realtime: true}\n");
+  Daemon d(o);
+  std::atomic<bool> stop{false}, reload{false};
+  int rc = -1;
+  std::thread run([&] { rc = d.run(stop, reload); });
+  ASSERT_TRUE(status_until(d, [&](const DaemonStatus& s) {
+    const FeedStatus* f = feed(s, "a");
+    return f && f->state == "ended" && f->frames == 30;
+  }));
+  const auto wake = clock.next_wakeup();
+  ASSERT_TRUE(wake.has_value());
+  EXPECT_EQ(*wake - t0, std::chrono::milliseconds(100)) << "the main loop waits on the daemon's clock";
+  EXPECT_EQ(feed(d.status(), "a")->fps, 0) << "no time has passed: no rate yet";
+  EXPECT_EQ(d.status().uptime_s, 0);
+  clock.advance(std::chrono::seconds(2));
+  const DaemonStatus s = d.status();
+  EXPECT_DOUBLE_EQ(s.uptime_s, 2.0);
+  EXPECT_DOUBLE_EQ(feed(s, "a")->fps, 15.0) << "30 frames over the 2 s the clock moved";
+  stop = true;
+  clock.advance(std::chrono::milliseconds(100));
+  run.join();
+  EXPECT_EQ(rc, 0);
 }
 
 }  // namespace

@@ -6,7 +6,7 @@ using namespace cuetrack;
 using namespace std::chrono_literals;
 
 namespace {
-const FpsGauge::Clock::time_point t0{};
+const FpsGauge::time_point t0{};
 }
 
 TEST(FpsGauge, ZeroBeforeStartAndInTheFirstInstant) {

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "pipeline/detection/detector.h"
+#include "tests/support/fake_clock.h"
 #include "pipeline/features/appearance.h"
 
 using namespace cuetrack;
@@ -97,8 +98,10 @@ TEST(TrackerState, SnapshotFilesAreNamedByTheFeedAndNeverShared) {
 }
 
 // The final snapshot is written before write_final returns and wins over
-// a periodic one still waiting; periodic snapshots come at the interval.
+// a periodic one still waiting; periodic snapshots come at the interval, on
+// the writer's clock.
 TEST(TrackerState, WriterWritesPeriodicallyAndTheFinalOneLast) {
+  testing_util::FakeClock clock;
   const fs::path dir = scratch("writer");
   const std::string path = (dir / "cam.snapshot").string();
   TrackerConfig c;
@@ -107,14 +110,16 @@ TEST(TrackerState, WriterWritesPeriodicallyAndTheFinalOneLast) {
   FramePacket p;
   p.width = 320, p.height = 240;
   {
-    SnapshotWriter w(path, "cam", "fp", 0.05);
+    SnapshotWriter w(path, "cam", "fp", 0.05, clock);
+    std::vector<int> taken;
     for (int f = 1; f <= 40; ++f) {
       p.frame = f;
       p.detections = {Detection{Box{40.0 + f, 40, 30, 80}, 0.9, {}}};
       t->update(p);
-      w.after_update(*t);
-      usleep(5000);
+      clock.advance(std::chrono::milliseconds(5));
+      if (w.after_update(*t)) taken.push_back(f);
     }
+    EXPECT_EQ(taken, (std::vector<int>{10, 20, 30, 40})) << "every 50 ms at 5 ms a frame";
     for (int i = 0; i < 500 && w.written() == 0; ++i) usleep(10000);  // the writer thread's first periodic one
     ASSERT_GE(w.written(), 1u);
     w.write_final(*t);
@@ -126,6 +131,7 @@ TEST(TrackerState, WriterWritesPeriodicallyAndTheFinalOneLast) {
     EXPECT_EQ(s.config, "fp");
     EXPECT_EQ(s.targets.size(), 1u);
     EXPECT_GE(s.id_reserve, 16);
+    EXPECT_EQ(s.saved_unix_ms, clock.unix_ms()) << "stamped by the writer's clock";
   }
   EXPECT_TRUE(read_snapshot_file(path).final) << "nothing written after the final snapshot";
   // A path that cannot be written: counted, the tracker goes on.
@@ -194,5 +200,37 @@ TEST(TrackerState, PrepareRestoresWhatFitsAndOnlyTheIdsOtherwise) {
     EXPECT_TRUE(fs::exists(snapshot_path(dir.string(), "door") + ".refused"));
     EXPECT_FALSE(fs::exists(snapshot_path(dir.string(), "door")));
   }
+  fs::remove_all(dir.parent_path());
+}
+
+// A snapshot restores its targets up to state.max_age_s old, on the clock the
+// feed runs on; one a millisecond older restores the ids only.
+TEST(TrackerState, TargetsComeBackFromASnapshotAtMostMaxAgeOld) {
+  const fs::path dir = scratch("max_age");
+  testing_util::FakeClock clock;
+  FeedConfig cfg;
+  cfg.features.kind = "histogram";
+  cfg.tracker.baseline.min_hits = 1;
+  const std::size_t dim = make_appearance_extractor(cfg.features)->dimension();
+  std::atomic<bool> stop{false};
+  TrackerSnapshot s = snapshot_with_features(cfg.tracker, dim, "cam");
+  s.config = state_fingerprint(cfg, dim);
+  s.saved_unix_ms = clock.unix_ms();
+  s.next_public_id = 5;
+  s.final = true;
+  StateConfig state;
+  state.max_age_s = 10;
+  auto restored = [&] {
+    write_snapshot_file(snapshot_path(dir.string(), "cam"), s);
+    PipelineStages st = stages("cam", cfg.features, cfg.tracker);
+    prepare_feed_state(st, cfg, dir.string(), state, stop, clock);
+    const TrackerSnapshot now = st.tracker->snapshot();
+    EXPECT_EQ(now.next_public_id, 5) << "the ids go on either way";
+    return now.targets.size();
+  };
+  clock.advance(std::chrono::seconds(10));
+  EXPECT_EQ(restored(), 1u) << "10 s old";
+  clock.advance(std::chrono::milliseconds(1));
+  EXPECT_EQ(restored(), 0u) << "10.001 s old";
   fs::remove_all(dir.parent_path());
 }

@@ -21,6 +21,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <mutex>
 #include <optional>
 #include <vector>
@@ -32,9 +33,15 @@ namespace testing_util {
 class FakeClock final : public cuetrack::Clock {
  public:
   // Starts well after the epoch: code that reads time_point{} as "never" stays right.
-  explicit FakeClock(time_point start = time_point{} + std::chrono::seconds(1000)) : now_(start.time_since_epoch().count()) {}
+  explicit FakeClock(time_point start = time_point{} + std::chrono::seconds(1000))
+      : start_(start), now_(start.time_since_epoch().count()) {}
 
   time_point now() const override { return time_point(duration(now_.load())); }
+  // kUnixMsAtStart when made, then as much later as now() moved.
+  std::int64_t unix_ms() const override {
+    return kUnixMsAtStart + std::chrono::duration_cast<std::chrono::milliseconds>(now() - start_).count();
+  }
+  static constexpr std::int64_t kUnixMsAtStart = 1'800'000'000'000;
 
   bool wait_until(std::unique_lock<std::mutex>& lk, std::condition_variable& cv, time_point deadline,
                   const std::function<bool()>& done) const override {
@@ -100,6 +107,7 @@ class FakeClock final : public cuetrack::Clock {
     std::condition_variable* cv;
     time_point deadline;
   };
+  const time_point start_;
   std::atomic<duration::rep> now_;
   mutable std::mutex notify_mu_;  // held while advance_to() notifies
   mutable std::mutex mu_;         // guards waiters_
