@@ -32,10 +32,14 @@ class SourceLost : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// What source.reconnect, reconnect_initial_ms and reconnect_max_ms say (their defaults and ranges:
+// SourceConfig, source.h).
 struct ReconnectPolicy {
-  bool enabled = true;    // source.reconnect
-  int initial_ms = 500;   // source.reconnect_initial_ms: first wait after a loss
-  int max_ms = 10000;     // source.reconnect_max_ms: the wait doubles up to this
+  bool enabled;
+  int initial_ms;  // first wait after a loss
+  int max_ms;      // the wait doubles up to this
+
+  static ReconnectPolicy of(const SourceConfig& c) { return {c.reconnect, c.reconnect_initial_ms, c.reconnect_max_ms}; }
 };
 
 // Opens the inner source: throws SourceLost when the feed is not reachable

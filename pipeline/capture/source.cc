@@ -271,7 +271,7 @@ const SourceKind kSourceKinds[] = {
      }},
     {"stream",
      [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
-       ReconnectPolicy policy{cfg.reconnect, cfg.reconnect_initial_ms, cfg.reconnect_max_ms};
+       const ReconnectPolicy policy = ReconnectPolicy::of(cfg);
        return std::make_unique<ReconnectingSource>(
            [cfg] { return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true); }, policy, "stream " + cfg.uri,
            cfg.fps);

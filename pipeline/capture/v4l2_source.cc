@@ -341,7 +341,7 @@ std::unique_ptr<FrameSource> open_v4l2_source(const SourceConfig& cfg, std::shar
   o.buffers = cfg.buffers;
   o.read_timeout_ms = cfg.read_timeout_ms;
   o.open_timeout_ms = cfg.open_timeout_ms;
-  ReconnectPolicy policy{cfg.reconnect, cfg.reconnect_initial_ms, cfg.reconnect_max_ms};
+  const ReconnectPolicy policy = ReconnectPolicy::of(cfg);
   return std::make_unique<ReconnectingSource>([o, dev] { return std::make_unique<V4l2Source>(o, dev); }, policy,
                                               "v4l2 " + cfg.uri, cfg.fps);
 }

@@ -10,17 +10,15 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
 
 namespace {
+// The message parse_config gives, "" when the text loads.
 std::string error_of(const std::string& yaml) {
-  try {
-    parse_config(yaml, "test.yaml");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  const std::string m = cuetrack::testing::message_of([&] { parse_config(yaml, "test.yaml"); });
+  return m == "(no InputError)" ? "" : m;
 }
 }  // namespace
 

@@ -4,6 +4,8 @@
 
 #include <map>
 
+#include "tests/support/input_error.h"
+
 using namespace cuetrack;
 
 namespace {
@@ -34,13 +36,10 @@ struct Outer {
   }
 };
 
+// The message validate_options gives, "" when `o` is valid.
 std::string error_of(const Outer& o) {
-  try {
-    validate_options("top", o);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  const std::string m = cuetrack::testing::message_of([&] { validate_options("top", o); });
+  return m == "(no InputError)" ? "" : m;
 }
 
 // Lists key paths and rule texts, as a docs generator would.

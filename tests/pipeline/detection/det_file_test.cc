@@ -11,9 +11,12 @@
 
 #include "core/error.h"
 #include "pipeline/detection/det_file.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
 namespace fs = std::filesystem;
+
+using cuetrack::testing::message_of;
 
 namespace {
 
@@ -27,15 +30,6 @@ struct TempFile {
   ~TempFile() { fs::remove(path); }
   std::string str() const { return path.string(); }
 };
-
-std::string error_of(const auto& fn) {
-  try {
-    fn();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "<no InputError>";
-}
 
 }  // namespace
 
@@ -78,7 +72,7 @@ TEST(DetFileDetector, MinScoreDropsOnlyLowerScores) {
 
 TEST(DetFileDetector, MalformedLineNamesFileAndLine) {
   TempFile f("bad.txt", "1,-1,0,0,10,10,1\n2,-1,0,0,10,10,1\n3,-1,zero,0,10,10,1\n");
-  std::string msg = error_of([&] { DetFileDetector d(f.str()); });
+  std::string msg = message_of([&] { DetFileDetector d(f.str()); });
   EXPECT_NE(msg.find(f.str() + ":3:"), std::string::npos) << msg;
 }
 
@@ -86,14 +80,14 @@ TEST(DetFileDetector, TruncatedLastLineIsRefusedNamingFileAndLine) {
   // The last line cut mid-field, in the height: it would parse as a box 4
   // pixels high with a default score; the missing score gives it away.
   TempFile cut("cut.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,-1,-1,-1\n3,-1,12,10,20,4");
-  std::string msg = error_of([&] { DetFileDetector d(cut.str()); });
+  std::string msg = message_of([&] { DetFileDetector d(cut.str()); });
   EXPECT_NE(msg.find(cut.str() + ":3: 6 columns, no score, where line 1 has one"), std::string::npos) << msg;
   // Cut in the middle of the last field ("-" is not a number) and after a comma.
   TempFile dash("dash.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,-1,-1,-");
-  msg = error_of([&] { DetFileDetector d(dash.str()); });
+  msg = message_of([&] { DetFileDetector d(dash.str()); });
   EXPECT_NE(msg.find(dash.str() + ":2:"), std::string::npos) << msg;
   TempFile comma("comma.txt", "1,-1,10,10,20,40,0.9,-1,-1,-1\n2,-1,11,10,20,40,0.8,");
-  msg = error_of([&] { DetFileDetector d(comma.str()); });
+  msg = message_of([&] { DetFileDetector d(comma.str()); });
   EXPECT_NE(msg.find(comma.str() + ":2:"), std::string::npos) << msg;
   // The same file whole (no final newline) loads; so does one whose lines
   // have no scores at all.
@@ -105,7 +99,7 @@ TEST(DetFileDetector, TruncatedLastLineIsRefusedNamingFileAndLine) {
 }
 
 TEST(DetFileDetector, MissingFileNamesThePath) {
-  std::string msg = error_of([] { DetFileDetector d("/nonexistent/cuetrack/det.txt"); });
+  std::string msg = message_of([] { DetFileDetector d("/nonexistent/cuetrack/det.txt"); });
   EXPECT_NE(msg.find("/nonexistent/cuetrack/det.txt"), std::string::npos) << msg;
 }
 
