@@ -273,8 +273,6 @@ void validate_config(const Config& cfg) {
   validate(cfg.mqtt);
 }
 
-FeedConfig Config::top_feed() const { return FeedConfig{source, detector, features, tracker, pipeline, output}; }
-
 std::vector<FeedConfig> Config::all_feeds() const {
   return feeds.empty() ? std::vector<FeedConfig>{top_feed()} : feeds;
 }
@@ -304,11 +302,7 @@ Config parse_config(const std::string& yaml, const std::string& name) {
   }
   read_feeds(root.IsMap() ? static_cast<const YAML::Node&>(root)["feeds"] : YAML::Node(), ctx, cfg);
   {
-    FeedConfig top_feed = cfg.top_feed();
-    resolve_model_paths(top_feed);
-    cfg.features = top_feed.features;
-    cfg.tracker = top_feed.tracker;
-    cfg.detector = top_feed.detector;
+    resolve_model_paths(cfg);  // the top-level sections
     for (auto& f : cfg.feeds) resolve_model_paths(f);
   }
   try {

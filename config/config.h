@@ -67,17 +67,6 @@ struct StateConfig {
   bool operator==(const StateConfig&) const = default;
 };
 
-// The sections of one feed, in file order, as FeedConfig and the top level of Config both have them.
-template <class V, class C>
-void visit_feed_sections(V& v, C& c) {
-  v.section("source", c.source);
-  v.section("detector", c.detector);
-  v.section("features", c.features);
-  v.section("tracker", c.tracker);
-  v.section("pipeline", c.pipeline);
-  v.section("output", c.output);
-}
-
 // Everything one feed's pipeline needs.
 struct FeedConfig {
   SourceConfig source;
@@ -89,20 +78,20 @@ struct FeedConfig {
 
   template <class V>
   void visit(V& v) {
-    visit_feed_sections(v, *this);
+    v.section("source", source);
+    v.section("detector", detector);
+    v.section("features", features);
+    v.section("tracker", tracker);
+    v.section("pipeline", pipeline);
+    v.section("output", output);
   }
   bool operator==(const FeedConfig&) const = default;
 };
 
-struct Config {
-  // Top-level sections: the single feed when there is no `feeds:` list, and
-  // the defaults that every entry of `feeds:` starts from otherwise.
-  SourceConfig source;
-  DetectorConfig detector;
-  FeaturesConfig features;
-  TrackerConfig tracker;
-  PipelineConfig pipeline;
-  OutputConfig output;
+// The top-level sections (the base FeedConfig) are the single feed when there
+// is no `feeds:` list, and the defaults that every entry of `feeds:` starts
+// from otherwise.
+struct Config : FeedConfig {
   // Daemon-wide sections.
   ServerConfig server;
   HttpConfig http;
@@ -119,18 +108,19 @@ struct Config {
   // The feeds to run: `feeds`, or the top-level sections as one feed.
   std::vector<FeedConfig> all_feeds() const;
   // The top-level sections as one feed.
-  FeedConfig top_feed() const;
+  FeedConfig top_feed() const { return *this; }
 
   // Every section of the schema, in file order (`feeds:` is read apart: each entry is a FeedConfig).
   template <class V>
   void visit(V& v) {
-    visit_feed_sections(v, *this);
+    FeedConfig::visit(v);
     v.section("server", server);
     v.section("http", http);
     v.section("mqtt", mqtt);
     v.section("log", log);
     v.section("state", state);
   }
+  bool operator==(const Config&) const = default;
 };
 
 // Parses YAML text; `name` prefixes error messages ("name:LINE: key: why" where the key is in the
