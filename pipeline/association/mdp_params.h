@@ -1,8 +1,7 @@
 // The options of `lifecycle: mdp` (keys tracker.mdp.*; docs/mdp.md). Active ->
 // Tracked | Inactive, Tracked <-> Lost, Lost -> Inactive. The MDP also reads
-// the tracker's common keys (history_length, feature_momentum, kalman,
-// kill_outside_frame, report_filtered_box, lost_score_decay) and the
-// similarity's (Lost targets). A header of its own so that TrackerConfig can
+// the keys both lifecycles share (declared once, in TrackerConfig::visit,
+// tracker.h) and the similarity's (Lost targets). A header of its own so that TrackerConfig can
 // hold them without the tracker.
 #pragma once
 
