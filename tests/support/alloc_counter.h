@@ -11,6 +11,16 @@
 namespace {
 std::atomic<long> g_allocs{0};
 std::atomic<bool> g_counting{false};
+
+// The operator new calls made while f() runs.
+template <class F>
+long allocations_in(F&& f) {
+  g_allocs = 0;
+  g_counting = true;
+  f();
+  g_counting = false;
+  return g_allocs.load();
+}
 }  // namespace
 
 void* operator new(std::size_t n) {

@@ -98,11 +98,10 @@ TEST(ActivePolicyParity, WarmFramesAllocateNothing) {
     for (int k = 0; k < 50; ++k)
       frames[f].push_back(Detection{Box{20.0 * k + double(f % 7), 100, 40, 100}, double((k * 37 + f * 11) % 101), {}});
   for (int f = 0; f < 20; ++f) p.begin_frame(frames[std::size_t(f)], 480, f + 1);
-  g_allocs = 0;
-  g_counting = true;
-  for (int f = 20; f < 200; ++f) p.begin_frame(frames[std::size_t(f)], 480, f + 1);  // the window fills at 82
-  g_counting = false;
-  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_EQ(allocations_in([&] {
+              for (int f = 20; f < 200; ++f) p.begin_frame(frames[std::size_t(f)], 480, f + 1);  // the window fills at 82
+            }),
+            0);
 }
 
 TEST(ActivePolicyShipped, EveryFamilyLoadsAndRanksScoresUp) {

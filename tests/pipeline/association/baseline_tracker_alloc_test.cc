@@ -14,12 +14,9 @@ namespace cuetrack {
 namespace {
 
 TEST(TrackerHotPath, TheCounterSeesAllocations) {
-  g_allocs = 0;
-  g_counting = true;
-  auto* v = new std::vector<int>(10);
-  g_counting = false;
+  std::vector<int>* v = nullptr;
+  EXPECT_GE(allocations_in([&] { v = new std::vector<int>(10); }), 2);
   delete v;
-  EXPECT_GE(g_allocs.load(), 2);
 }
 
 TEST(TrackerHotPath, DoesNotAllocateOnceWarm) {
@@ -53,11 +50,7 @@ TEST(TrackerHotPath, DoesNotAllocateOnceWarm) {
     for (int f = 60; f < frames; ++f) {
       std::swap(out.detections, ps[std::size_t(f)].detections);
       out.frame = f + 1;
-      g_allocs = 0;
-      g_counting = true;
-      tr->update(out);
-      g_counting = false;
-      during += g_allocs;
+      during += allocations_in([&] { tr->update(out); });
       std::swap(out.detections, ps[std::size_t(f)].detections);
     }
     EXPECT_EQ(during, 0) << "allocations in 60 warm frames (features " << features << ")";

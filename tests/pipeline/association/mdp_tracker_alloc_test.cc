@@ -58,14 +58,11 @@ long warm_allocations(bool pixels, long* flow_frames, std::vector<long>* flow_al
   EXPECT_EQ(out.tracks.size(), std::size_t(people));
   long during = 0;
   for (int f = 40; f < frames; ++f) {
-    g_allocs = 0;
-    g_counting = true;
-    feed(f);
-    g_counting = false;
+    const long allocs = allocations_in([&] { feed(f); });
     const bool flow_frame = pixels && f % 4 == 0;
-    if (flow_frame && flow_allocs) flow_allocs->push_back(g_allocs.load());
-    else during += g_allocs;
-    if (std::getenv("MDP_ALLOC_TRACE")) std::fprintf(stderr, "frame %d: %ld\n", f, g_allocs.load());
+    if (flow_frame && flow_allocs) flow_allocs->push_back(allocs);
+    else during += allocs;
+    if (std::getenv("MDP_ALLOC_TRACE")) std::fprintf(stderr, "frame %d: %ld\n", f, allocs);
     EXPECT_EQ(out.tracks.size(), std::size_t(people)) << f;
     EXPECT_TRUE(out.ended.empty()) << f;
   }

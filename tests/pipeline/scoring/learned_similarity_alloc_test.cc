@@ -18,12 +18,9 @@ namespace cuetrack {
 namespace {
 
 TEST(LearnedHotPath, TheCounterSeesAllocations) {
-  g_allocs = 0;
-  g_counting = true;
-  auto* v = new std::vector<int>(10);
-  g_counting = false;
+  std::vector<int>* v = nullptr;
+  EXPECT_GE(allocations_in([&] { v = new std::vector<int>(10); }), 2);
   delete v;
-  EXPECT_GE(g_allocs.load(), 2);
 }
 
 TEST(LearnedHotPath, ScoreAndHooksDoNotAllocateOnceWarm) {
