@@ -48,7 +48,8 @@ std::string fourcc_name(std::uint32_t f) {
   return s;
 }
 
-V4l2Source::V4l2Source(V4l2Options opt, std::shared_ptr<V4l2Device> dev) : opt_(std::move(opt)), dev_(std::move(dev)) {
+V4l2Source::V4l2Source(SourceConfig cfg, std::shared_ptr<V4l2Device> dev) : cfg_(std::move(cfg)), dev_(std::move(dev)) {
+  validate(cfg_);  // source.buffers in [2, 32], the timeouts >= 1, ...: the schema's ranges
   try {
     start();
   } catch (...) {
@@ -60,31 +61,31 @@ V4l2Source::V4l2Source(V4l2Options opt, std::shared_ptr<V4l2Device> dev) : opt_(
 V4l2Source::~V4l2Source() { stop(); }
 
 void V4l2Source::fail(const std::string& what, int err) const {
-  const std::string msg = opt_.device + ": " + what + " (" + std::strerror(err) + ")";
+  const std::string msg = cfg_.uri + ": " + what + " (" + std::strerror(err) + ")";
   if (transient(err)) throw SourceLost(msg);
   throw InputError(msg);
 }
 
 void V4l2Source::start() {
-  fd_ = dev_->open(opt_.device.c_str(), O_RDWR | O_NONBLOCK);
+  fd_ = dev_->open(cfg_.uri.c_str(), O_RDWR | O_NONBLOCK);
   if (fd_ < 0) {
     const int e = errno;
-    if (e == ENOENT) throw SourceLost(opt_.device + ": no such device (not plugged in?)");
+    if (e == ENOENT) throw SourceLost(cfg_.uri + ": no such device (not plugged in?)");
     fail("cannot open", e);
   }
 
   v4l2_capability cap{};
   if (dev_->ioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) {
     const int e = errno;
-    if (e == ENOTTY || e == EINVAL) throw InputError(opt_.device + ": not a V4L2 device");
+    if (e == ENOTTY || e == EINVAL) throw InputError(cfg_.uri + ": not a V4L2 device");
     fail("VIDIOC_QUERYCAP failed", e);
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
   format_.card = cstr(cap.card, sizeof cap.card);
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE))
-    throw InputError(opt_.device + ": '" + format_.card + "' is not a video capture device");
+    throw InputError(cfg_.uri + ": '" + format_.card + "' is not a video capture device");
   if (!(caps & V4L2_CAP_STREAMING))
-    throw InputError(opt_.device + ": '" + format_.card + "' does not support streaming I/O (mmap)");
+    throw InputError(cfg_.uri + ": '" + format_.card + "' does not support streaming I/O (mmap)");
 
   // Formats on offer.
   std::vector<std::uint32_t> offered;
@@ -100,7 +101,7 @@ void V4l2Source::start() {
   }
   auto has = [&](std::uint32_t f) { return std::find(offered.begin(), offered.end(), f) != offered.end(); };
   std::vector<std::uint32_t> order;
-  if (opt_.pixel_format == "yuyv")
+  if (cfg_.pixel_format == "yuyv")
     order = {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_JPEG};
   else
     order = {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_JPEG, V4L2_PIX_FMT_YUYV};
@@ -113,29 +114,29 @@ void V4l2Source::start() {
   if (!want) {
     std::string list;
     for (std::uint32_t f : offered) list += (list.empty() ? "" : ", ") + fourcc_name(f);
-    throw InputError(opt_.device + ": '" + format_.card + "' offers " + (list.empty() ? "no formats" : list) +
+    throw InputError(cfg_.uri + ": '" + format_.card + "' offers " + (list.empty() ? "no formats" : list) +
                      "; cuetrack decodes MJPG and YUYV only");
   }
-  if (opt_.pixel_format != "auto" && (want == V4L2_PIX_FMT_YUYV) != (opt_.pixel_format == "yuyv"))
-    format_.note = opt_.pixel_format + " not offered, using " + fourcc_name(want);
+  if (cfg_.pixel_format != "auto" && (want == V4L2_PIX_FMT_YUYV) != (cfg_.pixel_format == "yuyv"))
+    format_.note = cfg_.pixel_format + " not offered, using " + fourcc_name(want);
 
   // Size: keep the driver's current one unless asked.
   v4l2_format fmt{};
   fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (dev_->ioctl(fd_, VIDIOC_G_FMT, &fmt) < 0) fail("VIDIOC_G_FMT failed", errno);
   fmt.fmt.pix.pixelformat = want;
-  if (opt_.width > 0) fmt.fmt.pix.width = std::uint32_t(opt_.width);
-  if (opt_.height > 0) fmt.fmt.pix.height = std::uint32_t(opt_.height);
+  if (cfg_.width > 0) fmt.fmt.pix.width = std::uint32_t(cfg_.width);
+  if (cfg_.height > 0) fmt.fmt.pix.height = std::uint32_t(cfg_.height);
   fmt.fmt.pix.field = V4L2_FIELD_ANY;
   fmt.fmt.pix.bytesperline = 0;
   fmt.fmt.pix.sizeimage = 0;
   if (dev_->ioctl(fd_, VIDIOC_S_FMT, &fmt) < 0) fail("VIDIOC_S_FMT " + fourcc_name(want) + " failed", errno);
   const v4l2_pix_format& pix = fmt.fmt.pix;
   if (pix.pixelformat != V4L2_PIX_FMT_YUYV && !is_jpeg(pix.pixelformat))
-    throw InputError(opt_.device + ": driver answered S_FMT " + fourcc_name(want) + " with " +
+    throw InputError(cfg_.uri + ": driver answered S_FMT " + fourcc_name(want) + " with " +
                      fourcc_name(pix.pixelformat) + ", which cuetrack cannot decode");
   if (pix.width == 0 || pix.height == 0 || pix.width > 16384 || pix.height > 16384)
-    throw InputError(opt_.device + ": driver reports an invalid size " + std::to_string(pix.width) + "x" +
+    throw InputError(cfg_.uri + ": driver reports an invalid size " + std::to_string(pix.width) + "x" +
                      std::to_string(pix.height));
   format_.fourcc = pix.pixelformat;
   format_.width = int(pix.width);
@@ -144,8 +145,8 @@ void V4l2Source::start() {
   if (format_.fourcc == V4L2_PIX_FMT_YUYV && format_.bytesperline < format_.width * 2)
     format_.bytesperline = format_.width * 2;
   format_.sizeimage = pix.sizeimage;
-  if ((opt_.width > 0 && opt_.width != format_.width) || (opt_.height > 0 && opt_.height != format_.height)) {
-    const std::string n = "asked " + std::to_string(opt_.width) + "x" + std::to_string(opt_.height) + ", got " +
+  if ((cfg_.width > 0 && cfg_.width != format_.width) || (cfg_.height > 0 && cfg_.height != format_.height)) {
+    const std::string n = "asked " + std::to_string(cfg_.width) + "x" + std::to_string(cfg_.height) + ", got " +
                           std::to_string(format_.width) + "x" + std::to_string(format_.height);
     format_.note += (format_.note.empty() ? "" : "; ") + n;
   }
@@ -154,9 +155,9 @@ void V4l2Source::start() {
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (dev_->ioctl(fd_, VIDIOC_G_PARM, &parm) == 0) {
-    if (opt_.fps > 0 && (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
+    if (cfg_.fps > 0 && (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
       parm.parm.capture.timeperframe.numerator = 1000;
-      parm.parm.capture.timeperframe.denominator = std::uint32_t(std::lround(opt_.fps * 1000));
+      parm.parm.capture.timeperframe.denominator = std::uint32_t(std::lround(cfg_.fps * 1000));
       if (dev_->ioctl(fd_, VIDIOC_S_PARM, &parm) < 0) {
         const int e = errno;
         if (e == ENODEV || e == EIO) fail("VIDIOC_S_PARM failed", e);
@@ -172,9 +173,9 @@ void V4l2Source::start() {
   } else if (errno == ENODEV || errno == EIO) {
     fail("VIDIOC_G_PARM failed", errno);
   }  // else the driver has no rate control: fps stays unknown
-  if (opt_.fps > 0 && std::fabs(format_.fps - opt_.fps) > 0.01 * opt_.fps) {
+  if (cfg_.fps > 0 && std::fabs(format_.fps - cfg_.fps) > 0.01 * cfg_.fps) {
     std::ostringstream n;
-    n << "asked " << opt_.fps << " fps, got ";
+    n << "asked " << cfg_.fps << " fps, got ";
     if (format_.fps > 0)
       n << format_.fps;
     else
@@ -184,14 +185,14 @@ void V4l2Source::start() {
 
   // Buffers.
   v4l2_requestbuffers req{};
-  req.count = std::uint32_t(std::clamp(opt_.buffers, 2, 32));
+  req.count = std::uint32_t(cfg_.buffers);
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   req.memory = V4L2_MEMORY_MMAP;
   if (dev_->ioctl(fd_, VIDIOC_REQBUFS, &req) < 0) {
-    if (errno == EINVAL) throw InputError(opt_.device + ": does not support mmap streaming");
+    if (errno == EINVAL) throw InputError(cfg_.uri + ": does not support mmap streaming");
     fail("VIDIOC_REQBUFS failed", errno);
   }
-  if (req.count < 1) throw SourceLost(opt_.device + ": driver granted no buffers");
+  if (req.count < 1) throw SourceLost(cfg_.uri + ": driver granted no buffers");
   for (std::uint32_t i = 0; i < req.count; ++i) {
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -233,12 +234,12 @@ void V4l2Source::stop() noexcept {
 
 bool V4l2Source::read(FramePacket& p) {
   using clock = std::chrono::steady_clock;
-  const int timeout = first_ ? std::max(opt_.read_timeout_ms, opt_.open_timeout_ms) : opt_.read_timeout_ms;
+  const int timeout = first_ ? std::max(cfg_.read_timeout_ms, cfg_.open_timeout_ms) : cfg_.read_timeout_ms;
   const auto deadline = clock::now() + std::chrono::milliseconds(timeout);
   while (!interrupted_.load()) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock::now()).count();
     if (left <= 0)
-      throw SourceLost(opt_.device + ": no frame within " + std::to_string(timeout) + " ms (read_timeout_ms)");
+      throw SourceLost(cfg_.uri + ": no frame within " + std::to_string(timeout) + " ms (read_timeout_ms)");
     short rev = 0;
     const int r = dev_->poll(fd_, POLLIN, &rev, int(std::min<long long>(left, kPollSliceMs)));
     if (r < 0) {
@@ -246,7 +247,7 @@ bool V4l2Source::read(FramePacket& p) {
       fail("poll failed", errno);
     }
     if (r == 0) continue;
-    if (rev & POLLNVAL) throw SourceLost(opt_.device + ": descriptor no longer valid");
+    if (rev & POLLNVAL) throw SourceLost(cfg_.uri + ": descriptor no longer valid");
     // POLLERR: try DQBUF anyway, its errno says why (ENODEV when unplugged).
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -254,11 +255,11 @@ bool V4l2Source::read(FramePacket& p) {
     if (dev_->ioctl(fd_, VIDIOC_DQBUF, &b) < 0) {
       const int e = errno;
       if (e == EAGAIN && !(rev & (POLLERR | POLLHUP))) continue;
-      if (e == ENODEV) throw SourceLost(opt_.device + ": device unplugged (" + std::strerror(e) + ")");
-      if (e == EAGAIN) throw SourceLost(opt_.device + ": device reports an error (poll)");
-      throw SourceLost(opt_.device + ": VIDIOC_DQBUF failed (" + std::strerror(e) + ")");
+      if (e == ENODEV) throw SourceLost(cfg_.uri + ": device unplugged (" + std::strerror(e) + ")");
+      if (e == EAGAIN) throw SourceLost(cfg_.uri + ": device reports an error (poll)");
+      throw SourceLost(cfg_.uri + ": VIDIOC_DQBUF failed (" + std::strerror(e) + ")");
     }
-    if (b.index >= maps_.size()) throw SourceLost(opt_.device + ": driver returned unknown buffer index");
+    if (b.index >= maps_.size()) throw SourceLost(cfg_.uri + ": driver returned unknown buffer index");
     const auto now_steady = clock::now();
     const auto now_unix = std::chrono::system_clock::now();
     cv::Mat img;
@@ -286,12 +287,12 @@ bool V4l2Source::read(FramePacket& p) {
     q.index = index;
     if (dev_->ioctl(fd_, VIDIOC_QBUF, &q) < 0) {
       const int e = errno;
-      throw SourceLost(opt_.device + ": VIDIOC_QBUF failed (" + std::strerror(e) + ")");
+      throw SourceLost(cfg_.uri + ": VIDIOC_QBUF failed (" + std::strerror(e) + ")");
     }
     if (img.empty()) {
       ++corrupt_;
       if (++corrupt_run_ >= kMaxCorruptInARow)
-        throw SourceLost(opt_.device + ": " + std::to_string(corrupt_run_) + " frames in a row could not be decoded");
+        throw SourceLost(cfg_.uri + ": " + std::to_string(corrupt_run_) + " frames in a row could not be decoded");
       continue;
     }
     corrupt_run_ = 0;
@@ -322,7 +323,7 @@ bool V4l2Source::read(FramePacket& p) {
 
 std::string V4l2Source::describe() const {
   std::ostringstream s;
-  s << "v4l2 " << opt_.device << " (" << format_.card << ") " << fourcc_name(format_.fourcc) << " " << format_.width
+  s << "v4l2 " << cfg_.uri << " (" << format_.card << ") " << fourcc_name(format_.fourcc) << " " << format_.width
     << "x" << format_.height;
   if (format_.fps > 0) s << " @" << format_.fps << " fps";
   if (!format_.note.empty()) s << " [" << format_.note << "]";
@@ -332,17 +333,8 @@ std::string V4l2Source::describe() const {
 std::unique_ptr<FrameSource> open_v4l2_source(const SourceConfig& cfg, std::shared_ptr<V4l2Device> dev) {
   validate(cfg);
   if (cfg.uri.empty()) throw InputError("source.uri: no device given");
-  V4l2Options o;
-  o.device = cfg.uri;
-  o.pixel_format = cfg.pixel_format;
-  o.width = cfg.width;
-  o.height = cfg.height;
-  o.fps = cfg.fps;
-  o.buffers = cfg.buffers;
-  o.read_timeout_ms = cfg.read_timeout_ms;
-  o.open_timeout_ms = cfg.open_timeout_ms;
   const ReconnectPolicy policy = ReconnectPolicy::of(cfg);
-  return std::make_unique<ReconnectingSource>([o, dev] { return std::make_unique<V4l2Source>(o, dev); }, policy,
+  return std::make_unique<ReconnectingSource>([cfg, dev] { return std::make_unique<V4l2Source>(cfg, dev); }, policy,
                                               "v4l2 " + cfg.uri, cfg.fps);
 }
 

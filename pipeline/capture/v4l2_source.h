@@ -21,16 +21,6 @@
 
 namespace cuetrack {
 
-struct V4l2Options {
-  std::string device = "/dev/video0";
-  std::string pixel_format = "auto";  // auto (MJPEG first) | mjpeg | yuyv
-  int width = 0, height = 0;          // 0: keep the driver's current size
-  double fps = 0;                     // 0: keep the driver's current rate
-  int buffers = 4;
-  int read_timeout_ms = 5000;   // no frame for this long: SourceLost
-  int open_timeout_ms = 10000;  // the first frame after STREAMON may take this long
-};
-
 // What was negotiated with the driver.
 struct V4l2Format {
   std::uint32_t fourcc = 0;
@@ -47,10 +37,16 @@ std::string fourcc_name(std::uint32_t fourcc);
 
 class V4l2Source final : public FrameSource {
  public:
-  // Opens, negotiates and starts streaming. Throws SourceLost when the
-  // device is absent, busy or fails (worth retrying), InputError when it is
-  // not a streaming capture device or offers neither MJPEG nor YUYV.
-  V4l2Source(V4l2Options opt, std::shared_ptr<V4l2Device> dev);
+  // Opens cfg.uri, negotiates and starts streaming. From the source's
+  // config (SourceConfig, source.h: their defaults, ranges and docs) it reads
+  // uri (the device), pixel_format, width, height and fps (0: the driver's
+  // current), buffers, read_timeout_ms (no frame for this long: SourceLost)
+  // and open_timeout_ms (the first frame after STREAMON may take this long).
+  // Throws SourceLost when the device is absent, busy or fails (worth
+  // retrying), InputError for a value out of its range (validate(), naming
+  // source.<key>) or when it is not a streaming capture device or offers
+  // neither MJPEG nor YUYV.
+  V4l2Source(SourceConfig cfg, std::shared_ptr<V4l2Device> dev);
   ~V4l2Source() override;
   V4l2Source(const V4l2Source&) = delete;
   V4l2Source& operator=(const V4l2Source&) = delete;
@@ -76,7 +72,7 @@ class V4l2Source final : public FrameSource {
     void* addr = nullptr;
     std::size_t length = 0;
   };
-  V4l2Options opt_;
+  SourceConfig cfg_;
   std::shared_ptr<V4l2Device> dev_;
   int fd_ = -1;
   bool streaming_ = false;

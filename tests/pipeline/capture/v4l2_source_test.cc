@@ -23,9 +23,9 @@ using Steady = std::chrono::steady_clock;
 
 namespace {
 
-V4l2Options opts(const std::string& pixfmt, int w = 0, int h = 0, double fps = 0) {
-  V4l2Options o;
-  o.device = "/dev/video0";
+SourceConfig opts(const std::string& pixfmt, int w = 0, int h = 0, double fps = 0) {
+  SourceConfig o;
+  o.uri = "/dev/video0";
   o.pixel_format = pixfmt;
   o.width = w;
   o.height = h;
@@ -312,7 +312,7 @@ TEST(V4l2, IoErrorUnplugReconnects) {
 
 TEST(V4l2, StalledDeviceTimesOut) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
-  V4l2Options o = opts("auto");
+  SourceConfig o = opts("auto");
   o.read_timeout_ms = 120;
   o.open_timeout_ms = 120;
   V4l2Source src(o, dev);
@@ -332,7 +332,7 @@ TEST(V4l2, StalledDeviceTimesOut) {
 
 TEST(V4l2, InterruptEndsABlockedRead) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
-  V4l2Options o = opts("auto");
+  SourceConfig o = opts("auto");
   o.read_timeout_ms = 10000;
   V4l2Source src(o, dev);
   dev->stall(true);
@@ -532,6 +532,15 @@ TEST(V4l2, ConfigKeysAreValidated) {
   c = {};
   c.fps = -1;
   expect_key(c, "source.fps");
+  // The source itself checks the same ranges (it has no limits of its own): no open, no clamping.
+  c = opts("auto");
+  c.buffers = 33;
+  try {
+    V4l2Source src(c, dev);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("source.buffers: must be in [2, 32], got 33"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(dev->opens(), 0);
 }
 
