@@ -18,7 +18,7 @@ namespace {
 // The message parse_config gives, "" when the text loads.
 std::string error_of(const std::string& yaml) {
   const std::string m = cuetrack::testing::message_of([&] { parse_config(yaml, "test.yaml"); });
-  return m == "(no InputError)" ? "" : m;
+  return m == cuetrack::testing::kNoInputError ? "" : m;
 }
 }  // namespace
 

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 
 TEST(MotFormat, ParsesMot15Detection) {
   auto rows = parse_mot_text("1,-1,500,158,30.979,70.299,93.673,-3.70694,-7.16689,0\n", "det.txt");
@@ -27,12 +29,8 @@ TEST(MotFormat, ParsesSevenColumnsFloatIdsBlankLinesAndCrlf) {
 }
 
 TEST(MotFormat, ErrorNamesFileAndLine) {
-  try {
-    parse_mot_text("1,-1,1,2,3,4,1\n2,-1,abc,2,3,4,1\n", "seq/det/det.txt");
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(), "seq/det/det.txt:2: column 3 is not a number: 'abc'");
-  }
+  EXPECT_EQ(message_of([] { parse_mot_text("1,-1,1,2,3,4,1\n2,-1,abc,2,3,4,1\n", "seq/det/det.txt"); }),
+            "seq/det/det.txt:2: column 3 is not a number: 'abc'");
 }
 
 TEST(MotFormat, RejectsShortLinesBadFramesAndNegativeSizes) {

@@ -39,7 +39,7 @@ struct Outer {
 // The message validate_options gives, "" when `o` is valid.
 std::string error_of(const Outer& o) {
   const std::string m = cuetrack::testing::message_of([&] { validate_options("top", o); });
-  return m == "(no InputError)" ? "" : m;
+  return m == cuetrack::testing::kNoInputError ? "" : m;
 }
 
 // Lists key paths and rule texts, as a docs generator would.

@@ -6,6 +6,7 @@
 
 using namespace cuetrack;
 using cuetrack::testing::message_of;
+using cuetrack::testing::kNoInputError;
 
 namespace {
 
@@ -39,7 +40,7 @@ TEST(Registry, TheSchemaAcceptsWhatBuilds) {
   Options o;
   for (const std::string& name : registry_names(kKinds)) {
     o.kind = name;
-    EXPECT_EQ(message_of([&] { validate_options("x", o); }), "(no InputError)");
+    EXPECT_EQ(message_of([&] { validate_options("x", o); }), kNoInputError);
     EXPECT_STREQ(find_entry(kKinds, o.kind, "x.kind").name, name.c_str());
   }
   o.kind = "cube";

@@ -6,8 +6,10 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 namespace fs = std::filesystem;
 
 TEST(SeqInfo, ReadsSharedSequence) {
@@ -24,12 +26,8 @@ TEST(SeqInfo, ReadsSharedSequence) {
 TEST(SeqInfo, BadValueNamesKeyAndLine) {
   const fs::path p = fs::temp_directory_path() / "cuetrack_seqinfo_test.ini";
   std::ofstream(p) << "[Sequence]\nname=x\nseqLength=abc\n";
-  try {
-    read_seqinfo(p.string());
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(":3: key 'seqLength'"), std::string::npos) << e.what();
-  }
+  const std::string m = message_of([&] { read_seqinfo(p.string()); });
+  EXPECT_NE(m.find(":3: key 'seqLength'"), std::string::npos) << m;
   fs::remove(p);
 }
 
@@ -52,14 +50,7 @@ TEST(SeqInfo, ParsesTextWithCrlfSectionsAndComments) {
 // negative size or length was accepted. Each is now an InputError naming the
 // line and key.
 TEST(SeqInfo, OutOfRangeNumbersAreInputErrors) {
-  auto message = [](const std::string& text) -> std::string {
-    try {
-      parse_seqinfo(text, "s.ini");
-    } catch (const InputError& e) {
-      return e.what();
-    }
-    return "no error";
-  };
+  auto message = [](const std::string& text) { return message_of([&] { parse_seqinfo(text, "s.ini"); }); };
   EXPECT_EQ(message("imWidth=1e20\n"), "s.ini:1: key 'imWidth' must be an integer in 0..2147483647, got '1e20'");
   EXPECT_EQ(message("name=x\nseqLength=nan\n"), "s.ini:2: key 'seqLength' is not a number: 'nan'");
   EXPECT_EQ(message("imHeight=inf\n"), "s.ini:1: key 'imHeight' is not a number: 'inf'");

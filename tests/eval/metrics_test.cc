@@ -12,8 +12,10 @@
 #include "core/error.h"
 #include "core/mot_format.h"
 #include "eval/metrics.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 
 namespace {
 
@@ -256,12 +258,8 @@ TEST(EvalUnit, EmptyGroundTruth) {
 TEST(EvalUnit, DuplicateIdInAFrameIsAnInputErrorNamingTheLines) {
   auto res = parse_mot_text("1,4,0,0,10,10,1\n1,5,0,0,10,10,1\n1,4,20,0,10,10,1\n", "res.txt");
   auto gt = parse_mot_text("1,1,0,0,10,10,1\n", "gt.txt");
-  try {
-    evaluate_counts(gt, res, EvalRules::Mot15, "gt.txt", "res.txt");
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(), "res.txt:3: id 4 occurs twice in frame 1 (also line 1)");
-  }
+  EXPECT_EQ(message_of([&] { evaluate_counts(gt, res, EvalRules::Mot15, "gt.txt", "res.txt"); }),
+            "res.txt:3: id 4 occurs twice in frame 1 (also line 1)");
 }
 
 TEST(EvalUnit, CombinedSumsCountsNotScores) {

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "tests/net/http_fake_status.h"
 #include "tests/net/http_test_client.h"
+#include "tests/support/input_error.h"
 #include "tests/support/fake_clock.h"
 
 namespace cuetrack {
@@ -27,6 +28,7 @@ using testing::HttpReply;
 using testing::WsClient;
 using testing::fake_status;
 using testing::http_request;
+using cuetrack::testing::message_of;
 using testing::parse_metrics;
 namespace http = testing::http;
 
@@ -200,12 +202,8 @@ TEST(HttpServer, TooManyClientsGet503) {
 
 TEST(HttpServer, ConfigErrorsNameTheKey) {
   auto expect_key = [](HttpConfig c, const std::string& key) {
-    try {
-      validate(c);
-      ADD_FAILURE() << "no error for " << key;
-    } catch (const InputError& e) {
-      EXPECT_EQ(std::string(e.what()).rfind(key + ":", 0), 0u) << e.what();
-    }
+    const std::string m = message_of([&] { validate(c); });
+    EXPECT_EQ(m.rfind(key + ":", 0), 0u) << m;
   };
   HttpConfig c;
   EXPECT_NO_THROW(validate(c));
@@ -233,12 +231,8 @@ TEST(HttpServer, ConfigErrorsNameTheKey) {
   HttpServer first(test_config(), nullptr);
   HttpConfig same = test_config();
   same.port = first.port();
-  try {
-    HttpServer second(same, nullptr);
-    ADD_FAILURE() << "bound a port in use";
-  } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("http.port: cannot listen on 127.0.0.1:", 0), 0u) << e.what();
-  }
+  const std::string in_use = message_of([&] { HttpServer second(same, nullptr); });
+  EXPECT_EQ(in_use.rfind("http.port: cannot listen on 127.0.0.1:", 0), 0u) << in_use;
   HttpConfig bad_host = test_config();
   bad_host.host = "no.such.host.invalid";
   EXPECT_THROW(HttpServer(bad_host, nullptr), InputError);

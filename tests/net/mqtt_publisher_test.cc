@@ -35,11 +35,13 @@
 #include "net/messages.h"
 #include "net/mqtt_publisher.h"
 #include "tests/support/fake_clock.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
 
 using namespace std::chrono_literals;
+using cuetrack::testing::message_of;
 using Clock = std::chrono::steady_clock;
 
 constexpr const char* kMosquitto = "/usr/sbin/mosquitto";
@@ -310,12 +312,8 @@ std::vector<int> frame_numbers(const std::vector<Received>& msgs) {
 // --- configuration and encoding (no broker) -----------------------------
 
 void expect_key_error(const MqttConfig& c, const std::string& key) {
-  try {
-    validate(c);
-    ADD_FAILURE() << "no InputError for " << key;
-  } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind(key + ":", 0), 0u) << e.what();
-  }
+  const std::string m = message_of([&] { validate(c); });
+  EXPECT_EQ(m.rfind(key + ":", 0), 0u) << m;
 }
 
 TEST(MqttConfig, DefaultsAreValid) {
@@ -361,12 +359,8 @@ TEST(MqttConfig, BadValuesNameTheirKey) {
 TEST(MqttConfig, PublisherRejectsBadConfigBeforeConnecting) {
   MqttConfig c;
   c.qos = 7;
-  try {
-    MqttPublisher pub(c);
-    ADD_FAILURE() << "no InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("mqtt.qos"), std::string::npos) << e.what();
-  }
+  const std::string m = message_of([&] { MqttPublisher pub(c); });
+  EXPECT_NE(m.find("mqtt.qos"), std::string::npos) << m;
 }
 
 TEST(MqttTopics, SourceNamesBecomeOneSafeLevel) {

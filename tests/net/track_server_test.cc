@@ -11,11 +11,13 @@
 #include "net/messages.h"
 #include "net/track_server.h"
 #include "tests/net/test_client.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
 
 using cuetrack::testing::TestClient;
+using cuetrack::testing::message_of;
 using cuetrack::testing::wait_until;
 using nlohmann::json;
 using namespace std::chrono_literals;
@@ -249,25 +251,16 @@ TEST(TrackServer, BindFailureNamesThePort) {
   TrackServer first(test_config());
   ServerConfig cfg = test_config();
   cfg.port = first.port();
-  try {
-    TrackServer second(cfg);
-    FAIL() << "bound a port already in use";
-  } catch (const InputError& e) {
-    std::string what = e.what();
-    EXPECT_NE(what.find("server.port"), std::string::npos) << what;
-    EXPECT_NE(what.find(std::to_string(first.port())), std::string::npos) << what;
-    EXPECT_NE(what.find("in use"), std::string::npos) << what;
-  }
+  const std::string what = message_of([&] { TrackServer second(cfg); });
+  EXPECT_NE(what.find("server.port"), std::string::npos) << what;
+  EXPECT_NE(what.find(std::to_string(first.port())), std::string::npos) << what;
+  EXPECT_NE(what.find("in use"), std::string::npos) << what;
 }
 
 TEST(TrackServer, BadConfigNamesTheKey) {
   auto expect_key = [](ServerConfig cfg, const std::string& key) {
-    try {
-      TrackServer s(cfg);
-      ADD_FAILURE() << "accepted bad " << key;
-    } catch (const InputError& e) {
-      EXPECT_EQ(std::string(e.what()).rfind(key + ":", 0), 0u) << e.what();
-    }
+    const std::string m = message_of([&] { TrackServer s(cfg); });
+    EXPECT_EQ(m.rfind(key + ":", 0), 0u) << m;
   };
   ServerConfig c = test_config();
   c.slow_client_policy = "block";
@@ -374,14 +367,8 @@ TEST(TrackServerToken, LoopbackBindNeedsNoToken) {
   for (const char* host : {"0.0.0.0", "::", "192.0.2.1", "example.com"}) {
     ServerConfig c = test_config();
     c.host = host;
-    try {
-      validate(c);
-      ADD_FAILURE() << "no token required for " << host;
-    } catch (const InputError& e) {
-      EXPECT_EQ(std::string(e.what()).rfind("server.token: required when server.host is not a loopback address", 0),
-                0u)
-          << e.what();
-    }
+    const std::string m = message_of([&] { validate(c); });
+    EXPECT_EQ(m.rfind("server.token: required when server.host is not a loopback address", 0), 0u) << host << ": " << m;
     c.token = "t";
     EXPECT_NO_THROW(validate(c)) << host;
   }

@@ -20,12 +20,14 @@
 #include "net/messages.h"
 #include "net/track_server.h"
 #include "tests/net/test_client.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
 
 namespace fs = std::filesystem;
 using cuetrack::testing::TestClient;
+using cuetrack::testing::message_of;
 using cuetrack::testing::wait_until;
 using nlohmann::json;
 using namespace std::chrono_literals;
@@ -108,14 +110,9 @@ TEST_F(UnixSocketTest, StaleSocketFileIsReplaced) {
 
 TEST_F(UnixSocketTest, LiveSocketOrOtherFileIsNotTakenOver) {
   auto expect_unix_error = [&](const std::string& what) {
-    try {
-      TrackServer s(config());
-      ADD_FAILURE() << "started over " << what;
-    } catch (const InputError& e) {
-      std::string msg = e.what();
-      EXPECT_EQ(msg.rfind("server.unix_path:", 0), 0u) << msg;
-      EXPECT_NE(msg.find(what), std::string::npos) << msg;
-    }
+    const std::string msg = message_of([&] { TrackServer s(config()); });
+    EXPECT_EQ(msg.rfind("server.unix_path:", 0), 0u) << msg;
+    EXPECT_NE(msg.find(what), std::string::npos) << msg;
   };
   {
     // Someone else listening on the path (not a TrackServer of ours).
@@ -164,12 +161,8 @@ TEST_F(UnixSocketTest, NewServerInThisProcessTakesThePathOver) {
 
 TEST_F(UnixSocketTest, BadPathsNameTheKey) {
   auto expect_key = [](ServerConfig c) {
-    try {
-      TrackServer s(c);
-      ADD_FAILURE() << "accepted " << c.unix_path;
-    } catch (const InputError& e) {
-      EXPECT_EQ(std::string(e.what()).rfind("server.unix_path:", 0), 0u) << e.what();
-    }
+    const std::string m = message_of([&] { TrackServer s(c); });
+    EXPECT_EQ(m.rfind("server.unix_path:", 0), 0u) << c.unix_path << ": " << m;
   };
   ServerConfig c = config();
   c.unix_path = dir_ + "/missing/dir/stream.sock";

@@ -1,5 +1,6 @@
 // The message of the InputError a call throws, for tests that check what a
-// bad file or value is told; "(no InputError)" when it throws none.
+// bad file or value is told; kNoInputError when it throws none (so a check
+// that the message names something fails when nothing is thrown).
 #pragma once
 
 #include <functional>
@@ -9,13 +10,15 @@
 
 namespace cuetrack::testing {
 
+inline constexpr char kNoInputError[] = "(no InputError)";
+
 inline std::string message_of(const std::function<void()>& f) {
   try {
     f();
   } catch (const InputError& e) {
     return e.what();
   }
-  return "(no InputError)";
+  return kNoInputError;
 }
 
 }  // namespace cuetrack::testing

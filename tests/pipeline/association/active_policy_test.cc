@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "pipeline/association/mdp_tracker.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
@@ -127,14 +128,9 @@ void expect_bad(const std::string& name, const std::function<void(nlohmann::json
   nlohmann::json j = read_json(kSrc + "/models/active/generic.json");
   edit(j);
   const std::string path = write_tmp(name, j.dump());
-  try {
-    ActivePolicy::load(path);
-    ADD_FAILURE() << name << ": no error";
-  } catch (const InputError& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find(path), std::string::npos) << m;
-    EXPECT_NE(m.find(key), std::string::npos) << m;
-  }
+  const std::string m = testing::message_of([&] { ActivePolicy::load(path); });
+  EXPECT_NE(m.find(path), std::string::npos) << name << ": " << m;
+  EXPECT_NE(m.find(key), std::string::npos) << name << ": " << m;
 }
 
 TEST(ActivePolicyFile, BadFilesNameTheFileAndKey) {
@@ -150,18 +146,10 @@ TEST(ActivePolicyFile, BadFilesNameTheFileAndKey) {
   expect_bad("bias.json", [](nlohmann::json& j) { j.erase("bias"); }, "'bias'");
 
   const std::string junk = write_tmp("junk.json", "{\"format\": ");
-  EXPECT_THROW(ActivePolicy::load(junk), InputError);
-  try {
-    ActivePolicy::load(junk);
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("not valid JSON"), std::string::npos) << e.what();
-  }
-  try {
-    ActivePolicy::load("/nonexistent/policy.json");
-    ADD_FAILURE();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/policy.json"), std::string::npos);
-  }
+  std::string m = testing::message_of([&] { ActivePolicy::load(junk); });
+  EXPECT_NE(m.find("not valid JSON"), std::string::npos) << m;
+  m = testing::message_of([] { ActivePolicy::load("/nonexistent/policy.json"); });
+  EXPECT_NE(m.find("/nonexistent/policy.json"), std::string::npos) << m;
   EXPECT_THROW(ActivePolicy::load(write_tmp("list.json", "[1, 2]")), InputError);
 }
 
@@ -246,18 +234,11 @@ TEST(ChooseActivePolicy, ExplicitFamiliesFilesAndNone) {
   const std::string own = dir + "/frcnn.json";
   EXPECT_EQ(choose_active_policy(own, "builtin", "", dir).path, own);
   for (const std::string& bad : {std::string("mydetector"), dir + "/nope.json", std::string("")}) {
-    try {
-      choose_active_policy(bad, "builtin", "", dir);
-      ADD_FAILURE() << bad;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("detector.family"), std::string::npos) << e.what();
-    }
+    const std::string m = testing::message_of([&] { choose_active_policy(bad, "builtin", "", dir); });
+    EXPECT_NE(m.find("detector.family"), std::string::npos) << bad << ": " << m;
   }
-  try {
-    choose_active_policy("mydetector", "builtin", "", dir);
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("training/active_policy.py --family mydetector"), std::string::npos);
-  }
+  const std::string m = testing::message_of([&] { choose_active_policy("mydetector", "builtin", "", dir); });
+  EXPECT_NE(m.find("training/active_policy.py --family mydetector"), std::string::npos) << m;
   EXPECT_THROW(choose_active_policy("auto", "builtin", "", "/nonexistent"), InputError);
 }
 

@@ -17,6 +17,7 @@
 #include "pipeline/association/tracker.h"
 #include "pipeline/scoring/similarity.h"
 #include "tests/pipeline/association/mot_replay.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
@@ -215,12 +216,8 @@ TEST(Tracker, GapsInFrameNumbersAdvanceTheMotionAndDecreasingFramesAreRejected) 
   EXPECT_EQ(p.tracks[0].id, 1);
   EXPECT_EQ(p.tracks[0].state, TrackState::Tracked);
   p.frame = 12;
-  try {
-    tr->update(p);
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("cam0: frame 12 after frame 13"), std::string::npos) << e.what();
-  }
+  const std::string m = testing::message_of([&] { tr->update(p); });
+  EXPECT_NE(m.find("cam0: frame 12 after frame 13"), std::string::npos) << m;
 }
 
 // Random walkers that enter, leave, get missed and jitter.

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
@@ -30,12 +31,8 @@ TEST(FrameClock, CountsStepsAndRejectsFramesThatDoNotIncrease) {
   EXPECT_EQ(c.advance(packet(9)), 3);  // a gap
   EXPECT_EQ(c.frames_seen, 3);
   EXPECT_EQ(c.last_frame, 9);
-  try {
-    c.advance(packet(9));
-    FAIL() << "a repeated frame must throw";
-  } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(), "cam0: frame 9 after frame 9: the tracker needs increasing frame numbers");
-  }
+  EXPECT_EQ(testing::message_of([&] { c.advance(packet(9)); }),
+            "cam0: frame 9 after frame 9: the tracker needs increasing frame numbers");
   EXPECT_THROW(c.advance(packet(4)), InputError);
   EXPECT_EQ(c.frames_seen, 3);  // a rejected frame changes nothing
 }

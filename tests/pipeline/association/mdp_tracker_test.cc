@@ -19,6 +19,7 @@
 
 #include "core/error.h"
 #include "tests/pipeline/association/mot_replay.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
@@ -60,12 +61,8 @@ TEST(MdpConfig, ValidatesItsKeysByName) {
   auto expect_bad = [](auto mutate, const std::string& key) {
     TrackerConfig c = mdp_cfg();
     mutate(c);
-    try {
-      make_tracker(c);
-      ADD_FAILURE() << key << " accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("tracker." + key + ":"), std::string::npos) << e.what();
-    }
+    const std::string m = testing::message_of([&] { make_tracker(c); });
+    EXPECT_NE(m.find("tracker." + key + ":"), std::string::npos) << m;
   };
   expect_bad([](TrackerConfig& c) { c.mdp.max_lost = 0; }, "mdp.max_lost");
   expect_bad([](TrackerConfig& c) { c.mdp.active_frames = 0; }, "mdp.active_frames");

@@ -11,8 +11,11 @@
 #include "core/mot_format.h"
 #include "pipeline/association/mdp_tracker.h"
 #include "pipeline/association/tracker.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::kNoInputError;
+using cuetrack::testing::message_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -49,12 +52,7 @@ TrackerSnapshot sample() {
 }
 
 std::string error_of(std::string_view bytes) {
-  try {
-    decode_snapshot(bytes, "s.snap");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return message_of([&] { decode_snapshot(bytes, "s.snap"); });
 }
 
 }  // namespace
@@ -166,12 +164,8 @@ TEST(TrackerSnapshot, FileIsWrittenAtomicallyAndReadBack) {
   next.next_id = 50;
   write_snapshot_file(path, next);  // replaces the old one whole
   EXPECT_EQ(read_snapshot_file(path).next_id, 50);
-  try {
-    write_snapshot_file((dir / "absent" / "x.snapshot").string(), next);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("absent/x.snapshot.tmp: cannot create"), std::string::npos) << e.what();
-  }
+  const std::string m = message_of([&] { write_snapshot_file((dir / "absent" / "x.snapshot").string(), next); });
+  EXPECT_NE(m.find("absent/x.snapshot.tmp: cannot create"), std::string::npos) << m;
   fs::remove_all(dir);
 }
 
@@ -208,20 +202,19 @@ TEST(TrackerSnapshot, CommittedSeedsDecodeOrFailAsTheirNamesSay) {
   // What decodes restores into both trackers, or is refused naming the fault (as the fuzzer checks).
   for (const auto& entry : fs::directory_iterator(dir)) {
     TrackerSnapshot s;
-    try {
-      s = decode_snapshot(bytes(entry.path().filename().string().c_str()), "seed");
-    } catch (const InputError&) {
+    if (message_of([&] { s = decode_snapshot(bytes(entry.path().filename().string().c_str()), "seed"); }) !=
+        kNoInputError) {
       continue;
     }
     for (const char* lifecycle : {"baseline", "mdp"}) {
       TrackerConfig c;
       c.lifecycle = lifecycle;
       auto t = make_tracker(c);
-      try {
-        t->restore(s);
+      const std::string m = message_of([&] { t->restore(s); });
+      if (m == kNoInputError) {
         EXPECT_EQ(t->snapshot().targets.size(), s.targets.size()) << entry.path();
-      } catch (const InputError& e) {
-        EXPECT_TRUE(t->snapshot().targets.empty()) << entry.path() << ": " << e.what();
+      } else {
+        EXPECT_TRUE(t->snapshot().targets.empty()) << entry.path() << ": " << m;
       }
     }
   }
@@ -372,14 +365,7 @@ TEST(TrackerRestore, BadSnapshotsAreRefusedNamingTheFault) {
   TrackerSnapshot s = ran->snapshot();
   s.source = "cam";
   ASSERT_EQ(s.targets.size(), 1u);
-  auto error = [](Tracker& t, const TrackerSnapshot& s) -> std::string {
-    try {
-      t.restore(s);
-    } catch (const InputError& e) {
-      return e.what();
-    }
-    return "";
-  };
+  auto error = [](Tracker& t, const TrackerSnapshot& s) { return message_of([&] { t.restore(s); }); };
   EXPECT_NE(error(*ran, s).find("cam: restore() after the tracker has run"), std::string::npos);
   TrackerConfig base;
   EXPECT_NE(error(*make_tracker(base), s).find("cam: a snapshot of the mdp lifecycle cannot restore targets into the baseline"),
@@ -413,7 +399,7 @@ TEST(TrackerRestore, BadSnapshotsAreRefusedNamingTheFault) {
     bad = ls;
     bad.targets[0].extra[9] = 1e300;  // the first observation's frame
     EXPECT_NE(error(*make_tracker(learned), bad).find("bad observation frame"), std::string::npos);
-    EXPECT_EQ(error(*make_tracker(learned), ls), "");
+    EXPECT_EQ(error(*make_tracker(learned), ls), kNoInputError);
   }
   TrackerSnapshot b = s;
   b.lifecycle = "baseline";

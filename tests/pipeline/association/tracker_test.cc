@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 namespace cuetrack {
 namespace {
@@ -32,12 +33,8 @@ TEST(TrackerRegistry, EveryListedKindBuilds) {
 
 TEST(TrackerConfig, BadValuesNameTheirKey) {
   auto expect_key = [](TrackerConfig c, const std::string& key) {
-    try {
-      make_tracker(c);
-      ADD_FAILURE() << "no error for " << key;
-    } catch (const InputError& e) {
-      EXPECT_EQ(std::string(e.what()).rfind(key + ":", 0), 0u) << e.what();
-    }
+    const std::string m = testing::message_of([&] { make_tracker(c); });
+    EXPECT_EQ(m.rfind(key + ":", 0), 0u) << m;
   };
   TrackerConfig c;
   EXPECT_NO_THROW(make_tracker(c));

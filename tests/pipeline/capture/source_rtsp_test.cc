@@ -29,8 +29,10 @@
 
 #include "core/error.h"
 #include "pipeline/capture/source.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 using Clock = std::chrono::steady_clock;
 
 namespace {
@@ -277,12 +279,8 @@ TEST(Rtsp, ServerDownAtStart) {
   SourceConfig cfg = stream_config(port);
   // Reconnect off: the caller gets an InputError naming the URL.
   cfg.reconnect = false;
-  try {
-    open_source(cfg);
-    FAIL() << "opened a stream with no server";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(cfg.uri), std::string::npos) << e.what();
-  }
+  const std::string m = message_of([&] { open_source(cfg); });
+  EXPECT_NE(m.find(cfg.uri), std::string::npos) << m;
   // Reconnect on: the source waits for the server.
   cfg.reconnect = true;
   auto src = open_source(cfg);

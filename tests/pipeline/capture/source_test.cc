@@ -11,8 +11,10 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -28,12 +30,8 @@ TEST(Source, ResolvesKinds) {
 TEST(Source, MissingInputNamesThePath) {
   SourceConfig c;
   c.uri = "/nonexistent/clip.avi";
-  try {
-    open_source(c);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/clip.avi"), std::string::npos);
-  }
+  const std::string m = message_of([&] { open_source(c); });
+  EXPECT_NE(m.find("/nonexistent/clip.avi"), std::string::npos) << m;
   c.uri = "";
   EXPECT_THROW(open_source(c), InputError);
   c.uri = "/tmp";

@@ -17,8 +17,10 @@
 #include "core/error.h"
 #include "pipeline/capture/reconnect.h"
 #include "pipeline/capture/v4l2_sim.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 using Steady = std::chrono::steady_clock;
 
 namespace {
@@ -173,15 +175,10 @@ TEST(V4l2, DeviceWithNeitherFormatIsAClearError) {
   SimCameraConfig c;
   c.formats = {V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_GREY};
   auto dev = std::make_shared<SimulatedV4l2Device>(c);
-  try {
-    V4l2Source src(opts("auto"), dev);
-    FAIL() << "opened a device without MJPEG or YUYV";
-  } catch (const InputError& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("/dev/video0"), std::string::npos) << m;
-    EXPECT_NE(m.find("NV12, GREY"), std::string::npos) << m;
-    EXPECT_NE(m.find("MJPG and YUYV"), std::string::npos) << m;
-  }
+  const std::string m = message_of([&] { V4l2Source src(opts("auto"), dev); });
+  EXPECT_NE(m.find("/dev/video0"), std::string::npos) << m;
+  EXPECT_NE(m.find("NV12, GREY"), std::string::npos) << m;
+  EXPECT_NE(m.find("MJPG and YUYV"), std::string::npos) << m;
   EXPECT_EQ(dev->open_fds(), 0);
   // A configuration fault: no retrying even with reconnect on.
   SourceConfig cfg;
@@ -201,12 +198,8 @@ TEST(V4l2, NonCaptureOrNonStreamingDevicesAreRejected) {
     SimCameraConfig c;
     c.streaming = false;
     auto dev = std::make_shared<SimulatedV4l2Device>(c);
-    try {
-      V4l2Source src(opts("auto"), dev);
-      FAIL();
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("streaming"), std::string::npos);
-    }
+    const std::string m = message_of([&] { V4l2Source src(opts("auto"), dev); });
+    EXPECT_NE(m.find("streaming"), std::string::npos) << m;
     EXPECT_EQ(dev->open_fds(), 0);
   }
 }
@@ -429,12 +422,8 @@ TEST(V4l2, DeviceAbsentAtStart) {
   SourceConfig cfg;
   cfg.uri = "/dev/video0";
   cfg.reconnect = false;
-  try {
-    open_v4l2_source(cfg, dev);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/dev/video0: no such device"), std::string::npos) << e.what();
-  }
+  const std::string m = message_of([&] { open_v4l2_source(cfg, dev); });
+  EXPECT_NE(m.find("/dev/video0: no such device"), std::string::npos) << m;
   cfg.reconnect = true;
   cfg.reconnect_initial_ms = 5;
   cfg.reconnect_max_ms = 5;
@@ -503,12 +492,8 @@ TEST(V4l2, ConfigKeysAreValidated) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
   auto expect_key = [&](SourceConfig cfg, const std::string& key) {
     cfg.uri = "/dev/video0";
-    try {
-      open_v4l2_source(cfg, dev);
-      FAIL() << key;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
-    }
+    const std::string m = message_of([&] { open_v4l2_source(cfg, dev); });
+    EXPECT_NE(m.find(key), std::string::npos) << m;
   };
   SourceConfig c;
   c.pixel_format = "rgb24";
@@ -549,21 +534,12 @@ TEST(V4l2, RealSyscallsOnANonCameraNode) {
   SourceConfig cfg;
   cfg.uri = "/dev/null";
   cfg.kind = "v4l2";
-  try {
-    open_source(cfg);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/dev/null: not a V4L2 device"), std::string::npos) << e.what();
-  }
+  std::string m = message_of([&] { open_source(cfg); });
+  EXPECT_NE(m.find("/dev/null: not a V4L2 device"), std::string::npos) << m;
   cfg.uri = "/dev/video-cuetrack-absent";
   cfg.reconnect = false;
-  try {
-    open_source(cfg);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/dev/video-cuetrack-absent: no such device"), std::string::npos)
-        << e.what();
-  }
+  m = message_of([&] { open_source(cfg); });
+  EXPECT_NE(m.find("/dev/video-cuetrack-absent: no such device"), std::string::npos) << m;
 }
 
 // `uri: sim:...` goes through open_source like a real camera, paced.
@@ -594,12 +570,8 @@ TEST(V4l2, SimulatedCameraThroughOpenSource) {
   EXPECT_FALSE(src->read(p));
 
   cfg.uri = "sim:/nonexistent/clip.avi";
-  try {
-    open_source(cfg);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/clip.avi"), std::string::npos) << e.what();
-  }
+  const std::string m = message_of([&] { open_source(cfg); });
+  EXPECT_NE(m.find("/nonexistent/clip.avi"), std::string::npos) << m;
   cfg.uri = "sim:";
   EXPECT_THROW(open_source(cfg), InputError);
 }

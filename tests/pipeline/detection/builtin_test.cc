@@ -16,8 +16,10 @@
 #include "pipeline/detection/builtin.h"
 #include "pipeline/detection/detection_eval.h"
 #include "pipeline/detection/detector.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -201,12 +203,7 @@ TEST(BuiltinDetector, IsDeterministic) {
 
 TEST(BuiltinDetector, NeedsPixels) {
   BuiltinDetector det;
-  std::string msg;
-  try {
-    det.detect(cv::Mat(), 1);
-  } catch (const InputError& e) {
-    msg = e.what();
-  }
+  const std::string msg = message_of([&] { det.detect(cv::Mat(), 1); });
   EXPECT_NE(msg.find("builtin"), std::string::npos) << msg;
   EXPECT_THROW(det.detect(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), 1), InputError);
 }

@@ -8,8 +8,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
+using cuetrack::testing::message_of;
 
 namespace {
 double dot(const std::vector<float>& a, const std::vector<float>& b) {
@@ -91,12 +93,8 @@ TEST(ColorHistogram, NoPixelsLeavesFeaturesEmpty) {
 TEST(ColorHistogram, BadConfigNamesKey) {
   FeaturesConfig c;
   c.hue_bins = 0;
-  try {
-    make_appearance_extractor(c);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("features.hue_bins"), std::string::npos);
-  }
+  const std::string m = message_of([&] { make_appearance_extractor(c); });
+  EXPECT_NE(m.find("features.hue_bins"), std::string::npos) << m;
   c = FeaturesConfig{};
   c.kind = "vgg";
   EXPECT_THROW(make_appearance_extractor(c), InputError);

@@ -22,6 +22,7 @@
 #include "pipeline/nn/isa.h"
 #include "pipeline/nn/native_cnn.h"
 #include "tests/pipeline/nn/cnn_test_util.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
 using namespace cuetrack::testing;
@@ -94,20 +95,10 @@ TEST(NativeCnn, AutoTakesNativeForTheProjectCnnAndXnnpackForOtherGraphs) {
   c.stddev = {0.229, 0.224, 0.225};
   EXPECT_EQ(CnnAppearanceExtractor(c).engine(), "xnnpack");  // depthwise convolutions, pooling, gates
   c.engine = "native";
-  std::string msg;
-  try {
-    CnnAppearanceExtractor x(c);
-  } catch (const InputError& e) {
-    msg = e.what();
-  }
+  std::string msg = message_of([&] { CnnAppearanceExtractor x(c); });
   EXPECT_NE(msg.find(kOsnet + ": features.engine: native cannot run this graph (op "), std::string::npos) << msg;
   c.engine = "tensorrt";
-  msg.clear();
-  try {
-    CnnAppearanceExtractor x(c);
-  } catch (const InputError& e) {
-    msg = e.what();
-  }
+  msg = message_of([&] { CnnAppearanceExtractor x(c); });
   EXPECT_NE(msg.find("features.engine: unknown 'tensorrt' (known: auto, native, xnnpack, opencv)"), std::string::npos) << msg;
 }
 

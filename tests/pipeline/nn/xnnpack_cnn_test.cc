@@ -22,6 +22,7 @@
 #include "pipeline/nn/ctw.h"
 #include "pipeline/nn/xnnpack_cnn.h"
 #include "tests/pipeline/nn/cnn_test_util.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
 using namespace cuetrack::testing;
@@ -94,12 +95,7 @@ TEST(XnnpackCnn, AutoRunsOsnetOnXnnpackWithCvDnnFeatures) {
   if (!std::filesystem::exists(kOsnet)) GTEST_SKIP() << kOsnet << " absent";
   EXPECT_EQ(CnnAppearanceExtractor(osnet_cfg("auto")).engine(), "xnnpack");
   expect_same_as_cvdnn(osnet_cfg("opencv"), -2, 2, 1e-4);
-  std::string msg;
-  try {
-    CnnAppearanceExtractor x(osnet_cfg("native"));
-  } catch (const InputError& e) {
-    msg = e.what();
-  }
+  std::string msg = message_of([&] { CnnAppearanceExtractor x(osnet_cfg("native")); });
   EXPECT_NE(msg.find(kOsnet + ": features.engine: native cannot run this graph (op "), std::string::npos) << msg;
 }
 
