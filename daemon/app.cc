@@ -30,8 +30,7 @@ std::string detections_of(FeedConfig& cfg) {
     cfg.source.name = p.has_stem() ? p.stem().string() : cfg.source.uri;
   }
   if (cfg.detector.kind == "file") return "detections from " + cfg.detector.det_file;
-  const std::string kind = cfg.source.kind == "auto" ? resolve_source_kind(cfg.source.uri) : cfg.source.kind;
-  if (kind == "mot") {
+  if (resolve_source_kind(cfg.source) == "mot") {
     const fs::path det = fs::path(cfg.source.uri) / "det" / "det.txt";
     std::error_code ec;
     if (fs::is_regular_file(det, ec)) {

@@ -115,7 +115,7 @@ std::unique_ptr<Daemon::Feed> Daemon::launch(const FeedConfig& declared) {
   const std::string what = resolve_detections(fc);
   feed->declared = declared;
   feed->cfg = fc;
-  feed->kind = fc.source.kind == "auto" ? resolve_source_kind(fc.source.uri) : fc.source.kind;
+  feed->kind = resolve_source_kind(fc.source);
   Feed* f = feed.get();
   {
     std::vector<FrameSink*> shared{stream_.get()};

@@ -225,6 +225,10 @@ std::string resolve_source_kind(const std::string& uri) {
   return "video";
 }
 
+std::string resolve_source_kind(const SourceConfig& cfg) {
+  return cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
+}
+
 void validate(const SourceConfig& cfg) { validate_options("source", cfg); }
 
 std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
@@ -280,8 +284,7 @@ const SourceKind kSourceKinds[] = {
 
 std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg) {
   if (cfg.uri.empty()) throw InputError("source.uri: no input given");
-  const std::string kind = cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
-  return find_entry(kSourceKinds, kind, "source.kind").open(cfg);
+  return find_entry(kSourceKinds, resolve_source_kind(cfg), "source.kind").open(cfg);
 }
 }  // namespace
 

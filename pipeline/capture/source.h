@@ -136,5 +136,7 @@ std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg);
 
 // The kind "auto" resolves to, for a URI.
 std::string resolve_source_kind(const std::string& uri);
+// The kind a source opens as: cfg.kind, or what "auto" resolves to for cfg.uri.
+std::string resolve_source_kind(const SourceConfig& cfg);
 
 }  // namespace cuetrack

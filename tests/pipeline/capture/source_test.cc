@@ -25,6 +25,12 @@ TEST(Source, ResolvesKinds) {
   EXPECT_EQ(resolve_source_kind("rtsp://127.0.0.1:8554/x"), "stream");
   EXPECT_EQ(resolve_source_kind("/dev/video0"), "v4l2");
   EXPECT_EQ(resolve_source_kind("clip.mp4"), "video");
+  // A config's kind: its own, or what "auto" resolves to for its URI.
+  SourceConfig c;
+  c.uri = "/dev/video0";
+  EXPECT_EQ(resolve_source_kind(c), "v4l2");
+  c.kind = "video";
+  EXPECT_EQ(resolve_source_kind(c), "video");
 }
 
 TEST(Source, MissingInputNamesThePath) {
