@@ -18,19 +18,13 @@
 #include "pipeline/scoring/similarity.h"
 #include "tests/pipeline/association/mot_replay.h"
 #include "tests/support/input_error.h"
+#include "tests/support/tracker_scene.h"
 
 namespace cuetrack {
 namespace {
 
-Detection det(double cx, double cy, double w = 40, double h = 100, double score = 1.0) {
-  return Detection{Box{cx - w / 2, cy - h / 2, w, h}, score, {}};
-}
-
-const TrackOutput* find_id(const FramePacket& p, int id) {
-  for (const auto& t : p.tracks)
-    if (t.id == id) return &t;
-  return nullptr;
-}
+using testing::det;
+using testing::find_id;
 
 const TrackOutput* nearest(const FramePacket& p, double cx, double cy) {
   const TrackOutput* best = nullptr;

@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "tests/pipeline/association/mot_replay.h"
 #include "tests/support/input_error.h"
+#include "tests/support/tracker_scene.h"
 
 namespace cuetrack {
 namespace {
@@ -35,15 +36,8 @@ std::unique_ptr<MdpTracker> make_mdp(const TrackerConfig& c) {
   return std::make_unique<MdpTracker>(c, make_similarity(c));
 }
 
-Detection det(double cx, double cy, double w = 40, double h = 100, double score = 1.0) {
-  return Detection{Box{cx - w / 2, cy - h / 2, w, h}, score, {}};
-}
-
-const TrackOutput* find_id(const FramePacket& p, int id) {
-  for (const auto& t : p.tracks)
-    if (t.id == id) return &t;
-  return nullptr;
-}
+using testing::det;
+using testing::find_id;
 
 FramePacket step(Tracker& tr, int frame, std::vector<Detection> dets, cv::Mat image = {}) {
   FramePacket p;

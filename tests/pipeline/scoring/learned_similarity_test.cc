@@ -35,9 +35,12 @@ using testing::unit_vec;
 
 // ---------------------------------------------------------------- similarity
 
+// What run_walkers leaves: its targets, and the last frame's detections with the similarity's scores.
 struct Scene {
   std::vector<std::unique_ptr<Target>> targets;
   std::vector<const Target*> view;
+  std::vector<Detection> dets;
+  CostMatrix cost;
 };
 
 Detection det_at(double cx, double cy, double h, std::vector<float> f = {}) {
@@ -49,9 +52,11 @@ Detection det_at(double cx, double cy, double h, std::vector<float> f = {}) {
 }
 
 // Runs `frames` frames of people walking right; every target is matched to its own detection,
-// except target 2 which is missed at frame 4. Returns the similarity after a final score().
-void run_walkers(LearnedSimilarity& sim, int npeople, int frames, int dA, bool features, Scene& sc,
-                 std::vector<Detection>& dets, CostMatrix& cost, unsigned seed = 7) {
+// except target 2 which is missed at frame 4. Returns the scene after a final score() of frame
+// frames + 1.
+Scene run_walkers(LearnedSimilarity& sim, int npeople, int frames, int dA, bool features, unsigned seed = 7) {
+  Scene sc;
+  CostMatrix& cost = sc.cost;
   std::mt19937 rng(seed);
   std::vector<std::vector<float>> looks;
   for (int i = 0; i < npeople; ++i) looks.push_back(unit_vec(rng, std::size_t(dA)));
@@ -96,9 +101,18 @@ void run_walkers(LearnedSimilarity& sim, int npeople, int frames, int dA, bool f
   p.height = 1080;
   p.detections = make_dets(frames + 1);
   sim.begin_frame(p);
-  dets = p.detections;
-  for (auto& t : sc.targets) t->predicted = dets[std::size_t(t->id - 1)].box;
-  sim.score(sc.view, dets, cost);
+  sc.dets = p.detections;
+  for (auto& t : sc.targets) t->predicted = sc.dets[std::size_t(t->id - 1)].box;
+  sim.score(sc.view, sc.dets, cost);
+  return sc;
+}
+
+// The parameters of a random model written to `file`, without the pre-filter.
+LearnedParams random_model_params(const RandomModelSpec& s, const std::string& file) {
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, file);
+  lp.prefilter = false;
+  return lp;
 }
 
 class SimilarityVariants : public ::testing::TestWithParam<std::pair<std::string, std::string>> {};
@@ -107,25 +121,20 @@ TEST_P(SimilarityVariants, BatchedCachedScoresEqualTheOnePairReference) {
   RandomModelSpec s;
   s.cues = GetParam().first;
   s.variant = GetParam().second;
-  LearnedParams lp;
-  lp.model = testing::write_random_model(s, "sim_" + s.cues + s.variant + ".ctw");
-  lp.prefilter = false;
+  LearnedParams lp = random_model_params(s, "sim_" + s.cues + s.variant + ".ctw");
   lp.min_prob = 0;
   LearnedSimilarity sim(lp);
-  Scene sc;
-  std::vector<Detection> dets;
-  CostMatrix cost;
-  run_walkers(sim, 7, 9, s.dA, s.cues.find('A') != std::string::npos, sc, dets, cost);
-  ASSERT_EQ(cost.rows, 7u);
-  ASSERT_EQ(cost.cols, 7u);
+  const Scene sc = run_walkers(sim, 7, 9, s.dA, s.cues.find('A') != std::string::npos);
+  ASSERT_EQ(sc.cost.rows, 7u);
+  ASSERT_EQ(sc.cost.cols, 7u);
   const auto& pr = sim.last_probabilities();
   for (std::size_t i = 0; i < 7; ++i)
     for (std::size_t j = 0; j < 7; ++j) {
-      const PairInputs in = sim.pair_inputs(sc.view[i]->id, j, dets, s.cues.find('A') != std::string::npos);
+      const PairInputs in = sim.pair_inputs(sc.view[i]->id, j, sc.dets, s.cues.find('A') != std::string::npos);
       EXPECT_EQ(in.L, 6);
       const float ref = sim.model().forward(in).prob;
       EXPECT_NEAR(pr[i * 7 + j], ref, 2e-6) << i << "," << j;
-      EXPECT_NEAR(cost.at(i, j), 1.0 - ref, 2e-6);
+      EXPECT_NEAR(sc.cost.at(i, j), 1.0 - ref, 2e-6);
     }
 }
 
@@ -188,40 +197,31 @@ TEST(LearnedSimilarity, PrefilterGatesFarPairsAndMinProbForbids) {
   lp.gate_max_center_dist = 0.5;
   lp.min_prob = 0;
   LearnedSimilarity sim(lp);
-  Scene sc;
-  std::vector<Detection> dets;
-  CostMatrix cost;
-  run_walkers(sim, 5, 4, s.dA, false, sc, dets, cost);  // people 90 px apart, heights >= 120
+  const Scene sc = run_walkers(sim, 5, 4, s.dA, false);  // people 90 px apart, heights >= 120
   const auto& pr = sim.last_probabilities();
   for (std::size_t i = 0; i < 5; ++i)
     for (std::size_t j = 0; j < 5; ++j) {
       const bool near = i == j;  // neighbours are 90 px = 0.75 h away: outside the 0.5 h gate, IoU 0
-      EXPECT_EQ(std::isfinite(cost.at(i, j)), near) << i << "," << j;
+      EXPECT_EQ(std::isfinite(sc.cost.at(i, j)), near) << i << "," << j;
       EXPECT_EQ(std::isnan(pr[i * 5 + j]), !near);
     }
   // min_prob: forbids exactly the pairs below it.
   lp.min_prob = 0.5;
   LearnedSimilarity sim2(lp);
-  Scene sc2;
-  run_walkers(sim2, 5, 4, s.dA, false, sc2, dets, cost);
+  const Scene sc2 = run_walkers(sim2, 5, 4, s.dA, false);
   for (std::size_t i = 0; i < 5; ++i) {
     const float p = sim2.last_probabilities()[i * 5 + i];
-    EXPECT_EQ(std::isfinite(cost.at(i, i)), p >= 0.5f);
+    EXPECT_EQ(std::isfinite(sc2.cost.at(i, i)), p >= 0.5f);
   }
 }
 
 TEST(LearnedSimilarity, PairsWithoutFeaturesUseTheModelWithoutAppearance) {
   RandomModelSpec s;
-  LearnedParams lp;
-  lp.model = testing::write_random_model(s, "ami.ctw");
-  lp.prefilter = false;
+  LearnedParams lp = random_model_params(s, "ami.ctw");
   lp.min_prob = 0;
   {
     LearnedSimilarity sim(lp);
-    Scene sc;
-    std::vector<Detection> dets;
-    CostMatrix cost;
-    const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA, false, sc, dets, cost); });
+    const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA, false); });
     EXPECT_NE(msg.find("tracker.learned.model_no_appearance"), std::string::npos) << msg;
   }
   RandomModelSpec mi = s;
@@ -230,13 +230,10 @@ TEST(LearnedSimilarity, PairsWithoutFeaturesUseTheModelWithoutAppearance) {
   lp.model_no_appearance = testing::write_random_model(mi, "mi.ctw");
   LearnedSimilarity sim(lp);
   ASSERT_NE(sim.model_no_appearance(), nullptr);
-  Scene sc;
-  std::vector<Detection> dets;
-  CostMatrix cost;
-  run_walkers(sim, 3, 3, s.dA, false, sc, dets, cost);
+  const Scene sc = run_walkers(sim, 3, 3, s.dA, false);
   for (std::size_t i = 0; i < 3; ++i)
     for (std::size_t j = 0; j < 3; ++j) {
-      const float ref = sim.model_no_appearance()->forward(sim.pair_inputs(sc.view[i]->id, j, dets, false)).prob;
+      const float ref = sim.model_no_appearance()->forward(sim.pair_inputs(sc.view[i]->id, j, sc.dets, false)).prob;
       EXPECT_NEAR(sim.last_probabilities()[i * 3 + j], ref, 2e-6);
     }
   // A fallback that has A is refused.
@@ -246,14 +243,9 @@ TEST(LearnedSimilarity, PairsWithoutFeaturesUseTheModelWithoutAppearance) {
 
 TEST(LearnedSimilarity, WrongFeatureSizeAndConfigErrors) {
   RandomModelSpec s;
-  LearnedParams lp;
-  lp.model = testing::write_random_model(s, "ami2.ctw");
-  lp.prefilter = false;
+  LearnedParams lp = random_model_params(s, "ami2.ctw");
   LearnedSimilarity sim(lp);
-  Scene sc;
-  std::vector<Detection> dets;
-  CostMatrix cost;
-  const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA + 1, true, sc, dets, cost); });
+  const std::string msg = message_of([&] { run_walkers(sim, 3, 3, s.dA + 1, true); });
   EXPECT_NE(msg.find("tensor 'A.cand.weight' expects 10-d appearance features, the detections have 11"), std::string::npos)
       << msg;
   // A model found by its cues must hold them (an explicit file is taken as it is).
@@ -271,40 +263,30 @@ TEST(LearnedSimilarity, WrongFeatureSizeAndConfigErrors) {
 TEST(LearnedSimilarity, StatesFollowTheLifecycleAndMissesKeepTheCache) {
   RandomModelSpec s;
   s.cues = "MI";
-  LearnedParams lp;
-  lp.model = testing::write_random_model(s, "life.ctw");
-  lp.prefilter = false;
+  LearnedParams lp = random_model_params(s, "life.ctw");
   lp.min_prob = 0;
   LearnedSimilarity sim(lp);
-  Scene sc;
-  std::vector<Detection> dets;
-  CostMatrix cost;
-  run_walkers(sim, 4, 3, s.dA, false, sc, dets, cost);
+  Scene sc = run_walkers(sim, 4, 3, s.dA, false);
   EXPECT_EQ(sim.live_states(), 4u);
   // Target 2 was missed at frame 4 (history: frames 1, 2, 3... of 3 frames total it was matched at 2, 3).
-  const PairInputs in = sim.pair_inputs(2, 1, dets, false);
+  const PairInputs in = sim.pair_inputs(2, 1, sc.dets, false);
   EXPECT_EQ(in.L, 3);
   sim.on_target_removed(2);
   sim.on_target_removed(2);  // twice: harmless
   EXPECT_EQ(sim.live_states(), 3u);
-  EXPECT_THROW(sim.pair_inputs(2, 1, dets, false), InputError);
-  EXPECT_THROW(sim.score(sc.view, dets, cost), InputError);  // target 2 has no state any more
+  EXPECT_THROW(sim.pair_inputs(2, 1, sc.dets, false), InputError);
+  EXPECT_THROW(sim.score(sc.view, sc.dets, sc.cost), InputError);  // target 2 has no state any more
 }
 
 TEST(LearnedSimilarity, ParallelEqualsSerial) {
   RandomModelSpec s;
-  LearnedParams lp;
-  lp.model = testing::write_random_model(s, "par.ctw");
-  lp.prefilter = false;
+  LearnedParams lp = random_model_params(s, "par.ctw");
   lp.min_prob = 0;
   std::vector<float> a, b;
   for (int threads : {1, 2}) {
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
     LearnedSimilarity sim(lp);
-    Scene sc;
-    std::vector<Detection> dets;
-    CostMatrix cost;
-    run_walkers(sim, 12, 8, s.dA, true, sc, dets, cost);
+    run_walkers(sim, 12, 8, s.dA, true);
     (threads == 1 ? a : b) = sim.last_probabilities();
   }
   EXPECT_EQ(a, b);
