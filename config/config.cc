@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -249,12 +251,69 @@ void resolve_model_paths(FeedConfig& cfg) {
     cfg.detector.family = resolve_model_path(cfg.detector.family);
 }
 
+namespace {
+
+// What a stage's file must look like to be worth loading.
+enum class FileKind {
+  onnx,   // an ONNX model: a protobuf message (ModelProto), so its first byte is a field tag
+  ctw,    // a CTW1 weight file (pipeline/nn/ctw.h): "CTW1" first
+  bytes,  // anything not empty (a Darknet .cfg or .weights)
+};
+
+// Why `path` cannot be what `kind` says ("" when it can): it must be a regular file this process can read,
+// and start the way its kind does. Reads at most four bytes.
+std::string file_problem(const std::string& path, FileKind kind) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) return "cannot open '" + path + "' (no such file)";
+  if (!fs::is_regular_file(st)) return "'" + path + "' is not a regular file";
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return "cannot open '" + path + "' (" + std::strerror(errno) + ")";
+  char head[4] = {};
+  f.read(head, sizeof head);
+  const std::streamsize n = f.gcount();
+  if (n == 0) return "'" + path + "' is empty";
+  if (kind == FileKind::onnx) {
+    // A protobuf field tag: wire type varint (0) or length-delimited (2), field number not 0.
+    const auto b = static_cast<unsigned char>(head[0]);
+    if (((b & 7) != 0 && (b & 7) != 2) || (b & 0xf8) == 0)
+      return "'" + path + "' is not an ONNX model (it does not start as a protobuf message)";
+  } else if (kind == FileKind::ctw) {
+    if (n < 4 || std::memcmp(head, "CTW1", 4) != 0) return "'" + path + "' is not a CTW1 weight file (bad magic)";
+  }
+  return "";
+}
+
+void check_file(const char* key, const std::string& path, FileKind kind) {
+  const std::string problem = file_problem(path, kind);
+  if (!problem.empty()) throw InputError(std::string(key) + ": " + problem);
+}
+
+// The files the feed's stages will load, each checked without loading it.
+void check_feed_files(const FeedConfig& cfg) {
+  if (cfg.features.kind == "cnn") check_file("features.model", cfg.features.model, FileKind::onnx);
+  if (cfg.tracker.similarity == "learned") {
+    // The model, or the one named after the cues in model_dir.
+    const LearnedParams& l = cfg.tracker.learned;
+    check_file(l.model.empty() ? "tracker.learned.model_dir" : "tracker.learned.model", learned_model_path(l),
+               FileKind::ctw);
+  }
+  if (cfg.detector.kind == "darknet") {
+    check_file("detector.darknet_cfg", cfg.detector.darknet_cfg, FileKind::bytes);
+    check_file("detector.darknet_weights", cfg.detector.darknet_weights, FileKind::bytes);
+  }
+}
+
+}  // namespace
+
 void validate_feed(const FeedConfig& cfg) {
   validate(cfg.detector);
-  make_appearance_extractor(cfg.features);  // validates its keys
+  validate(cfg.features);
   validate(cfg.tracker);
   validate(cfg.pipeline);
   validate(cfg.source);
+  check_feed_files(cfg);
 }
 
 void validate_config(const Config& cfg) {

@@ -154,7 +154,12 @@ std::vector<std::pair<std::string, std::string>> config_renamed_keys();
 // share/cuetrack/ and the source tree; the first that has the file wins.
 // parse_config applies it to every feed.
 void resolve_model_paths(FeedConfig& cfg);
-// Runs the stages' own validation (detector, features, tracker, pipeline keys).
+// Checks a feed without building it, cheaply (parse_config and reloads run it on every feed): every key
+// of its sections, by the stages' own option checks, and the files its stages will load, by their key:
+// features.model (kind cnn) must be an ONNX file, the learned similarity's model a CTW1 file
+// (tracker.learned.model, or the file model_dir names), the Darknet .cfg and .weights readable
+// ("features.model: cannot open 'x.onnx' (no such file)"). It loads none of them: a stage loads its
+// file once, when build_pipeline builds the feed, and reports what only loading finds.
 void validate_feed(const FeedConfig& cfg);
 // validate_feed on every feed, plus the daemon-wide sections.
 void validate_config(const Config& cfg);

@@ -29,7 +29,8 @@ inline std::string resolve_detections(FeedConfig& cfg) { return resolve_feed(cfg
 using StageHook = std::function<void(PipelineStages&)>;
 
 // Opens the source, resolves the feed (resolve_feed with the source's frame
-// rate), validates it and builds every stage. Throws InputError.
+// rate), validates it once (validate_feed: keys and files, loading nothing)
+// and builds every stage, each loading its model files once. Throws InputError.
 std::unique_ptr<Pipeline> build_pipeline(const FeedConfig& cfg, std::vector<FrameSink*> sinks,
                                          const StageHook& hook = {});
 

@@ -9,6 +9,8 @@
 #include <map>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "core/error.h"
 #include "tests/support/input_error.h"
 
@@ -53,6 +55,51 @@ TEST(Config, WithoutAFileTheProductRunsTheBestMeasuredModel) {
   const Config full = parse_config("features: {kind: cnn}\ntracker: {lifecycle: mdp, similarity: learned}\n", "t");
   EXPECT_TRUE(std::filesystem::exists(full.features.model)) << full.features.model;
   EXPECT_TRUE(std::filesystem::exists(learned_model_path(full.tracker))) << learned_model_path(full.tracker);
+}
+
+// Validation checks the files the stages will load without loading them (parse_config and every reload
+// run it): each must be there, readable, and start as its kind does; the error names the file's key and line.
+TEST(Config, ModelFilesAreCheckedNotLoaded) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("cuetrack-config-models-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto write = [&](const std::string& name, const std::string& bytes) {
+    std::ofstream(dir / name, std::ios::binary) << bytes;
+    return (dir / name).string();
+  };
+  const std::string missing = (dir / "none.onnx").string();
+  EXPECT_EQ(error_of("features:\n  kind: cnn\n  model: " + missing + "\n"),
+            "test.yaml:3: features.model: cannot open '" + missing + "' (no such file)");
+  const std::string text = write("text.onnx", "this is not an onnx file");
+  EXPECT_EQ(error_of("features: {kind: cnn, model: " + text + "}\n"),
+            "test.yaml:1: features.model: '" + text + "' is not an ONNX model (it does not start as a protobuf message)");
+  EXPECT_EQ(error_of("features: {kind: cnn, model: " + write("empty.onnx", "") + "}\n"),
+            "test.yaml:1: features.model: '" + (dir / "empty.onnx").string() + "' is empty");
+  EXPECT_EQ(error_of("features: {kind: cnn, model: " + dir.string() + "}\n"),
+            "test.yaml:1: features.model: '" + dir.string() + "' is not a regular file");
+  // Only the kind that loads the file asks for it.
+  EXPECT_EQ(error_of("features: {kind: histogram, model: " + missing + "}\n"), "");
+  // A file that starts like a model is accepted without loading it: the stage that loads it, once, when the
+  // feed is built, reports what is wrong inside, naming the file.
+  const std::string junk = write("junk.onnx", std::string("\x08\x07junk", 6));
+  const Config c = parse_config("features: {kind: cnn, model: " + junk + "}\n", "test.yaml");
+  EXPECT_NE(cuetrack::testing::message_of([&] { make_appearance_extractor(c.features); })
+                .find(junk + ": not a model cv::dnn can read (features.model)"),
+            std::string::npos);
+  // The learned similarity's CTW1 file: its own key, or model_dir's file named after the cues.
+  EXPECT_EQ(error_of("tracker:\n  similarity: learned\n  learned: {model: " + text + "}\n"),
+            "test.yaml:3: tracker.learned.model: '" + text + "' is not a CTW1 weight file (bad magic)");
+  EXPECT_EQ(error_of("tracker: {similarity: learned, learned: {model_dir: " + dir.string() + "}}\n"),
+            "test.yaml:1: tracker.learned.model_dir: cannot open '" + (dir / "target_AMI.ctw").string() +
+                "' (no such file)");
+  EXPECT_EQ(error_of("tracker: {similarity: learned}\n"), "");  // the committed model
+  // Darknet's two files, and a feed's file at its own line.
+  EXPECT_EQ(error_of("detector: {kind: darknet, darknet_cfg: " + missing + ", darknet_weights: " + text + "}\n"),
+            "test.yaml:1: detector.darknet_cfg: cannot open '" + missing + "' (no such file)");
+  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    features:\n      kind: cnn\n      model: " + missing +
+                     "\n"),
+            "test.yaml:5: feeds[0].features.model: cannot open '" + missing + "' (no such file)");
+  fs::remove_all(dir);
 }
 
 TEST(Config, DetectorFamilyNamesTheActivePolicy) {
@@ -302,12 +349,15 @@ TEST(Config, ValidationErrorsNameKeyAndLine) {
 // The names a kind key accepts are its registry's: each one validates (and make_*() builds from the same list).
 TEST(Config, KindNamesComeFromTheRegistries) {
   for (const std::string& k : source_kinds()) EXPECT_EQ(error_of("source: {kind: " + k + "}\n"), "") << k;
+  const std::string darknet = (std::filesystem::temp_directory_path() / "cuetrack-config-test.cfg").string();
+  std::ofstream(darknet) << "[net]\n";  // validation checks the files are there, not what they hold
   for (const std::string& k : detector_kinds())
-    EXPECT_EQ(error_of("detector: {kind: " + k + ", det_file: d.txt, darknet_cfg: a, darknet_weights: b}\n"), "") << k;
-  for (const std::string& k : appearance_kinds()) {
-    if (k == "cnn") continue;  // it loads its model
-    EXPECT_EQ(error_of("features: {kind: " + k + "}\n"), "") << k;
-  }
+    EXPECT_EQ(error_of("detector: {kind: " + k + ", det_file: d.txt, darknet_cfg: " + darknet + ", darknet_weights: " +
+                       darknet + "}\n"),
+              "")
+        << k;
+  std::filesystem::remove(darknet);
+  for (const std::string& k : appearance_kinds()) EXPECT_EQ(error_of("features: {kind: " + k + "}\n"), "") << k;
   for (const std::string& e : cnn_engines()) EXPECT_EQ(error_of("features: {engine: " + e + "}\n"), "") << e;
   for (const std::string& p : slow_client_policies()) EXPECT_EQ(error_of("server: {slow_client_policy: " + p + "}\n"), "") << p;
   EXPECT_EQ(source_kinds().front(), "auto");
