@@ -15,10 +15,13 @@ namespace cuetrack {
 
 void validate(const FeaturesConfig& cfg) { validate_options("features", cfg); }
 
-ColorHistogramExtractor::ColorHistogramExtractor(const FeaturesConfig& cfg) : cfg_(cfg) { validate(cfg); }
+ColorHistogramExtractor::ColorHistogramExtractor(const FeaturesConfig& cfg) : cfg_(cfg) {
+  validate(cfg);
+  validate_options("features.histogram", cfg.histogram);  // checked by validate() only under kind histogram
+}
 
 std::size_t ColorHistogramExtractor::dimension() const {
-  return std::size_t(2 * cfg_.hue_bins * cfg_.sat_bins * cfg_.val_bins);
+  return std::size_t(2 * cfg_.histogram.hue_bins * cfg_.histogram.sat_bins * cfg_.histogram.val_bins);
 }
 
 void ColorHistogramExtractor::compute(const cv::Mat& bgr, const Box& box, std::vector<float>& out) const {
@@ -29,7 +32,7 @@ void ColorHistogramExtractor::compute(const cv::Mat& bgr, const Box& box, std::v
   if (r.width < 2 || r.height < 2) return;  // off-image: an all-zero feature matches nothing
   cv::Mat hsv;
   cv::cvtColor(bgr(r), hsv, cv::COLOR_BGR2HSV);
-  const int hb = cfg_.hue_bins, sb = cfg_.sat_bins, vb = cfg_.val_bins;
+  const int hb = cfg_.histogram.hue_bins, sb = cfg_.histogram.sat_bins, vb = cfg_.histogram.val_bins;
   // Direct binning is cheaper than cv::calcHist for two small histograms.
   const int split = hsv.rows / 2;
   for (int y = 0; y < hsv.rows; ++y) {
@@ -59,7 +62,7 @@ void ColorHistogramExtractor::compute(const cv::Mat& bgr, const Box& box, std::v
 void ColorHistogramExtractor::extract(const cv::Mat& bgr, std::vector<Detection>& dets) const {
   if (bgr.empty() || dets.empty()) return;
   tsan_release(&dets);  // oneTBB's handoffs are invisible to TSan (core/tsan.h)
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dets.size(), std::size_t(cfg_.grain)),
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dets.size(), std::size_t(cfg_.histogram.grain)),
                     tsan_task(&dets, [&](const tbb::blocked_range<std::size_t>& range) {
                       for (std::size_t i = range.begin(); i != range.end(); ++i) compute(bgr, dets[i].box, dets[i].feature);
                     }));

@@ -24,12 +24,26 @@ std::vector<std::string> appearance_kinds();
 // The engines a CNN runs on (cnn_appearance.h): auto, native, xnnpack, opencv.
 std::vector<std::string> cnn_engines();
 
-struct FeaturesConfig {
-  std::string kind = "histogram";
-  int hue_bins = 8;  // histogram: bins per channel, per body half
+// kind: histogram (ColorHistogramExtractor below).
+struct HistogramParams {
+  int hue_bins = 8;  // bins per channel, per body half
   int sat_bins = 4;
   int val_bins = 4;
   int grain = 4;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("hue_bins", hue_bins, closed(1, 64), "histogram bins of hue, per body half");
+    v.field("sat_bins", sat_bins, closed(1, 64), "bins of saturation");
+    v.field("val_bins", val_bins, closed(1, 64), "bins of value");
+    v.field("grain", grain, at_least(1), "detections per parallel task");
+  }
+  bool operator==(const HistogramParams&) const = default;
+};
+
+struct FeaturesConfig {
+  std::string kind = "histogram";
+  HistogramParams histogram;
 
   // kind: cnn (cnn_appearance.h, docs/learned-model.md): an ONNX re-ID model.
   // Input value of channel c = (pixel * scale - mean[c]) / std[c], NCHW float32.
@@ -52,10 +66,8 @@ struct FeaturesConfig {
     v.field("kind", kind, Choices{appearance_kinds()},
             "`histogram` (HSV colour histogram of the upper and lower body), `cnn` (an ONNX re-ID network, see "
             "`features.engine`) or `none`");
-    v.field("hue_bins", hue_bins, closed(1, 64), "histogram bins of hue, per body half");
-    v.field("sat_bins", sat_bins, closed(1, 64), "bins of saturation");
-    v.field("val_bins", val_bins, closed(1, 64), "bins of value");
-    v.field("grain", grain, at_least(1), "detections per parallel task");
+    // The last argument: the old flat spelling's prefix ("": features.hue_bins was the key of histogram.hue_bins).
+    v.section("histogram", histogram, kind == "histogram", "");
     v.field("model", model,
             "`kind: cnn`: the ONNX file (the project's CNN, or a user's own re-ID model; `appearance_cnn_b16.onnx` "
             "is the batch-16 one)");
@@ -91,7 +103,7 @@ struct FeaturesConfig {
   }
 };
 
-// Throws InputError naming the first bad key ("features.hue_bins: must be in [1, 64], got 0").
+// Throws InputError naming the first bad key ("features.histogram.hue_bins: must be in [1, 64], got 0").
 void validate(const FeaturesConfig& cfg);
 
 class AppearanceExtractor {

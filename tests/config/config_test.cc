@@ -310,6 +310,24 @@ TEST(Config, OldFlatTrackerKeysAreReadWithAWarning) {
   EXPECT_EQ(error_of("tracker: {flow_grid: 5}\n"), "test.yaml:1: tracker.flow_grid: unknown key");
 }
 
+// features.hue_bins and the other histogram keys were flat: read for one release, as features.histogram.*.
+TEST(Config, OldFlatHistogramKeysAreReadWithAWarning) {
+  const Config c = parse_config("features:\n  kind: histogram\n  hue_bins: 16\n  grain: 2\n", "old.yaml");
+  EXPECT_EQ(c.features.histogram.hue_bins, 16);
+  EXPECT_EQ(c.features.histogram.grain, 2);
+  EXPECT_EQ(c.features.histogram.sat_bins, 4);
+  ASSERT_EQ(c.warnings.size(), 2u);
+  EXPECT_EQ(c.warnings[0], "old.yaml:3: features.hue_bins is deprecated and read as features.histogram.hue_bins; rename it");
+  EXPECT_EQ(c.warnings[1], "old.yaml:4: features.grain is deprecated and read as features.histogram.grain; rename it");
+  EXPECT_TRUE(c.features == parse_config("features: {histogram: {hue_bins: 16, grain: 2}}\n", "new.yaml").features);
+  // Errors name the new key at the old key's line; both spellings at once are refused.
+  EXPECT_EQ(error_of("features:\n  val_bins: 0\n"), "test.yaml:2: features.histogram.val_bins: must be in [1, 64], got 0");
+  EXPECT_EQ(error_of("features: {sat_bins: 2, histogram: {sat_bins: 3}}\n"),
+            "test.yaml: features.sat_bins: is the old name of features.histogram.sat_bins, which is given too: keep one");
+  // The section is checked when the histogram runs, as the tracker's are.
+  EXPECT_EQ(error_of("features: {kind: none, histogram: {hue_bins: 0}}\n"), "");
+}
+
 TEST(Config, EqualConfigsCompareEqual) {
   const std::string yaml = "tracker: {lifecycle: mdp, mdp: {max_lost: 20}}\n";
   EXPECT_TRUE(parse_config(yaml, "a").top_feed() == parse_config(yaml, "b").top_feed());
@@ -327,7 +345,8 @@ TEST(Config, ValidationErrorsNameKeyAndLine) {
   EXPECT_EQ(error_of("detector:\n  builtin:\n    scale: 2\n"), "test.yaml:3: detector.builtin.scale: must be in (0, 1], got 2");
   EXPECT_EQ(error_of("detector: {kind: magic}\n"), "test.yaml:1: detector.kind: unknown 'magic' (known: file, builtin, darknet)");
   EXPECT_EQ(error_of("detector: {kind: file}\n"), "test.yaml: detector.det_file: required when detector.kind is 'file'");
-  EXPECT_EQ(error_of("features: {hue_bins: 0}\n"), "test.yaml:1: features.hue_bins: must be in [1, 64], got 0");
+  EXPECT_EQ(error_of("features: {histogram: {hue_bins: 0}}\n"),
+            "test.yaml:1: features.histogram.hue_bins: must be in [1, 64], got 0");
   EXPECT_EQ(error_of("features: {engine: tpu}\n"),
             "test.yaml:1: features.engine: unknown 'tpu' (known: auto, native, xnnpack, opencv)");
   EXPECT_EQ(error_of("features: {std: [1, 0, 1]}\n"), "test.yaml:1: features.std: values must be finite and non-zero");
@@ -342,8 +361,8 @@ TEST(Config, ValidationErrorsNameKeyAndLine) {
   // A feed's value is found at its own line, or at the top-level key it inherited.
   EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    detector: {min_score: .nan}\n"),
             "test.yaml:3: feeds[0].detector.min_score: must be a finite number or -inf, got nan");
-  EXPECT_EQ(error_of("features: {grain: 0}\nfeeds:\n  - source: {name: a, uri: /a}\n"),
-            "test.yaml:1: features.grain: must be >= 1, got 0");
+  EXPECT_EQ(error_of("features:\n  histogram: {grain: 0}\nfeeds:\n  - source: {name: a, uri: /a}\n"),
+            "test.yaml:2: features.histogram.grain: must be >= 1, got 0");
 }
 
 // The names a kind key accepts are its registry's: each one validates (and make_*() builds from the same list).

@@ -92,9 +92,12 @@ TEST(ColorHistogram, NoPixelsLeavesFeaturesEmpty) {
 
 TEST(ColorHistogram, BadConfigNamesKey) {
   FeaturesConfig c;
-  c.hue_bins = 0;
+  c.histogram.hue_bins = 0;
   const std::string m = message_of([&] { make_appearance_extractor(c); });
-  EXPECT_NE(m.find("features.hue_bins"), std::string::npos) << m;
+  EXPECT_NE(m.find("features.histogram.hue_bins: must be in [1, 64], got 0"), std::string::npos) << m;
+  // The extractor itself checks its section whatever the kind says.
+  c.kind = "cnn";
+  EXPECT_NE(message_of([&] { ColorHistogramExtractor x(c); }).find("features.histogram.hue_bins"), std::string::npos);
   c = FeaturesConfig{};
   c.kind = "vgg";
   EXPECT_THROW(make_appearance_extractor(c), InputError);
