@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -181,18 +180,17 @@ std::unique_ptr<FrameSource> open_mot(const SourceConfig& cfg) {
                                                info.height, dir.string());
 }
 
-// Decorates a source: stops after max_frames and/or paces it at its fps.
+// Decorates a source: stops after max_frames and/or paces it at its fps on `clock`.
 class ShapedSource final : public WrappedSource {
  public:
-  ShapedSource(std::unique_ptr<FrameSource> inner, int max_frames, bool realtime)
-      : WrappedSource(std::move(inner)), max_frames_(max_frames), realtime_(realtime) {}
+  ShapedSource(std::unique_ptr<FrameSource> inner, int max_frames, bool realtime, const Clock& clock)
+      : WrappedSource(std::move(inner)), max_frames_(max_frames), realtime_(realtime), clock_(clock) {}
   bool read(FramePacket& p) override {
     if (max_frames_ > 0 && count_ >= max_frames_) return false;
     if (realtime_ && inner_->fps() > 0) {
-      using namespace std::chrono;
-      const auto period = duration_cast<steady_clock::duration>(duration<double>(1.0 / inner_->fps()));
-      if (count_ == 0) next_ = steady_clock::now();
-      std::this_thread::sleep_until(next_);
+      const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / inner_->fps()));
+      if (count_ == 0) next_ = clock_.now();
+      clock_.sleep_until(next_);
       next_ += period;
     }
     if (!inner_->read(p)) return false;
@@ -207,11 +205,12 @@ class ShapedSource final : public WrappedSource {
  private:
   int max_frames_;
   bool realtime_;
+  const Clock& clock_;
   int count_ = 0;
-  std::chrono::steady_clock::time_point next_;
+  Clock::time_point next_;
 };
 
-std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg);
+std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg, const Clock& clock);
 
 }  // namespace
 
@@ -231,11 +230,11 @@ std::string resolve_source_kind(const SourceConfig& cfg) {
 
 void validate(const SourceConfig& cfg) { validate_options("source", cfg); }
 
-std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg) {
+std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg, const Clock& clock) {
   validate(cfg);
-  auto src = open_unshaped(cfg);
+  auto src = open_unshaped(cfg, clock);
   if (cfg.max_frames == 0 && !cfg.realtime) return src;
-  return std::make_unique<ShapedSource>(std::move(src), cfg.max_frames, cfg.realtime && !src->live());
+  return std::make_unique<ShapedSource>(std::move(src), cfg.max_frames, cfg.realtime && !src->live(), clock);
 }
 
 namespace {
@@ -243,18 +242,18 @@ namespace {
 // The registry of source kinds: source_kinds() lists it, open_unshaped() opens from it.
 struct SourceKind {
   const char* name;
-  std::unique_ptr<FrameSource> (*open)(const SourceConfig&);
+  std::unique_ptr<FrameSource> (*open)(const SourceConfig&, const Clock&);
 };
 const SourceKind kSourceKinds[] = {
     {"video",
-     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+     [](const SourceConfig& cfg, const Clock&) -> std::unique_ptr<FrameSource> {
        std::error_code ec;
        if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
        if (fs::is_directory(cfg.uri, ec)) throw InputError(cfg.uri + ": is a directory, not a video file");
        return std::make_unique<VideoSource>(cfg, cv::CAP_ANY, false);
      }},
     {"images",
-     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+     [](const SourceConfig& cfg, const Clock&) -> std::unique_ptr<FrameSource> {
        std::error_code ec;
        if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
        auto files = list_images(cfg.uri);
@@ -264,27 +263,28 @@ const SourceKind kSourceKinds[] = {
                                                     0, std::string());
      }},
     {"mot",
-     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+     [](const SourceConfig& cfg, const Clock&) -> std::unique_ptr<FrameSource> {
        std::error_code ec;
        if (!fs::exists(cfg.uri, ec)) throw InputError(cfg.uri + ": no such file or directory");
        return open_mot(cfg);
      }},
     {"v4l2",
-     [](const SourceConfig& cfg) {
-       return open_v4l2_source(cfg, cfg.uri.rfind("sim:", 0) == 0 ? simulated_camera(cfg.uri) : system_v4l2_device());
+     [](const SourceConfig& cfg, const Clock& clock) {
+       return open_v4l2_source(cfg, cfg.uri.rfind("sim:", 0) == 0 ? simulated_camera(cfg.uri) : system_v4l2_device(),
+                               clock);
      }},
     {"stream",
-     [](const SourceConfig& cfg) -> std::unique_ptr<FrameSource> {
+     [](const SourceConfig& cfg, const Clock& clock) -> std::unique_ptr<FrameSource> {
        const ReconnectPolicy policy = ReconnectPolicy::of(cfg);
        return std::make_unique<ReconnectingSource>(
            [cfg] { return std::make_unique<VideoSource>(cfg, cv::CAP_FFMPEG, true); }, policy, "stream " + cfg.uri,
-           cfg.fps);
+           cfg.fps, clock);
      }},
 };
 
-std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg) {
+std::unique_ptr<FrameSource> open_unshaped(const SourceConfig& cfg, const Clock& clock) {
   if (cfg.uri.empty()) throw InputError("source.uri: no input given");
-  return find_entry(kSourceKinds, resolve_source_kind(cfg), "source.kind").open(cfg);
+  return find_entry(kSourceKinds, resolve_source_kind(cfg), "source.kind").open(cfg, clock);
 }
 }  // namespace
 

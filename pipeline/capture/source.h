@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "core/clock.h"
 #include "core/options.h"
 #include "pipeline/frame.h"
 
@@ -132,7 +133,9 @@ class WrappedSource : public FrameSource {
 
 // Resolves `kind` ("auto" looks at the URI) and opens the source.
 // Throws InputError naming the path and reason when it cannot be opened.
-std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg);
+// A realtime source's pacing and a live source's reconnect backoff wait on
+// `clock` (tests pass a fake one).
+std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg, const Clock& clock = steady_clock());
 
 // The kind "auto" resolves to, for a URI.
 std::string resolve_source_kind(const std::string& uri);

@@ -330,12 +330,13 @@ std::string V4l2Source::describe() const {
   return s.str();
 }
 
-std::unique_ptr<FrameSource> open_v4l2_source(const SourceConfig& cfg, std::shared_ptr<V4l2Device> dev) {
+std::unique_ptr<FrameSource> open_v4l2_source(const SourceConfig& cfg, std::shared_ptr<V4l2Device> dev,
+                                              const Clock& clock) {
   validate(cfg);
   if (cfg.uri.empty()) throw InputError("source.uri: no device given");
   const ReconnectPolicy policy = ReconnectPolicy::of(cfg);
   return std::make_unique<ReconnectingSource>([cfg, dev] { return std::make_unique<V4l2Source>(cfg, dev); }, policy,
-                                              "v4l2 " + cfg.uri, cfg.fps);
+                                              "v4l2 " + cfg.uri, cfg.fps, clock);
 }
 
 }  // namespace cuetrack

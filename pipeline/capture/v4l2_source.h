@@ -85,8 +85,10 @@ class V4l2Source final : public FrameSource {
 };
 
 // A V4L2 source from the configuration (device = cfg.uri), wrapped in a
-// ReconnectingSource per cfg.reconnect*. Throws InputError for bad
-// configuration, or when the device cannot be opened and reconnect is off.
-std::unique_ptr<FrameSource> open_v4l2_source(const SourceConfig& cfg, std::shared_ptr<V4l2Device> dev);
+// ReconnectingSource per cfg.reconnect* whose backoff waits on `clock`.
+// Throws InputError for bad configuration, or when the device cannot be
+// opened and reconnect is off.
+std::unique_ptr<FrameSource> open_v4l2_source(const SourceConfig& cfg, std::shared_ptr<V4l2Device> dev,
+                                              const Clock& clock = steady_clock());
 
 }  // namespace cuetrack

@@ -250,7 +250,8 @@ TEST(HttpServer, DisabledBindsNothingAndSinksAcceptFrames) {
 }
 
 TEST(HttpViewer, WebSocketDeliversFramesAfterConsume) {
-  HttpServer srv(test_config(), [] { return fake_status(); });
+  testing_util::FakeClock clock;  // the rate limit's: each frame comes 20 ms after the last on it
+  HttpServer srv(test_config(), [] { return fake_status(); }, clock);
   FrameSink& sink = srv.viewer_sink("cam1");
   EXPECT_EQ(&sink, &srv.viewer_sink("cam1"));
   WsClient ws(srv.port(), "/ws");
@@ -281,7 +282,7 @@ TEST(HttpViewer, WebSocketDeliversFramesAfterConsume) {
     ASSERT_FALSE(img.empty()) << "not a JPEG";
     EXPECT_EQ(img.cols, 320);
     EXPECT_EQ(img.rows, 240);
-    std::this_thread::sleep_for(20ms);  // > 1/60 s: the next frame passes the rate limit
+    clock.advance(20ms);  // > 1/60 s: the next frame passes the rate limit
   }
   EXPECT_EQ(srv.stats().viewer_frames_encoded, 3u);
   EXPECT_TRUE(wait_until([&] { return srv.stats().viewer_frames_sent == 3; }));
@@ -333,10 +334,15 @@ TEST(HttpViewer, PixelLessFramesLargeFramesAndPerFeedSockets) {
 }
 
 TEST(HttpViewer, NothingEncodedWithoutViewersAndLateViewerGetsLatest) {
-  HttpServer srv(test_config(), [] { return fake_status(); });
+  // Frames 20 ms apart on the rate limit's clock (> 1/60 s): each would pass it, were anyone watching.
+  testing_util::FakeClock clock;
+  HttpServer srv(test_config(), [] { return fake_status(); }, clock);
   FrameSink& sink = srv.viewer_sink("cam1");
-  for (int f = 1; f <= 20; ++f) sink.consume(packet(f));
-  std::this_thread::sleep_for(50ms);
+  for (int f = 1; f <= 20; ++f) {
+    sink.consume(packet(f));
+    clock.advance(20ms);
+  }
+  std::this_thread::sleep_for(50ms);  // real time for the encoder thread, were it handed anything
   EXPECT_EQ(srv.stats().viewer_frames_encoded, 0u);
 
   WsClient ws(srv.port());
@@ -358,10 +364,10 @@ TEST(HttpViewer, NothingEncodedWithoutViewersAndLateViewerGetsLatest) {
   ASSERT_TRUE(wait_until([&] { return srv.stats().viewers == 0; }));
   const auto encoded = srv.stats().viewer_frames_encoded;
   for (int f = 22; f <= 30; ++f) {
+    clock.advance(20ms);
     sink.consume(packet(f));
-    std::this_thread::sleep_for(20ms);
   }
-  std::this_thread::sleep_for(50ms);
+  std::this_thread::sleep_for(50ms);  // real time for the encoder thread, as above
   EXPECT_EQ(srv.stats().viewer_frames_encoded, encoded);
 }
 
@@ -402,7 +408,10 @@ TEST(HttpViewer, RateLimitedToViewerFps) {
 }
 
 TEST(HttpViewer, StalledViewerNeverBlocksConsumeNorOtherViewers) {
-  HttpServer srv(test_config(), [] { return fake_status(); });
+  // The rate limit's clock moves 10 ms a frame: every other frame (60 of them) is handed to the
+  // encoder, however slow this build runs.
+  testing_util::FakeClock clock;
+  HttpServer srv(test_config(), [] { return fake_status(); }, clock);
   FrameSink& sink = srv.viewer_sink("cam1");
   WsClient stalled(srv.port(), "/ws", 4096);  // connects, then never reads
   ASSERT_TRUE(stalled.open()) << stalled.error();
@@ -431,7 +440,8 @@ TEST(HttpViewer, StalledViewerNeverBlocksConsumeNorOtherViewers) {
     const auto took = std::chrono::steady_clock::now() - a;
     worst = std::max(worst, took);
     in_consume += took;
-    std::this_thread::sleep_for(10ms);
+    clock.advance(10ms);
+    std::this_thread::sleep_for(10ms);  // real time for the encoder and the sockets
   }
   std::this_thread::sleep_for(200ms);
   done = true;

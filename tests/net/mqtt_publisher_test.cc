@@ -676,7 +676,8 @@ TEST(MqttPublisher, ReconnectsAfterBrokerRestartAndReannounces) {
   REQUIRE_MOSQUITTO();
   Broker broker(free_port());
   ASSERT_TRUE(broker.start());
-  MqttPublisher pub(config_for(broker.port(), "re"));
+  testing_util::FakeClock clock;  // the reconnect backoff's: the test advances it past the wait
+  MqttPublisher pub(config_for(broker.port(), "re"), clock);
   ASSERT_TRUE(wait_until([&] { return pub.connected(); }, 5s));
   FrameSink& sink = pub.sink("s");
   sink.consume(packet("s", 1));
@@ -688,7 +689,13 @@ TEST(MqttPublisher, ReconnectsAfterBrokerRestartAndReannounces) {
   for (int f = 2; f <= 50; ++f) sink.consume(packet("s", f));
   EXPECT_LT(ms_since(t0), 500.0);
 
+  // The publisher waits reconnect_min_s (1 s) on its clock before it tries again, and not before.
+  const auto wake = clock.next_wakeup();
+  ASSERT_TRUE(wake) << "the publisher never waited to reconnect: " << pub.stats().last_error;
+  EXPECT_EQ(*wake - clock.now(), 1s);
   ASSERT_TRUE(broker.start());
+  EXPECT_FALSE(pub.connected());
+  clock.advance_to(*wake);
   ASSERT_TRUE(wait_until([&] { return pub.connected(); }, 10s)) << pub.stats().last_error;
   ASSERT_TRUE(wait_until([&] { return pub.stats().queued == 0; }, 5s));
   const auto st = pub.stats();

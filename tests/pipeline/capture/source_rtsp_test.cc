@@ -33,7 +33,7 @@
 
 using namespace cuetrack;
 using cuetrack::testing::message_of;
-using Clock = std::chrono::steady_clock;
+using Steady = std::chrono::steady_clock;
 
 namespace {
 
@@ -83,15 +83,15 @@ class Child {
   }
   // Waits for a line starting with `prefix` on stdout; false on timeout or exit.
   bool wait_for_line(const std::string& prefix, int timeout_ms) {
-    const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-    while (Clock::now() < deadline) {
+    const auto deadline = Steady::now() + std::chrono::milliseconds(timeout_ms);
+    while (Steady::now() < deadline) {
       for (std::size_t nl; (nl = buf_.find('\n')) != std::string::npos;) {
         const std::string line = buf_.substr(0, nl);
         buf_.erase(0, nl + 1);
         if (line.rfind(prefix, 0) == 0) return true;
       }
       pollfd p{out_, POLLIN, 0};
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Steady::now()).count();
       if (::poll(&p, 1, int(std::max<long long>(1, left))) <= 0) continue;
       char b[256];
       const ssize_t n = ::read(out_, b, sizeof b);
@@ -102,7 +102,7 @@ class Child {
   }
   // Exit status after waiting at most timeout_ms (-1 if still running, then killed).
   int wait_exit(int timeout_ms) {
-    const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+    const auto deadline = Steady::now() + std::chrono::milliseconds(timeout_ms);
     while (pid_ > 0) {
       int st = 0;
       const pid_t r = ::waitpid(pid_, &st, WNOHANG);
@@ -110,7 +110,7 @@ class Child {
         pid_ = -1;
         return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
       }
-      if (Clock::now() >= deadline) {
+      if (Steady::now() >= deadline) {
         stop();
         return -1;
       }
@@ -178,8 +178,8 @@ std::unique_ptr<Child> start_server(int port) {
 }
 
 bool wait_until(const std::function<bool()>& cond, int timeout_ms) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (Clock::now() < deadline) {
+  const auto deadline = Steady::now() + std::chrono::milliseconds(timeout_ms);
+  while (Steady::now() < deadline) {
     if (cond()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -11,6 +13,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "tests/support/fake_clock.h"
 #include "tests/support/input_error.h"
 
 using namespace cuetrack;
@@ -19,7 +22,56 @@ namespace fs = std::filesystem;
 
 namespace {
 const std::string kMot = std::string(CUETRACK_SHARED_DIR) + "/data/mot";
+
+// What a paced source did, read to its end on a FakeClock.
+struct Paced {
+  std::vector<Clock::duration> waits;      // each time it waited for, from the first read
+  std::vector<int> frames_before;          // the frames read when it began each wait
+  std::vector<std::pair<int, int>> seen;   // (segment, frame) of each frame read
+};
+
+// Reads `src` on a thread as the pipeline does, advancing `clock` to each
+// time the source waits for (never sleeping).
+Paced read_paced(FrameSource& src, testing_util::FakeClock& clock) {
+  Paced out;
+  std::atomic<int> n{0};
+  std::atomic<bool> done{false};
+  std::vector<std::pair<int, int>> seen;
+  std::thread reader([&] {
+    FramePacket p;
+    while (src.read(p)) {
+      seen.emplace_back(p.segment, p.frame);
+      ++n;
+    }
+    done = true;
+  });
+  const auto t0 = clock.now();
+  while (!done) {
+    const auto wake = clock.next_wakeup(std::chrono::milliseconds(50));  // empty while it reads a frame
+    if (!wake) continue;
+    out.waits.push_back(*wake - t0);
+    out.frames_before.push_back(n.load());
+    clock.advance_to(*wake);
+  }
+  reader.join();
+  out.seen = std::move(seen);
+  return out;
 }
+
+// The period of `fps` as the source computes it, and k of them.
+std::vector<Clock::duration> periods(double fps, int k) {
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / fps));
+  std::vector<Clock::duration> out;
+  for (int i = 1; i <= k; ++i) out.push_back(i * period);
+  return out;
+}
+
+std::vector<int> one_to(int k) {
+  std::vector<int> out;
+  for (int i = 1; i <= k; ++i) out.push_back(i);
+  return out;
+}
+}  // namespace
 
 TEST(Source, ResolvesKinds) {
   EXPECT_EQ(resolve_source_kind("rtsp://127.0.0.1:8554/x"), "stream");
@@ -144,14 +196,14 @@ TEST(Source, RealtimePacesAtTheFrameRate) {
   c.uri = dir;
   c.max_frames = 6;
   c.realtime = true;
-  auto src = open_source(c);
-  FramePacket p;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (src->read(p)) {
-  }
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_GE(s, 5 / 25.0 - 0.005);  // 6 frames span 5 periods
-  EXPECT_LT(s, 1.0);
+  testing_util::FakeClock clock;
+  auto src = open_source(c, clock);
+  const Paced r = read_paced(*src, clock);
+  // Frame 1 at once; frame k + 1 when k periods (40 ms) have passed, not before: 6 frames span 5 periods.
+  EXPECT_EQ(r.seen.size(), 6u);
+  EXPECT_EQ(r.waits, periods(25, 5));
+  EXPECT_EQ(r.waits.back(), std::chrono::milliseconds(200));
+  EXPECT_EQ(r.frames_before, one_to(5));
 }
 
 // loop: true replays a finite source indefinitely; each pass is a new
@@ -186,18 +238,17 @@ TEST(Source, LoopingMotSequenceWithRealtimeKeepsPacingAcrossTheWrap) {
   c.loop = true;
   c.realtime = true;
   c.max_frames = 18;  // three passes
-  auto src = open_source(c);
-  FramePacket p;
-  std::vector<std::pair<int, int>> seen;  // (segment, frame)
-  const auto t0 = std::chrono::steady_clock::now();
-  while (src->read(p)) seen.emplace_back(p.segment, p.frame);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_EQ(seen.size(), 18u);
-  for (std::size_t k = 0; k < seen.size(); ++k) {
-    EXPECT_EQ(seen[k].first, int(k / 6)) << k;
-    EXPECT_EQ(seen[k].second, int(k % 6) + 1) << k;
+  testing_util::FakeClock clock;
+  auto src = open_source(c, clock);
+  const Paced r = read_paced(*src, clock);
+  ASSERT_EQ(r.seen.size(), 18u);
+  for (std::size_t k = 0; k < r.seen.size(); ++k) {
+    EXPECT_EQ(r.seen[k].first, int(k / 6)) << k;
+    EXPECT_EQ(r.seen[k].second, int(k % 6) + 1) << k;
   }
-  EXPECT_GE(s, 17 / 14.0 - 0.01);  // 18 frames span 17 periods, the wraps included
+  // 18 frames span 17 periods, the wraps included: the pace goes on across them.
+  EXPECT_EQ(r.waits, periods(14, 17));
+  EXPECT_EQ(r.frames_before, one_to(17));
 }
 
 TEST(Source, LoopingVideoFileStartsANewSegmentAtTheWrap) {

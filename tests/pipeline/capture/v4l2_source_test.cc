@@ -17,11 +17,14 @@
 #include "core/error.h"
 #include "pipeline/capture/reconnect.h"
 #include "pipeline/capture/v4l2_sim.h"
+#include "tests/support/fake_clock.h"
 #include "tests/support/input_error.h"
 
 using namespace cuetrack;
 using cuetrack::testing::message_of;
 using Steady = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+using testing_util::FakeClock;
 
 namespace {
 
@@ -59,6 +62,35 @@ SimScene solid_by_sequence() {
 }
 
 double elapsed_ms(Steady::time_point t0) { return std::chrono::duration<double, std::milli>(Steady::now() - t0).count(); }
+
+// One read() of a reconnecting source on its own thread, as the pipeline
+// reads; the test drives its backoff on a FakeClock meanwhile.
+struct ReadOnThread {
+  explicit ReadOnThread(FrameSource& s) : src(s), thread([this] { ok = src.read(p); }) {}
+  ~ReadOnThread() { join(); }
+  // Waits for the read to return (interrupting it when the test failed to end it).
+  void join() {
+    if (!thread.joinable()) return;
+    if (::testing::Test::HasFailure()) src.interrupt();
+    thread.join();
+  }
+  FrameSource& src;
+  FramePacket p;
+  bool ok = false;
+  std::thread thread;
+};
+
+// Waits until the reader waits on `clock` (so what it tried before is
+// over) and returns how long it waits for; zero when it did not wait.
+Clock::duration next_wait(FakeClock& clock) {
+  const auto wake = clock.next_wakeup();
+  return wake ? *wake - clock.now() : Clock::duration::zero();
+}
+
+// Ends that wait: the reader tries again.
+void pass_wait(FakeClock& clock) {
+  if (const auto wake = clock.next_wakeup()) clock.advance_to(*wake);
+}
 
 }  // namespace
 
@@ -286,21 +318,28 @@ TEST(V4l2, IoErrorUnplugReconnects) {
   cfg.uri = "/dev/video0";
   cfg.reconnect_initial_ms = 5;
   cfg.reconnect_max_ms = 20;
-  auto src = open_v4l2_source(cfg, dev);
+  FakeClock clock;  // the backoff's
+  auto src = open_v4l2_source(cfg, dev, clock);
   FramePacket p;
   ASSERT_TRUE(src->read(p));
   dev->unplug(EIO);  // the device stays but every call fails with EIO
-  std::thread t([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(80));
-    dev->replug();
-  });
-  ASSERT_TRUE(src->read(p));
-  t.join();
-  EXPECT_EQ(p.frame, 2);
+  ReadOnThread r(*src);
+  EXPECT_EQ(next_wait(clock), 5ms);
+  pass_wait(clock);
+  EXPECT_EQ(next_wait(clock), 10ms);  // the open after 5 ms failed with EIO
+  pass_wait(clock);
+  EXPECT_EQ(next_wait(clock), 20ms);  // so did the one after 10 ms
+  EXPECT_NE(src->health().last_error.find("cannot open (Input/output error)"), std::string::npos)
+      << src->health().last_error;
+  dev->replug();
+  pass_wait(clock);  // the next one finds the device back
+  r.join();
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.p.frame, 2);
   const SourceHealth h = src->health();
+  EXPECT_EQ(h.state, "streaming");
   EXPECT_EQ(h.reconnects, 1u);
-  EXPECT_GE(h.failures, 2u);  // the loss, then opens failing with EIO
-  EXPECT_NE(h.last_error.find("cannot open (Input/output error)"), std::string::npos) << h.last_error;
+  EXPECT_EQ(h.failures, 3u);  // the loss, then the two opens failing with EIO
 }
 
 TEST(V4l2, StalledDeviceTimesOut) {
@@ -352,7 +391,8 @@ TEST(V4l2, UnplugReconnectsAndNumberingContinues) {
   cfg.reconnect_initial_ms = 10;
   cfg.reconnect_max_ms = 40;
   cfg.read_timeout_ms = 500;
-  auto src = open_v4l2_source(cfg, dev);
+  FakeClock clock;  // the backoff's
+  auto src = open_v4l2_source(cfg, dev, clock);
   EXPECT_TRUE(src->live());
   FramePacket p;
   for (int i = 1; i <= 3; ++i) {
@@ -361,24 +401,23 @@ TEST(V4l2, UnplugReconnectsAndNumberingContinues) {
   }
   EXPECT_EQ(src->health().state, "streaming");
   dev->unplug();
-  std::atomic<bool> saw_reconnecting{false};
-  std::thread plug([&] {
-    for (int i = 0; i < 400 && !saw_reconnecting; ++i) {
-      saw_reconnecting = src->health().state == "reconnecting";
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a few failed opens
-    dev->replug();
-  });
-  ASSERT_TRUE(src->read(p));  // blocks through the loss and the reconnect
-  plug.join();
-  EXPECT_TRUE(saw_reconnecting.load());
-  EXPECT_EQ(p.frame, 4);
-  expect_bars(p.image, 4);
+  ReadOnThread r(*src);  // blocks through the loss and the reconnect
+  EXPECT_EQ(next_wait(clock), 10ms);
+  EXPECT_EQ(src->health().state, "reconnecting");  // it waits to re-open
+  pass_wait(clock);
+  EXPECT_EQ(next_wait(clock), 20ms);  // the re-open after 10 ms found no device
+  pass_wait(clock);
+  EXPECT_EQ(next_wait(clock), 40ms);  // nor the one after 20 ms
+  dev->replug();
+  pass_wait(clock);
+  r.join();
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.p.frame, 4);
+  expect_bars(r.p.image, 4);
   const SourceHealth h = src->health();
   EXPECT_EQ(h.state, "streaming");
   EXPECT_EQ(h.reconnects, 1u);
-  EXPECT_GE(h.failures, 2u);  // the loss and at least one open while unplugged
+  EXPECT_EQ(h.failures, 3u);  // the loss and the two opens while unplugged
   EXPECT_NE(h.last_error.find("/dev/video0"), std::string::npos) << h.last_error;
   EXPECT_EQ(dev->streamons(), 2);
   EXPECT_EQ(dev->open_fds(), 1);  // the dead descriptor was closed
@@ -427,18 +466,21 @@ TEST(V4l2, DeviceAbsentAtStart) {
   cfg.reconnect = true;
   cfg.reconnect_initial_ms = 5;
   cfg.reconnect_max_ms = 5;
-  auto src = open_v4l2_source(cfg, dev);
+  FakeClock clock;  // the backoff's
+  auto src = open_v4l2_source(cfg, dev, clock);
   EXPECT_EQ(src->health().state, "reconnecting");
   EXPECT_EQ(src->describe(), "v4l2 /dev/video0");
-  std::thread t([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    dev->replug();
-  });
-  FramePacket p;
-  ASSERT_TRUE(src->read(p));
-  t.join();
-  EXPECT_EQ(p.frame, 1);
+  ReadOnThread r(*src);
+  EXPECT_EQ(next_wait(clock), 5ms);
+  pass_wait(clock);
+  EXPECT_EQ(next_wait(clock), 5ms);  // the re-open after 5 ms found the device still absent
+  dev->replug();
+  pass_wait(clock);
+  r.join();
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.p.frame, 1);
   EXPECT_EQ(src->health().state, "streaming");
+  EXPECT_EQ(src->health().failures, 2u);  // at the start, and the first re-open
   EXPECT_NE(src->describe().find("MJPG 640x480"), std::string::npos) << src->describe();
 }
 
@@ -448,19 +490,19 @@ TEST(V4l2, InterruptDuringReconnect) {
   cfg.uri = "/dev/video0";
   cfg.reconnect_initial_ms = 5000;
   cfg.reconnect_max_ms = 5000;
-  auto src = open_v4l2_source(cfg, dev);
+  FakeClock clock;  // the backoff's: it never passes here, only interrupt() ends the wait
+  auto src = open_v4l2_source(cfg, dev, clock);
   FramePacket p;
   ASSERT_TRUE(src->read(p));
   dev->unplug();
-  std::thread t([&] {
-    for (int i = 0; i < 500 && src->health().state != "reconnecting"; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    src->interrupt();
-  });
+  ReadOnThread r(*src);
+  EXPECT_EQ(next_wait(clock), 5000ms);
+  EXPECT_EQ(src->health().state, "reconnecting");
   const auto t0 = Steady::now();
-  EXPECT_FALSE(src->read(p));
+  src->interrupt();
+  r.join();
   EXPECT_LT(elapsed_ms(t0), 1500);
-  t.join();
+  EXPECT_FALSE(r.ok);
   EXPECT_EQ(src->health().state, "ended");
   EXPECT_EQ(dev->open_fds(), 0);
 }
