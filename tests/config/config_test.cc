@@ -22,6 +22,15 @@ std::string error_of(const std::string& yaml) {
   const std::string m = cuetrack::testing::message_of([&] { parse_config(yaml, "test.yaml"); });
   return m == cuetrack::testing::kNoInputError ? "" : m;
 }
+
+// Checks that each YAML text is refused with exactly the message beside it.
+struct ErrorCase {
+  std::string yaml;
+  std::string message;
+};
+void expect_errors(const std::vector<ErrorCase>& cases) {
+  for (const ErrorCase& c : cases) EXPECT_EQ(error_of(c.yaml), c.message) << "for:\n" << c.yaml;
+}
 }  // namespace
 
 TEST(Config, EmptyFileGivesDefaults) {
@@ -128,15 +137,19 @@ TEST(Config, ReadsNestedValues) {
 }
 
 TEST(Config, UnknownKeyIsNamedWithItsPath) {
-  EXPECT_EQ(error_of("tracker:\n  baseline:\n    max_agee: 3\n"), "test.yaml:3: tracker.baseline.max_agee: unknown key");
-  EXPECT_EQ(error_of("trackr: {}\n"), "test.yaml:1: trackr: unknown key");
+  expect_errors({
+      {"tracker:\n  baseline:\n    max_agee: 3\n", "test.yaml:3: tracker.baseline.max_agee: unknown key"},
+      {"trackr: {}\n", "test.yaml:1: trackr: unknown key"},
+  });
 }
 
 TEST(Config, WrongTypeNamesKey) {
-  EXPECT_EQ(error_of("tracker: {baseline: {max_age: lots}}\n"), "test.yaml:1: tracker.baseline.max_age: must be a number, got 'lots'");
-  EXPECT_EQ(error_of("tracker: {baseline: {max_age: 2.5}}\n"), "test.yaml:1: tracker.baseline.max_age: must be an integer, got '2.5'");
-  EXPECT_EQ(error_of("source: {loop: maybe}\n"), "test.yaml:1: source.loop: must be true or false, got 'maybe'");
-  EXPECT_EQ(error_of("tracker: [1, 2]\n"), "test.yaml:1: tracker: must be a mapping of keys to values");
+  expect_errors({
+      {"tracker: {baseline: {max_age: lots}}\n", "test.yaml:1: tracker.baseline.max_age: must be a number, got 'lots'"},
+      {"tracker: {baseline: {max_age: 2.5}}\n", "test.yaml:1: tracker.baseline.max_age: must be an integer, got '2.5'"},
+      {"source: {loop: maybe}\n", "test.yaml:1: source.loop: must be true or false, got 'maybe'"},
+      {"tracker: [1, 2]\n", "test.yaml:1: tracker: must be a mapping of keys to values"},
+  });
 }
 
 TEST(Config, OutOfRangeValueNamesKey) {
@@ -220,11 +233,12 @@ TEST(Config, FeedsOverrideTopLevelSections) {
 }
 
 TEST(Config, FeedErrorsNameTheEntry) {
-  EXPECT_EQ(error_of("feeds:\n  - source: {name: a}\n"), "test.yaml: feeds[0].source.uri: required for every feed");
-  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n  - source: {name: a, uri: /b}\n"),
-            "test.yaml:3: feeds[1].source.name: duplicate feed name 'a'");
-  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    trackr: {}\n"), "test.yaml:3: feeds[0].trackr: unknown key");
-  EXPECT_EQ(error_of("feeds: 3\n"), "test.yaml: feeds: must be a list of feeds");
+  expect_errors({
+      {"feeds:\n  - source: {name: a}\n", "test.yaml: feeds[0].source.uri: required for every feed"},
+      {"feeds:\n  - source: {name: a, uri: /a}\n  - source: {name: a, uri: /b}\n", "test.yaml:3: feeds[1].source.name: duplicate feed name 'a'"},
+      {"feeds:\n  - source: {name: a, uri: /a}\n    trackr: {}\n", "test.yaml:3: feeds[0].trackr: unknown key"},
+      {"feeds: 3\n", "test.yaml: feeds: must be a list of feeds"},
+  });
   EXPECT_NE(error_of("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {baseline: {max_age: 0}}\n").find("feeds[0].tracker.baseline.max_age"),
             std::string::npos);
 }
@@ -234,17 +248,19 @@ TEST(Config, FeedErrorsNameTheEntry) {
 // as<std::string>() let a yaml-cpp "bad conversion" escape instead of an
 // InputError naming where it is.
 TEST(Config, NonScalarKeysAreInputErrors) {
-  EXPECT_EQ(error_of("[a]: 1\n"), "test.yaml:1: a key must be a plain name, not a list or mapping");
-  EXPECT_EQ(error_of("tracker:\n  {x: 1}: 2\n"),
-            "test.yaml:2: tracker: a key must be a plain name, not a list or mapping");
-  EXPECT_EQ(error_of("? [a, b]\n: c\n"), "test.yaml:1: a key must be a plain name, not a list or mapping");
-  EXPECT_EQ(error_of("feeds:\n  - {source: {name: a, uri: x}, [b]: 1}\n"),
-            "test.yaml:2: feeds[0]: a key must be a plain name, not a list or mapping");
+  expect_errors({
+      {"[a]: 1\n", "test.yaml:1: a key must be a plain name, not a list or mapping"},
+      {"tracker:\n  {x: 1}: 2\n", "test.yaml:2: tracker: a key must be a plain name, not a list or mapping"},
+      {"? [a, b]\n: c\n", "test.yaml:1: a key must be a plain name, not a list or mapping"},
+      {"feeds:\n  - {source: {name: a, uri: x}, [b]: 1}\n", "test.yaml:2: feeds[0]: a key must be a plain name, not a list or mapping"},
+  });
 }
 
 TEST(Config, NonMappingFileNamesNoEmptyKey) {
-  EXPECT_EQ(error_of("just text\n"), "test.yaml: must be a mapping of keys to values");
-  EXPECT_EQ(error_of("- 1\n- 2\n"), "test.yaml: must be a mapping of keys to values");
+  expect_errors({
+      {"just text\n", "test.yaml: must be a mapping of keys to values"},
+      {"- 1\n- 2\n", "test.yaml: must be a mapping of keys to values"},
+  });
 }
 
 TEST(Config, TrackerOptionsAreNestedByImplementation) {
@@ -265,12 +281,12 @@ TEST(Config, TrackerOptionsAreNestedByImplementation) {
   EXPECT_DOUBLE_EQ(c.tracker.learned.min_prob, 0.5);
   EXPECT_TRUE(c.warnings.empty());
   // An implementation's section is validated when it runs: the baseline's keys do not stop an MDP.
-  EXPECT_EQ(error_of("tracker: {lifecycle: mdp, mdp: {flow: {grid: 1}}}\n"),
-            "test.yaml:1: tracker.mdp.flow.grid: must be in [2, 50], got 1");
-  EXPECT_EQ(error_of("tracker: {lifecycle: mdp, baseline: {max_age: 0}}\n"), "");
-  EXPECT_EQ(error_of("tracker: {lifecycle: sort}\n"), "test.yaml:1: tracker.lifecycle: unknown 'sort' (known: baseline, mdp)");
-  EXPECT_EQ(error_of("tracker: {similarity: lstm}\n"),
-            "test.yaml:1: tracker.similarity: unknown 'lstm' (known: handcrafted, learned)");
+  expect_errors({
+      {"tracker: {lifecycle: mdp, mdp: {flow: {grid: 1}}}\n", "test.yaml:1: tracker.mdp.flow.grid: must be in [2, 50], got 1"},
+      {"tracker: {lifecycle: mdp, baseline: {max_age: 0}}\n", ""},
+      {"tracker: {lifecycle: sort}\n", "test.yaml:1: tracker.lifecycle: unknown 'sort' (known: baseline, mdp)"},
+      {"tracker: {similarity: lstm}\n", "test.yaml:1: tracker.similarity: unknown 'lstm' (known: handcrafted, learned)"},
+  });
 }
 
 TEST(Config, OldFlatTrackerKeysAreReadWithAWarning) {
@@ -300,14 +316,14 @@ TEST(Config, OldFlatTrackerKeysAreReadWithAWarning) {
   const Config f = parse_config("feeds:\n  - source: {name: a, uri: /a}\n    tracker: {learned_min_prob: 0.4}\n", "t");
   EXPECT_DOUBLE_EQ(f.feeds[0].tracker.learned.min_prob, 0.4);
   EXPECT_EQ(f.warnings.size(), 1u);
-  EXPECT_EQ(error_of("tracker: {max_age: 0}\n"), "test.yaml:1: tracker.baseline.max_age: must be >= 1, got 0");
-  // Both spellings at once: which one was meant is unclear.
-  EXPECT_EQ(error_of("tracker: {max_age: 5, baseline: {max_age: 6}}\n"),
-            "test.yaml: tracker.max_age: is the old name of tracker.baseline.max_age, which is given too: keep one");
-  EXPECT_EQ(error_of("tracker: {learned_fps: 5, learned: 3}\n"),
-            "test.yaml: tracker.learned_fps: is the old name of tracker.learned.fps, but learned is not a mapping");
-  // A key that never was flat stays unknown.
-  EXPECT_EQ(error_of("tracker: {flow_grid: 5}\n"), "test.yaml:1: tracker.flow_grid: unknown key");
+  expect_errors({
+      {"tracker: {max_age: 0}\n", "test.yaml:1: tracker.baseline.max_age: must be >= 1, got 0"},
+      // Both spellings at once: which one was meant is unclear.
+      {"tracker: {max_age: 5, baseline: {max_age: 6}}\n", "test.yaml: tracker.max_age: is the old name of tracker.baseline.max_age, which is given too: keep one"},
+      {"tracker: {learned_fps: 5, learned: 3}\n", "test.yaml: tracker.learned_fps: is the old name of tracker.learned.fps, but learned is not a mapping"},
+      // A key that never was flat stays unknown.
+      {"tracker: {flow_grid: 5}\n", "test.yaml:1: tracker.flow_grid: unknown key"},
+  });
 }
 
 // features.hue_bins and the other histogram keys were flat: read for one release, as features.histogram.*.
@@ -337,32 +353,27 @@ TEST(Config, EqualConfigsCompareEqual) {
 
 // Every section is read and checked from its schema: a bad value is named with its key path and the line it is on.
 TEST(Config, ValidationErrorsNameKeyAndLine) {
-  EXPECT_EQ(error_of("source:\n  uri: /x.avi\n  buffers: 1\n"), "test.yaml:3: source.buffers: must be in [2, 32], got 1");
-  EXPECT_EQ(error_of("source: {reconnect_initial_ms: 900, reconnect_max_ms: 800}\n"),
-            "test.yaml:1: source.reconnect_max_ms: must be >= reconnect_initial_ms (900), got 800");
-  EXPECT_EQ(error_of("source: {kind: tape}\n"),
-            "test.yaml:1: source.kind: unknown 'tape' (known: auto, video, images, mot, v4l2, stream)");
-  EXPECT_EQ(error_of("detector:\n  builtin:\n    scale: 2\n"), "test.yaml:3: detector.builtin.scale: must be in (0, 1], got 2");
-  EXPECT_EQ(error_of("detector: {kind: magic}\n"), "test.yaml:1: detector.kind: unknown 'magic' (known: file, builtin, darknet)");
-  EXPECT_EQ(error_of("detector: {kind: file}\n"), "test.yaml: detector.det_file: required when detector.kind is 'file'");
-  EXPECT_EQ(error_of("features: {histogram: {hue_bins: 0}}\n"),
-            "test.yaml:1: features.histogram.hue_bins: must be in [1, 64], got 0");
-  EXPECT_EQ(error_of("features: {engine: tpu}\n"),
-            "test.yaml:1: features.engine: unknown 'tpu' (known: auto, native, xnnpack, opencv)");
-  EXPECT_EQ(error_of("features: {std: [1, 0, 1]}\n"), "test.yaml:1: features.std: values must be finite and non-zero");
-  EXPECT_EQ(error_of("server: {port: 70000}\n"), "test.yaml:1: server.port: must be in [0, 65535], got 70000");
-  EXPECT_EQ(error_of("server: {client_queue: -1}\n"), "test.yaml:1: server.client_queue: must be >= 0, got '-1'");
-  EXPECT_EQ(error_of("server:\n  host: 0.0.0.0\n"),
-            "test.yaml: server.token: required when server.host is not a loopback address (host is \"0.0.0.0\")");
-  EXPECT_EQ(error_of("http: {viewer_max_width: 8}\n"), "test.yaml:1: http.viewer_max_width: must be 0 (no limit) or >= 16, got 8");
-  EXPECT_EQ(error_of("mqtt: {qos: 3}\n"), "test.yaml:1: mqtt.qos: must be in [0, 2], got 3");
-  EXPECT_EQ(error_of("mqtt: {topic_prefix: a/#}\n"), "test.yaml:1: mqtt.topic_prefix: \"a/#\" contains an MQTT wildcard ('+' or '#')");
-  EXPECT_EQ(error_of("state: {interval_s: 0}\n"), "test.yaml:1: state.interval_s: must be in [0.05, 3600], got 0");
-  // A feed's value is found at its own line, or at the top-level key it inherited.
-  EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    detector: {min_score: .nan}\n"),
-            "test.yaml:3: feeds[0].detector.min_score: must be a finite number or -inf, got nan");
-  EXPECT_EQ(error_of("features:\n  histogram: {grain: 0}\nfeeds:\n  - source: {name: a, uri: /a}\n"),
-            "test.yaml:2: features.histogram.grain: must be >= 1, got 0");
+  expect_errors({
+      {"source:\n  uri: /x.avi\n  buffers: 1\n", "test.yaml:3: source.buffers: must be in [2, 32], got 1"},
+      {"source: {reconnect_initial_ms: 900, reconnect_max_ms: 800}\n", "test.yaml:1: source.reconnect_max_ms: must be >= reconnect_initial_ms (900), got 800"},
+      {"source: {kind: tape}\n", "test.yaml:1: source.kind: unknown 'tape' (known: auto, video, images, mot, v4l2, stream)"},
+      {"detector:\n  builtin:\n    scale: 2\n", "test.yaml:3: detector.builtin.scale: must be in (0, 1], got 2"},
+      {"detector: {kind: magic}\n", "test.yaml:1: detector.kind: unknown 'magic' (known: file, builtin, darknet)"},
+      {"detector: {kind: file}\n", "test.yaml: detector.det_file: required when detector.kind is 'file'"},
+      {"features: {histogram: {hue_bins: 0}}\n", "test.yaml:1: features.histogram.hue_bins: must be in [1, 64], got 0"},
+      {"features: {engine: tpu}\n", "test.yaml:1: features.engine: unknown 'tpu' (known: auto, native, xnnpack, opencv)"},
+      {"features: {std: [1, 0, 1]}\n", "test.yaml:1: features.std: values must be finite and non-zero"},
+      {"server: {port: 70000}\n", "test.yaml:1: server.port: must be in [0, 65535], got 70000"},
+      {"server: {client_queue: -1}\n", "test.yaml:1: server.client_queue: must be >= 0, got '-1'"},
+      {"server:\n  host: 0.0.0.0\n", "test.yaml: server.token: required when server.host is not a loopback address (host is \"0.0.0.0\")"},
+      {"http: {viewer_max_width: 8}\n", "test.yaml:1: http.viewer_max_width: must be 0 (no limit) or >= 16, got 8"},
+      {"mqtt: {qos: 3}\n", "test.yaml:1: mqtt.qos: must be in [0, 2], got 3"},
+      {"mqtt: {topic_prefix: a/#}\n", "test.yaml:1: mqtt.topic_prefix: \"a/#\" contains an MQTT wildcard ('+' or '#')"},
+      {"state: {interval_s: 0}\n", "test.yaml:1: state.interval_s: must be in [0.05, 3600], got 0"},
+      // A feed's value is found at its own line, or at the top-level key it inherited.
+      {"feeds:\n  - source: {name: a, uri: /a}\n    detector: {min_score: .nan}\n", "test.yaml:3: feeds[0].detector.min_score: must be a finite number or -inf, got nan"},
+      {"features:\n  histogram: {grain: 0}\nfeeds:\n  - source: {name: a, uri: /a}\n", "test.yaml:2: features.histogram.grain: must be >= 1, got 0"},
+  });
 }
 
 // The names a kind key accepts are its registry's: each one validates (and make_*() builds from the same list).

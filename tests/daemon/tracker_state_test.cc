@@ -56,6 +56,25 @@ TrackerSnapshot snapshot_with_features(const TrackerConfig& c, std::size_t dim, 
   return s;
 }
 
+// A feed with histogram features whose tracker reports a target at once,
+// and the final snapshot of feed "cam" it would take: one such target, with
+// the feed's fingerprint.
+struct FeedWithSnapshot {
+  FeedConfig cfg;
+  std::size_t dim = 0;  // the features' size
+  TrackerSnapshot snapshot;
+};
+FeedWithSnapshot feed_with_snapshot() {
+  FeedWithSnapshot f;
+  f.cfg.features.kind = "histogram";
+  f.cfg.tracker.baseline.min_hits = 1;
+  f.dim = make_appearance_extractor(f.cfg.features)->dimension();
+  f.snapshot = snapshot_with_features(f.cfg.tracker, f.dim, "cam");
+  f.snapshot.config = state_fingerprint(f.cfg, f.dim);
+  f.snapshot.final = true;
+  return f;
+}
+
 PipelineStages stages(const std::string& name, const FeaturesConfig& fc, const TrackerConfig& tc, bool live = true) {
   PipelineStages st;
   st.name = name;
@@ -146,18 +165,14 @@ TEST(TrackerState, WriterWritesPeriodicallyAndTheFinalOneLast) {
 // from a finite source: ids only, nothing, nothing.
 TEST(TrackerState, PrepareRestoresWhatFitsAndOnlyTheIdsOtherwise) {
   const fs::path dir = scratch("prepare");
-  FeedConfig cfg;
-  cfg.features.kind = "histogram";
-  cfg.tracker.baseline.min_hits = 1;
-  const std::size_t dim = make_appearance_extractor(cfg.features)->dimension();
+  FeedWithSnapshot feed = feed_with_snapshot();
+  const FeedConfig& cfg = feed.cfg;
+  const std::size_t dim = feed.dim;
+  TrackerSnapshot& s = feed.snapshot;
   std::atomic<bool> stop{false};
-
-  TrackerSnapshot s = snapshot_with_features(cfg.tracker, dim, "cam");
-  s.config = state_fingerprint(cfg, dim);
   s.saved_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                         std::chrono::system_clock::now().time_since_epoch())
                         .count();
-  s.final = true;
   write_snapshot_file(snapshot_path(dir.string(), "cam"), s);
   {
     PipelineStages st = stages("cam", cfg.features, cfg.tracker);
@@ -208,16 +223,12 @@ TEST(TrackerState, PrepareRestoresWhatFitsAndOnlyTheIdsOtherwise) {
 TEST(TrackerState, TargetsComeBackFromASnapshotAtMostMaxAgeOld) {
   const fs::path dir = scratch("max_age");
   testing_util::FakeClock clock;
-  FeedConfig cfg;
-  cfg.features.kind = "histogram";
-  cfg.tracker.baseline.min_hits = 1;
-  const std::size_t dim = make_appearance_extractor(cfg.features)->dimension();
+  FeedWithSnapshot feed = feed_with_snapshot();
+  const FeedConfig& cfg = feed.cfg;
+  TrackerSnapshot& s = feed.snapshot;
   std::atomic<bool> stop{false};
-  TrackerSnapshot s = snapshot_with_features(cfg.tracker, dim, "cam");
-  s.config = state_fingerprint(cfg, dim);
   s.saved_unix_ms = clock.unix_ms();
   s.next_public_id = 5;
-  s.final = true;
   StateConfig state;
   state.max_age_s = 10;
   auto restored = [&] {

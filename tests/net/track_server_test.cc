@@ -131,22 +131,39 @@ StallRun run_with_stalled_client(TrackServer& server, TestClient& fast, int n, s
   return run;
 }
 
-TEST(TrackServer, StalledClientIsDisconnectedFastClientUnaffected) {
-  ServerConfig cfg = test_config();
-  cfg.client_queue = 8;
-  cfg.send_buffer_bytes = 4096;
-  cfg.slow_client_policy = "disconnect";
-  TrackServer server(cfg);
-  TestClient stalled(server.port(), 4096);
-  TestClient fast(server.port());
-  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+// A server with an 8-message client queue and 4 KB send buffers under the
+// slow-client `policy`, a client that never reads (with tiny buffers) and a
+// fast one.
+struct StalledAndFast {
+  explicit StalledAndFast(const std::string& policy) : server(config(policy)), stalled(server.port(), 4096), fast(server.port()) {}
+  static ServerConfig config(const std::string& policy) {
+    ServerConfig cfg = test_config();
+    cfg.client_queue = 8;
+    cfg.send_buffer_bytes = 4096;
+    cfg.slow_client_policy = policy;
+    return cfg;
+  }
+  TrackServer server;
+  TestClient stalled;
+  TestClient fast;
+};
 
-  const int n = 400;  // 400 x 2 KB: far beyond what the stalled path can buffer
-  StallRun run = run_with_stalled_client(server, fast, n, 2000);
+// The fast client got all n messages in order, and publish never blocked (use under ASSERT_NO_FATAL_FAILURE).
+void expect_fast_client_unaffected(const StallRun& run, int n) {
   ASSERT_TRUE(run.paced_ok) << "fast client stopped receiving";
   ASSERT_EQ(run.fast_seqs.size(), static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) ASSERT_EQ(run.fast_seqs[i], i);
   EXPECT_LT(run.max_publish_ms, 250.0) << "publish blocked";
+}
+
+TEST(TrackServer, StalledClientIsDisconnectedFastClientUnaffected) {
+  StalledAndFast t("disconnect");
+  TrackServer& server = t.server;
+  TestClient& stalled = t.stalled;
+  ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
+
+  const int n = 400;  // 400 x 2 KB: far beyond what the stalled path can buffer
+  ASSERT_NO_FATAL_FAILURE(expect_fast_client_unaffected(run_with_stalled_client(server, t.fast, n, 2000), n));
 
   ASSERT_TRUE(wait_until([&] { return server.stats().clients_disconnected_slow == 1; }));
   EXPECT_EQ(server.client_count(), 1u);
@@ -164,21 +181,13 @@ TEST(TrackServer, StalledClientIsDisconnectedFastClientUnaffected) {
 }
 
 TEST(TrackServer, StalledClientSeesGapsWithDropOldest) {
-  ServerConfig cfg = test_config();
-  cfg.client_queue = 8;
-  cfg.send_buffer_bytes = 4096;
-  cfg.slow_client_policy = "drop_oldest";
-  TrackServer server(cfg);
-  TestClient stalled(server.port(), 4096);
-  TestClient fast(server.port());
+  StalledAndFast t("drop_oldest");
+  TrackServer& server = t.server;
+  TestClient& stalled = t.stalled;
   ASSERT_TRUE(wait_until([&] { return server.client_count() == 2; }));
 
   const int n = 400;
-  StallRun run = run_with_stalled_client(server, fast, n, 2000);
-  ASSERT_TRUE(run.paced_ok);
-  ASSERT_EQ(run.fast_seqs.size(), static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) ASSERT_EQ(run.fast_seqs[i], i);
-  EXPECT_LT(run.max_publish_ms, 250.0) << "publish blocked";
+  ASSERT_NO_FATAL_FAILURE(expect_fast_client_unaffected(run_with_stalled_client(server, t.fast, n, 2000), n));
   EXPECT_EQ(server.client_count(), 2u) << "drop_oldest keeps the client";
   EXPECT_FALSE(server.flush(20ms)) << "the stalled client's queue cannot drain";
 

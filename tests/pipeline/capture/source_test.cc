@@ -66,6 +66,16 @@ std::vector<Clock::duration> periods(double fps, int k) {
   return out;
 }
 
+// A fresh folder `name` under the temp dir holding f0.png .. f<n-1>.png, 8 x 8, image i of blue i * 50.
+fs::path image_folder(const std::string& name, int n) {
+  const fs::path dir = fs::temp_directory_path() / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int i = 0; i < n; ++i)
+    cv::imwrite((dir / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i * 50, 0, 0)));
+  return dir;
+}
+
 std::vector<int> one_to(int k) {
   std::vector<int> out;
   for (int i = 1; i <= k; ++i) out.push_back(i);
@@ -148,11 +158,7 @@ TEST(Source, VideoFileNumbersFramesFromOne) {
 }
 
 TEST(Source, ImageFolderInNameOrderAndCorruptImageIsAnError) {
-  const fs::path dir = fs::temp_directory_path() / "cuetrack_source_test_images";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  for (int i = 0; i < 3; ++i)
-    cv::imwrite((dir / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i * 50, 0, 0)));
+  const fs::path dir = image_folder("cuetrack_source_test_images", 3);
   SourceConfig c;
   c.uri = dir.string();
   auto src = open_source(c);
@@ -209,11 +215,7 @@ TEST(Source, RealtimePacesAtTheFrameRate) {
 // loop: true replays a finite source indefinitely; each pass is a new
 // segment whose frame numbers start at 1 again.
 TEST(Source, LoopingImageFolderStartsANewSegmentEachPass) {
-  const fs::path dir = fs::temp_directory_path() / "cuetrack_source_test_loop";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  for (int i = 0; i < 3; ++i)
-    cv::imwrite((dir / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i * 50, 0, 0)));
+  const fs::path dir = image_folder("cuetrack_source_test_loop", 3);
   SourceConfig c;
   c.uri = dir.string();
   c.loop = true;

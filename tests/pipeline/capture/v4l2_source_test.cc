@@ -40,6 +40,15 @@ SourceConfig opts(const std::string& pixfmt, int w = 0, int h = 0, double fps = 
   return o;
 }
 
+// The simulated /dev/video0 with reconnect on, its backoff from initial_ms doubling up to max_ms.
+SourceConfig reconnecting(int initial_ms, int max_ms) {
+  SourceConfig cfg;
+  cfg.uri = "/dev/video0";
+  cfg.reconnect_initial_ms = initial_ms;
+  cfg.reconnect_max_ms = max_ms;
+  return cfg;
+}
+
 // Checks the four bars of sim_colour_bars() at their centres.
 void expect_bars(const cv::Mat& img, int tolerance) {
   ASSERT_FALSE(img.empty());
@@ -314,10 +323,7 @@ TEST(V4l2, UnplugFailsTheRead) {
 
 TEST(V4l2, IoErrorUnplugReconnects) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
-  SourceConfig cfg;
-  cfg.uri = "/dev/video0";
-  cfg.reconnect_initial_ms = 5;
-  cfg.reconnect_max_ms = 20;
+  const SourceConfig cfg = reconnecting(5, 20);
   FakeClock clock;  // the backoff's
   auto src = open_v4l2_source(cfg, dev, clock);
   FramePacket p;
@@ -382,14 +388,11 @@ TEST(V4l2, InterruptEndsABlockedRead) {
 // The whole path as open_source builds it: reconnect after an unplug.
 TEST(V4l2, UnplugReconnectsAndNumberingContinues) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
-  SourceConfig cfg;
-  cfg.uri = "/dev/video0";
+  SourceConfig cfg = reconnecting(10, 40);
   cfg.kind = "v4l2";
   cfg.pixel_format = "yuyv";
   cfg.width = 320;
   cfg.height = 240;
-  cfg.reconnect_initial_ms = 10;
-  cfg.reconnect_max_ms = 40;
   cfg.read_timeout_ms = 500;
   FakeClock clock;  // the backoff's
   auto src = open_v4l2_source(cfg, dev, clock);
@@ -427,10 +430,7 @@ TEST(V4l2, UnplugReconnectsAndNumberingContinues) {
 
 TEST(V4l2, IoErrorAndStallReconnect) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
-  SourceConfig cfg;
-  cfg.uri = "/dev/video0";
-  cfg.reconnect_initial_ms = 5;
-  cfg.reconnect_max_ms = 10;
+  SourceConfig cfg = reconnecting(5, 10);
   cfg.read_timeout_ms = 100;
   cfg.open_timeout_ms = 100;
   auto src = open_v4l2_source(cfg, dev);
@@ -458,14 +458,11 @@ TEST(V4l2, IoErrorAndStallReconnect) {
 TEST(V4l2, DeviceAbsentAtStart) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
   dev->unplug();
-  SourceConfig cfg;
-  cfg.uri = "/dev/video0";
+  SourceConfig cfg = reconnecting(5, 5);
   cfg.reconnect = false;
   const std::string m = message_of([&] { open_v4l2_source(cfg, dev); });
   EXPECT_NE(m.find("/dev/video0: no such device"), std::string::npos) << m;
   cfg.reconnect = true;
-  cfg.reconnect_initial_ms = 5;
-  cfg.reconnect_max_ms = 5;
   FakeClock clock;  // the backoff's
   auto src = open_v4l2_source(cfg, dev, clock);
   EXPECT_EQ(src->health().state, "reconnecting");
@@ -486,10 +483,7 @@ TEST(V4l2, DeviceAbsentAtStart) {
 
 TEST(V4l2, InterruptDuringReconnect) {
   auto dev = std::make_shared<SimulatedV4l2Device>();
-  SourceConfig cfg;
-  cfg.uri = "/dev/video0";
-  cfg.reconnect_initial_ms = 5000;
-  cfg.reconnect_max_ms = 5000;
+  const SourceConfig cfg = reconnecting(5000, 5000);
   FakeClock clock;  // the backoff's: it never passes here, only interrupt() ends the wait
   auto src = open_v4l2_source(cfg, dev, clock);
   FramePacket p;
