@@ -84,22 +84,31 @@ void expect_hota(const EvalMetrics& m, double hota, double deta, double assa, do
   EXPECT_TRUE(Rounds(100 * m.loca, loca, 3));
 }
 
+struct Hota {
+  double hota, deta, assa, loca;
+};
+
+// A TUD sequence's test.txt scored against its gt.txt gives the three references' values.
+void expect_tud(const std::string& seq, const Devkit& d, const Motmetrics& r, const Hota& h) {
+  SCOPED_TRACE(seq);
+  const EvalMetrics m = tud(seq).metrics;
+  expect_devkit(m, d);
+  expect_motmetrics(m, r);
+  expect_hota(m, h.hota, h.deta, h.assa, h.loca);
+}
+
 }  // namespace
 
 TEST(EvalReference, TudCampus) {
   REQUIRE_REF(kRef + "/TUD/TUD-Campus/gt.txt");
-  const auto s = tud("TUD-Campus");
-  expect_devkit(s.metrics, {55.8, 73.0, 45.1, 58.2, 94.1, 8, 1, 6, 1, 13, 150, 7, 7, 52.6, 72.3});
-  expect_motmetrics(s.metrics, {0.557659, 0.729730, 0.451253, 0.582173, 0.941441, 0.526462, 0.277201});
-  expect_hota(s.metrics, 39.140, 41.805, 36.912, 77.005);
+  expect_tud("TUD-Campus", {55.8, 73.0, 45.1, 58.2, 94.1, 8, 1, 6, 1, 13, 150, 7, 7, 52.6, 72.3},
+             {0.557659, 0.729730, 0.451253, 0.582173, 0.941441, 0.526462, 0.277201}, {39.140, 41.805, 36.912, 77.005});
 }
 
 TEST(EvalReference, TudStadtmitte) {
   REQUIRE_REF(kRef + "/TUD/TUD-Stadtmitte/gt.txt");
-  const auto s = tud("TUD-Stadtmitte");
-  expect_devkit(s.metrics, {64.5, 82.0, 53.1, 60.9, 94.0, 10, 5, 4, 1, 45, 452, 7, 6, 56.4, 65.4});
-  expect_motmetrics(s.metrics, {0.644619, 0.819760, 0.531142, 0.608997, 0.939920, 0.564014, 0.345904});
-  expect_hota(s.metrics, 39.785, 39.227, 40.884, 73.752);
+  expect_tud("TUD-Stadtmitte", {64.5, 82.0, 53.1, 60.9, 94.0, 10, 5, 4, 1, 45, 452, 7, 6, 56.4, 65.4},
+             {0.644619, 0.819760, 0.531142, 0.608997, 0.939920, 0.564014, 0.345904}, {39.785, 39.227, 40.884, 73.752});
 }
 
 TEST(EvalReference, TudBothCombined) {

@@ -266,6 +266,24 @@ class Subscriber {
   std::vector<Received> msgs_;
 };
 
+// The one message `topic` has got (waiting for it) carries `payload`, and
+// the retain flag when `check_retained` (use under ASSERT_NO_FATAL_FAILURE).
+void expect_one(const Subscriber& sub, const std::string& topic, const std::string& payload, bool check_retained) {
+  const auto got = sub.wait(topic, 1);
+  ASSERT_EQ(got.size(), 1u) << topic;
+  EXPECT_EQ(got[0].payload, payload) << topic;
+  if (check_retained) {
+    EXPECT_TRUE(got[0].retain) << topic;
+  }
+}
+
+// A new subscriber to `topic` gets `payload`, retained.
+void expect_retained(int port, const std::string& topic, const std::string& payload) {
+  Subscriber after(port, topic);
+  ASSERT_TRUE(after.ok()) << topic;
+  expect_one(after, topic, payload, true);
+}
+
 MqttConfig config_for(int port, const std::string& prefix) {
   MqttConfig c;
   c.enabled = true;
@@ -488,25 +506,14 @@ TEST(MqttPublisher, PublishesTracksEventsAndRetainedState) {
   {  // A late subscriber sees the retained availability and state.
     Subscriber late(broker.port(), "ct/#");
     ASSERT_TRUE(late.ok());
-    auto avail = late.wait("ct/node/availability", 1);
-    ASSERT_EQ(avail.size(), 1u);
-    EXPECT_EQ(avail[0].payload, "online");
-    EXPECT_TRUE(avail[0].retain);
-    auto state = late.wait("ct/node/cam_1/state", 1);
-    ASSERT_EQ(state.size(), 1u);
-    EXPECT_EQ(state[0].payload, "ended");
-    EXPECT_TRUE(state[0].retain);
+    ASSERT_NO_FATAL_FAILURE(expect_one(late, "ct/node/availability", "online", true));
+    ASSERT_NO_FATAL_FAILURE(expect_one(late, "ct/node/cam_1/state", "ended", true));
     EXPECT_TRUE(late.on("ct/node/cam_1/tracks").empty());  // frames are not retained
   }
 
   pub.reset();  // clean shutdown: "offline", retained
   EXPECT_TRUE(sub.wait_last("ct/node/availability", "offline"));
-  Subscriber after(broker.port(), "ct/node/availability");
-  ASSERT_TRUE(after.ok());
-  auto avail = after.wait("ct/node/availability", 1);
-  ASSERT_EQ(avail.size(), 1u);
-  EXPECT_EQ(avail[0].payload, "offline");
-  EXPECT_TRUE(avail[0].retain);
+  expect_retained(broker.port(), "ct/node/availability", "offline");
 }
 
 TEST(MqttPublisher, QoS1DeliversEverythingInOrder) {
@@ -597,20 +604,12 @@ TEST(MqttPublisher, LastWillWhenThePublisherDiesUncleanly) {
   }
   Subscriber sub(broker.port(), "will/#");
   ASSERT_TRUE(sub.ok());
-  auto avail = sub.wait("will/node/availability", 1);
-  ASSERT_EQ(avail.size(), 1u);
-  EXPECT_EQ(avail[0].payload, "online");
-  EXPECT_TRUE(avail[0].retain);
+  ASSERT_NO_FATAL_FAILURE(expect_one(sub, "will/node/availability", "online", true));
 
   ::kill(child, SIGKILL);
   ::waitpid(child, nullptr, 0);
   ASSERT_TRUE(sub.wait_last("will/node/availability", "offline")) << "no last will after SIGKILL";
-  Subscriber after(broker.port(), "will/node/availability");
-  ASSERT_TRUE(after.ok());
-  auto retained = after.wait("will/node/availability", 1);
-  ASSERT_EQ(retained.size(), 1u);
-  EXPECT_EQ(retained[0].payload, "offline");
-  EXPECT_TRUE(retained[0].retain);
+  expect_retained(broker.port(), "will/node/availability", "offline");
 }
 
 TEST(MqttPublisher, BrokerDownAtStartNeverBlocksAndConnectsLater) {
@@ -659,9 +658,7 @@ TEST(MqttPublisher, BrokerDownAtStartNeverBlocksAndConnectsLater) {
 
   Subscriber sub(broker.port(), "late/#");
   ASSERT_TRUE(sub.ok());
-  auto state = sub.wait("late/node/s/state", 1);
-  ASSERT_EQ(state.size(), 1u);
-  EXPECT_EQ(state[0].payload, "running");
+  ASSERT_NO_FATAL_FAILURE(expect_one(sub, "late/node/s/state", "running", false));
   for (int f = 3001; f <= 3005; ++f) sink.consume(packet("s", f));
   // The broker may still be routing the tail of the backlog when the
   // subscription starts: check order, and that the new frames all arrive.
@@ -707,12 +704,8 @@ TEST(MqttPublisher, ReconnectsAfterBrokerRestartAndReannounces) {
   // The new broker knows the availability and the state again (retained).
   Subscriber sub(broker.port(), "re/#");
   ASSERT_TRUE(sub.ok());
-  auto avail = sub.wait("re/node/availability", 1);
-  ASSERT_EQ(avail.size(), 1u);
-  EXPECT_EQ(avail[0].payload, "online");
-  auto state = sub.wait("re/node/s/state", 1);
-  ASSERT_EQ(state.size(), 1u);
-  EXPECT_EQ(state[0].payload, "running");
+  ASSERT_NO_FATAL_FAILURE(expect_one(sub, "re/node/availability", "online", false));
+  ASSERT_NO_FATAL_FAILURE(expect_one(sub, "re/node/s/state", "running", false));
   sink.consume(packet("s", 51));
   ASSERT_TRUE(wait_until([&] { return frame_numbers(sub.on("re/node/s/tracks")).back() == 51; }, 5s));
   auto got = frame_numbers(sub.on("re/node/s/tracks"));

@@ -86,6 +86,18 @@ inline std::vector<char> one_node_model(const std::function<void(onnx::GraphProt
   return std::vector<char>(s.begin(), s.end());
 }
 
+// An edit for one_node_model: the node becomes a Conv on an initializer "w"
+// of dimensions 0 x 3 x 1 x 1 and no data (as native_cnn_fuzz's
+// found_empty_raw_tensor.onnx: reading it must not touch a null buffer).
+inline void empty_weight_conv(onnx::GraphProto& g) {
+  onnx::TensorProto& t = *g.add_initializer();
+  t.set_name("w");
+  t.set_data_type(onnx::TensorProto::FLOAT);
+  for (int d : {0, 3, 1, 1}) t.add_dims(d);
+  g.mutable_node(0)->set_op_type("Conv");
+  g.mutable_node(0)->add_input("w");
+}
+
 // `good` loads (load(bytes, &why) returns a pointer-like model, run(model)
 // its output on a fixed input). Every `cut_stride`-th cut of it is refused
 // with a reason, or (a cut after the graph: the opset list alone lost) is

@@ -138,16 +138,7 @@ TEST(NativeCnn, ControlBytesInNamesAreWrittenOutInTheReason) {
 // buffer to memcpy (undefined behaviour, fatal under the UBSan suite).
 TEST(NativeCnn, AnEmptyRawTensorIsReadWithoutUndefinedBehaviour) {
   std::string why;
-  EXPECT_EQ(NativeCnn::load(one_node_model([](onnx::GraphProto& g) {
-                              onnx::TensorProto& t = *g.add_initializer();
-                              t.set_name("w");
-                              t.set_data_type(onnx::TensorProto::FLOAT);
-                              for (int d : {0, 3, 1, 1}) t.add_dims(d);
-                              g.mutable_node(0)->set_op_type("Conv");
-                              g.mutable_node(0)->add_input("w");
-                            }),
-                            3, 16, 8, &why),
-            nullptr);
+  EXPECT_EQ(NativeCnn::load(one_node_model(empty_weight_conv), 3, 16, 8, &why), nullptr);
   EXPECT_EQ(why, "Conv geometry");
   // Both fuzz finds are refused by ONNX's reader itself.
   for (const char* f : {"found_nul_op_name.onnx", "found_empty_raw_tensor.onnx"}) {

@@ -153,14 +153,7 @@ TEST(XnnpackCnn, RefusalsNameTheCauseInPrintableText) {
                                   g.mutable_node(0)->set_op_type(std::string("Ab\0\x01", 4));
                                 }), 3, 8, 4, &why));
   EXPECT_EQ(why, "op Ab\\x00\\x01");
-  EXPECT_FALSE(XnnpackCnn::load(one_node_model([](onnx::GraphProto& g) {
-                                  onnx::TensorProto& t = *g.add_initializer();
-                                  t.set_name("w");
-                                  t.set_data_type(onnx::TensorProto::FLOAT);
-                                  for (int d : {0, 3, 1, 1}) t.add_dims(d);
-                                  g.mutable_node(0)->set_op_type("Conv");
-                                  g.mutable_node(0)->add_input("w");
-                                }), 3, 8, 4, &why));
+  EXPECT_FALSE(XnnpackCnn::load(one_node_model(empty_weight_conv), 3, 8, 4, &why));
   EXPECT_EQ(why, "Conv output channels are not a multiple of its groups");
   EXPECT_FALSE(XnnpackCnn::load(one_node_model([](onnx::GraphProto& g) {
                                   onnx::TensorProto& t = *g.add_initializer();
