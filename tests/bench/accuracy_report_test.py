@@ -11,38 +11,25 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
-from report_support import (PYTHON, REPO, check, eval_json, need_executable, need_sequences, run,  # noqa: E402
-                            scratch, table_row, with_tail)
+from report_support import PYTHON, REPO, check, eval_json, run, run_report, scratch, table_row  # noqa: E402
 
 sys.path.insert(0, os.path.join(REPO, "bench"))
 import accuracy_report as ar  # noqa: E402
 
 SEQS = ["TUD-Campus", "MOT17-10-DPM"]
-TAIL = "## Hand-written\n\nThis paragraph is kept.\n"
 
 
 def main():
     cuetrack, work = os.path.abspath(sys.argv[1]), scratch(sys.argv[2])
-    need_executable(cuetrack)
-    data = need_sequences(SEQS)
-    out = os.path.join(work, "accuracy.md")
-    keep = os.path.join(work, "keep")
-    with_tail(out, ar.MARKER, TAIL)
-    run([PYTHON, os.path.join(REPO, "bench", "accuracy_report.py"), "--cuetrack", cuetrack, "--out", out,
-         "--keep", keep, "--rows", "baseline,mdp_handcrafted,full", "--seqs", ",".join(SEQS), "--speed-repeats", "1",
-         "--speed-frames", "30"], env={"CUETRACK_DATA": data})
-    text = open(out).read()
-    gen, _, tail = text.partition(ar.MARKER)
+    data, out, keep, gen = run_report(
+        "accuracy_report.py", ar.MARKER, cuetrack, work, "accuracy.md", SEQS,
+        ["--rows", "baseline,mdp_handcrafted,full", "--seqs", ",".join(SEQS), "--speed-repeats", "1",
+         "--speed-frames", "30"])
 
     check(gen.startswith("# Accuracy report\n"), "title: %r" % gen[:60])
-    check("STALE" not in text, "the old generated part was not replaced")
-    check(tail.strip() == TAIL.strip(), "the hand-written tail was not kept: %r" % tail)
-    check(text.count(ar.MARKER) == 1, "marker not exactly once")
     check("--rows baseline,mdp_handcrafted,full --seqs TUD-Campus,MOT17-10-DPM --speed-repeats 1 --speed-frames 30"
           in gen,
           "the report's command line does not name the subset it ran")
-    check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
-          "the generated part holds an issue number, a load average or a date")
     check("PETS09-S3MF1" not in gen.split("## Per row")[1], "a sequence that was not run is in the per-row tables")
     check("cells are then missing (none here)." in gen, "rows not run without images: the report names some")
 

@@ -10,34 +10,21 @@ import re
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "support"))
-from report_support import (PYTHON, REPO, check, eval_json, need_executable, need_sequences, run,  # noqa: E402
-                            scratch, table_row, with_tail)
+from report_support import REPO, check, eval_json, run_report, scratch, table_row  # noqa: E402
 
 sys.path.insert(0, os.path.join(REPO, "bench"))
 import compare_trackers as ct  # noqa: E402
 
 SEQS = ["TUD-Campus", "MOT17-10-DPM"]
-TAIL = "## Hand-written\n\nThis paragraph is kept.\n"
 
 
 def main():
     cuetrack, work = os.path.abspath(sys.argv[1]), scratch(sys.argv[2])
-    need_executable(cuetrack)
-    data = need_sequences(SEQS)
-    out = os.path.join(work, "comparison.md")
-    keep = os.path.join(work, "keep")
-    with_tail(out, ct.MARKER, TAIL)
-    run([PYTHON, os.path.join(REPO, "bench", "compare_trackers.py"), "--cuetrack", cuetrack, "--out", out,
-         "--keep", keep, "--seqs", ",".join(SEQS)], env={"CUETRACK_DATA": data})
-    text = open(out).read()
-    gen, _, tail = text.partition(ct.MARKER)
+    data, out, keep, gen = run_report("compare_trackers.py", ct.MARKER, cuetrack, work, "comparison.md", SEQS,
+                                      ["--seqs", ",".join(SEQS)])
 
     check(gen.startswith("# cuetrack against SORT, ByteTrack and OC-SORT"), "title: %r" % gen[:60])
-    check("STALE" not in text, "the old generated part was not replaced")
-    check(tail.strip() == TAIL.strip(), "the hand-written tail was not kept: %r" % tail)
     check("--seqs TUD-Campus,MOT17-10-DPM" in gen, "the report's command line does not name the subset it ran")
-    check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
-          "the generated part holds an issue number, a load average or a date")
     check("TUD-Campus none (every box)" in gen and "MOT17-10-DPM score >= 0" in gen,
           "the report does not state the score filter of each sequence")
     for title in ["## Combined, TUD-Campus + MOT17-10-DPM", "## Combined, with images (TUD-Campus)",

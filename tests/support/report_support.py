@@ -6,6 +6,7 @@ SKIP_RETURN_CODE) with the reason on stdout.
 """
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -96,3 +97,29 @@ def with_tail(path, marker, tail):
     """Writes an old report whose hand-written part (after `marker`) is `tail`: the command must keep it."""
     with open(path, "w") as f:
         f.write("# an old generated part that must be replaced\n\nSTALE\n\n%s\n%s" % (marker, tail))
+
+
+TAIL = "## Hand-written\n\nThis paragraph is kept.\n"
+
+
+def run_report(script, marker, cuetrack, work, out_name, seqs, args):
+    """Runs bench/`script` as the report tests do: on the research data holding `seqs` (else the test is
+    skipped), with --cuetrack, --out WORK/`out_name` over an old report whose hand-written part (after
+    `marker`) is TAIL, --keep WORK/keep, then `args`. Checks what every such report must do: the old generated
+    part replaced, the tail kept, the marker once, no issue number, load average or date in what it generated.
+    Returns (data folder, out path, keep folder, the generated part)."""
+    need_executable(cuetrack)
+    data = need_sequences(seqs)
+    out = os.path.join(work, out_name)
+    keep = os.path.join(work, "keep")
+    with_tail(out, marker, TAIL)
+    run([PYTHON, os.path.join(REPO, "bench", script), "--cuetrack", cuetrack, "--out", out, "--keep", keep] + args,
+        env={"CUETRACK_DATA": data})
+    text = open(out).read()
+    gen, _, tail = text.partition(marker)
+    check("STALE" not in text, "the old generated part was not replaced")
+    check(tail.strip() == TAIL.strip(), "the hand-written tail was not kept: %r" % tail)
+    check(text.count(marker) == 1, "marker not exactly once")
+    check(not re.search(r"[Ii]ssue \d|load average|\d{4}-\d\d-\d\d \d\d:\d\d", gen),
+          "the generated part holds an issue number, a load average or a date")
+    return data, out, keep, gen

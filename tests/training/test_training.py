@@ -16,6 +16,21 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 MODELS = os.path.join(ROOT, "models")
 
 
+def randomise(m, weight_std):
+    """Gives the torch module `m` normal(0, weight_std) weights and batch-norm statistics away from their
+    defaults, and puts it in eval mode: an export test then compares more than an identity."""
+    import torch
+    with torch.no_grad():
+        for _, p in m.named_parameters():
+            p.normal_(0, weight_std)
+        for n, b in m.named_buffers():
+            if "running_var" in n:
+                b.uniform_(0.5, 1.5)
+            elif "running_mean" in n:
+                b.normal_(0, 0.1)
+    m.eval()
+
+
 class FormatTest(unittest.TestCase):
     def test_ctw_roundtrip(self):
         t = [("a", np.arange(6, dtype=np.float32).reshape(2, 3)), ("b.c", np.array([1.5], np.float32))]
@@ -53,15 +68,7 @@ class CnnExportTest(unittest.TestCase):
         from training import cnn
         torch.manual_seed(3)
         m = cnn.CueNet(0, pool=2)
-        with torch.no_grad():
-            for n, p in m.named_parameters():
-                p.normal_(0, 0.3)
-            for n, b in m.named_buffers():
-                if "running_var" in n:
-                    b.uniform_(0.5, 1.5)
-                elif "running_mean" in n:
-                    b.normal_(0, 0.1)
-        m.eval()
+        randomise(m, 0.3)
         self.assertEqual(cnn.count_macs(m), 5545984)   # a quarter of cuenet-s' 22134784
         x = torch.rand(1, 3, 128, 64) * 255
         with tempfile.TemporaryDirectory() as d:
@@ -85,15 +92,7 @@ class CnnExportTest(unittest.TestCase):
         from training import cnn
         torch.manual_seed(4)
         m = cnn.CueNet(0, arch="cuenet-m")
-        with torch.no_grad():
-            for n, p in m.named_parameters():
-                p.normal_(0, 0.2)
-            for n, b in m.named_buffers():
-                if "running_var" in n:
-                    b.uniform_(0.5, 1.5)
-                elif "running_mean" in n:
-                    b.normal_(0, 0.1)
-        m.eval()
+        randomise(m, 0.2)
         self.assertEqual(cnn.count_macs(m), 32636928)
         x = torch.rand(1, 3, 128, 64) * 255
         with tempfile.TemporaryDirectory() as d:
