@@ -145,8 +145,8 @@ int main(int argc, char** argv) try {
     else if (a == "--no-hog") hog_on = false;
     else if (a == "--hog-scale") hog_scale = std::atof(next().c_str());
     else if (a == "--set") set_key(bcfg, next());
-    else if (a == "--darknet-cfg") dcfg.darknet_cfg = next();
-    else if (a == "--darknet-weights") dcfg.darknet_weights = next();
+    else if (a == "--darknet-cfg") dcfg.darknet.cfg = next();
+    else if (a == "--darknet-weights") dcfg.darknet.weights = next();
     else if (a == "--darknet-min-score") dcfg.min_score = std::atof(next().c_str());
     else throw InputError("unknown argument '" + a + "' (see the header of bench/detector_eval.cc)");
   }
@@ -163,7 +163,7 @@ int main(int argc, char** argv) try {
     if (r.frame >= 1 && r.frame <= si.length && r.conf != 0) gt[std::size_t(r.frame)].push_back(r.box);
   BuiltinDetector det(bcfg);
   std::unique_ptr<Detector> dark;
-  if (!dcfg.darknet_cfg.empty()) dark = make_detector(dcfg);
+  if (!dcfg.darknet.cfg.empty()) dark = make_detector(dcfg);
   Quality qb, qh, qs, qd;
   for (int f = 1; f <= si.length; ++f) {
     char name[32];
@@ -197,7 +197,7 @@ int main(int argc, char** argv) try {
               threads);
   print_quality("builtin", qb);
   if (dark) {
-    std::printf("darknet %s, min_score %.2f:\n", dcfg.darknet_weights.c_str(), dcfg.min_score);
+    std::printf("darknet %s, min_score %.2f:\n", dcfg.darknet.weights.c_str(), dcfg.min_score);
     print_quality("darknet", qd);
   }
   if (hog_on) {

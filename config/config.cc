@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cerrno>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -14,6 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "core/error.h"
+#include "core/file_check.h"
 
 namespace cuetrack {
 namespace {
@@ -253,38 +252,6 @@ void resolve_model_paths(FeedConfig& cfg) {
 
 namespace {
 
-// What a stage's file must look like to be worth loading.
-enum class FileKind {
-  onnx,   // an ONNX model: a protobuf message (ModelProto), so its first byte is a field tag
-  ctw,    // a CTW1 weight file (pipeline/nn/ctw.h): "CTW1" first
-  bytes,  // anything not empty (a Darknet .cfg or .weights)
-};
-
-// Why `path` cannot be what `kind` says ("" when it can): it must be a regular file this process can read,
-// and start the way its kind does. Reads at most four bytes.
-std::string file_problem(const std::string& path, FileKind kind) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (!fs::exists(st)) return "cannot open '" + path + "' (no such file)";
-  if (!fs::is_regular_file(st)) return "'" + path + "' is not a regular file";
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return "cannot open '" + path + "' (" + std::strerror(errno) + ")";
-  char head[4] = {};
-  f.read(head, sizeof head);
-  const std::streamsize n = f.gcount();
-  if (n == 0) return "'" + path + "' is empty";
-  if (kind == FileKind::onnx) {
-    // A protobuf field tag: wire type varint (0) or length-delimited (2), field number not 0.
-    const auto b = static_cast<unsigned char>(head[0]);
-    if (((b & 7) != 0 && (b & 7) != 2) || (b & 0xf8) == 0)
-      return "'" + path + "' is not an ONNX model (it does not start as a protobuf message)";
-  } else if (kind == FileKind::ctw) {
-    if (n < 4 || std::memcmp(head, "CTW1", 4) != 0) return "'" + path + "' is not a CTW1 weight file (bad magic)";
-  }
-  return "";
-}
-
 void check_file(const char* key, const std::string& path, FileKind kind) {
   const std::string problem = file_problem(path, kind);
   if (!problem.empty()) throw InputError(std::string(key) + ": " + problem);
@@ -300,8 +267,8 @@ void check_feed_files(const FeedConfig& cfg) {
                FileKind::ctw);
   }
   if (cfg.detector.kind == "darknet") {
-    check_file("detector.darknet_cfg", cfg.detector.darknet_cfg, FileKind::bytes);
-    check_file("detector.darknet_weights", cfg.detector.darknet_weights, FileKind::bytes);
+    check_file("detector.darknet.cfg", cfg.detector.darknet.cfg, FileKind::bytes);
+    check_file("detector.darknet.weights", cfg.detector.darknet.weights, FileKind::bytes);
   }
 }
 

@@ -1,6 +1,7 @@
 add_library(cuetrack_core STATIC
   box.cc
   clock.cc
+  file_check.cc
   hungarian.cc
   mot_format.cc
   seqinfo.cc

@@ -13,9 +13,11 @@ namespace cuetrack {
 
 class DarknetDetector final : public Detector {
  public:
-  // Loads cfg.darknet_cfg / cfg.darknet_weights; throws InputError naming the
-  // key when they cannot be read or parsed.
-  explicit DarknetDetector(const DetectorConfig& cfg);
+  // Checks `cfg` (errors name detector.darknet.*), then loads cfg.cfg and
+  // cfg.weights; throws InputError naming the key when they cannot be read
+  // ("detector.darknet.cfg: cannot open 'a.cfg' (no such file)", as config
+  // validation says) or parsed. Boxes scoring below min_score are dropped.
+  DarknetDetector(const DarknetDetectorConfig& cfg, double min_score);
   ~DarknetDetector() override;
   // Score: objectness x class probability, in [0, 1]. Needs pixels.
   std::vector<Detection> detect(const cv::Mat& bgr, int frame) override;

@@ -26,7 +26,10 @@ const DetectorKind kDetectors[] = {
      [](const DetectorConfig& c) -> std::unique_ptr<Detector> {
        return std::make_unique<BuiltinDetector>(c.builtin, c.min_score);
      }},
-    {"darknet", [](const DetectorConfig& c) -> std::unique_ptr<Detector> { return std::make_unique<DarknetDetector>(c); }},
+    {"darknet",
+     [](const DetectorConfig& c) -> std::unique_ptr<Detector> {
+       return std::make_unique<DarknetDetector>(c.darknet, c.min_score);
+     }},
 };
 
 }  // namespace

@@ -103,6 +103,29 @@ struct BuiltinDetectorConfig {
   bool operator==(const BuiltinDetectorConfig&) const = default;
 };
 
+// Parameters of a user-supplied Darknet (YOLO) person detector (darknet.h),
+// read when detector.kind is darknet.
+struct DarknetDetectorConfig {
+  std::string cfg;
+  std::string weights;
+  int input = 320;
+  int person_class = 0;
+  double nms = 0.45;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("cfg", cfg, "the network's .cfg file (required)");
+    v.check("cfg", cfg.empty() ? "required when detector.kind is 'darknet'" : "");
+    v.field("weights", weights, "its .weights file (required)");
+    v.check("weights", weights.empty() ? "required when detector.kind is 'darknet'" : "");
+    v.field("input", input, at_least(32), "network input side (a multiple of 32)");
+    v.check("input", input % 32 != 0 ? "must be a positive multiple of 32, got " + std::to_string(input) : "");
+    v.field("class", person_class, at_least(0), "output class taken as \"person\"");
+    v.field("nms", nms, left_open(0, 1), "IoU of non-maximum suppression");
+  }
+  bool operator==(const DarknetDetectorConfig&) const = default;
+};
+
 // The kinds make_detector() builds, from its one registry: file, builtin, darknet.
 std::vector<std::string> detector_kinds();
 
@@ -118,12 +141,7 @@ struct DetectorConfig {
   std::string family = "auto";
   std::string policy_dir = "models/active";
   BuiltinDetectorConfig builtin;
-  // kind=darknet: a person detector in Darknet format (e.g. a YOLO body detector).
-  std::string darknet_cfg;
-  std::string darknet_weights;
-  int darknet_input = 320;
-  int darknet_class = 0;
-  double darknet_nms = 0.45;
+  DarknetDetectorConfig darknet;
 
   template <class V>
   void visit(V& v) {
@@ -141,17 +159,8 @@ struct DetectorConfig {
             "`NAME` with `models/active/NAME.json`, a policy file path, or `none` (scores not read)");
     v.check("family", family.empty() ? "must not be empty (auto, none, a family name or a policy file)" : "");
     v.section("builtin", builtin, kind == "builtin");
-    v.field("darknet_cfg", darknet_cfg, "`kind: darknet`: the network's .cfg");
-    v.check("darknet_cfg", kind == "darknet" && darknet_cfg.empty() ? "required when detector.kind is 'darknet'" : "");
-    v.field("darknet_weights", darknet_weights, "`kind: darknet`: the .weights");
-    v.check("darknet_weights",
-            kind == "darknet" && darknet_weights.empty() ? "required when detector.kind is 'darknet'" : "");
-    v.field("darknet_input", darknet_input, at_least(32), "network input side (a multiple of 32)");
-    v.check("darknet_input", darknet_input % 32 != 0
-                                 ? "must be a positive multiple of 32, got " + std::to_string(darknet_input)
-                                 : "");
-    v.field("darknet_class", darknet_class, at_least(0), "output class taken as \"person\"");
-    v.field("darknet_nms", darknet_nms, left_open(0, 1), "IoU of non-maximum suppression");
+    // The last argument: the old flat spelling's prefix (detector.darknet_cfg was the key of darknet.cfg).
+    v.section("darknet", darknet, kind == "darknet", "darknet_");
   }
   bool operator==(const DetectorConfig&) const = default;
 };

@@ -103,8 +103,8 @@ TEST(Config, ModelFilesAreCheckedNotLoaded) {
                 "' (no such file)");
   EXPECT_EQ(error_of("tracker: {similarity: learned}\n"), "");  // the committed model
   // Darknet's two files, and a feed's file at its own line.
-  EXPECT_EQ(error_of("detector: {kind: darknet, darknet_cfg: " + missing + ", darknet_weights: " + text + "}\n"),
-            "test.yaml:1: detector.darknet_cfg: cannot open '" + missing + "' (no such file)");
+  EXPECT_EQ(error_of("detector: {kind: darknet, darknet: {cfg: " + missing + ", weights: " + text + "}}\n"),
+            "test.yaml:1: detector.darknet.cfg: cannot open '" + missing + "' (no such file)");
   EXPECT_EQ(error_of("feeds:\n  - source: {name: a, uri: /a}\n    features:\n      kind: cnn\n      model: " + missing +
                      "\n"),
             "test.yaml:5: feeds[0].features.model: cannot open '" + missing + "' (no such file)");
@@ -344,6 +344,38 @@ TEST(Config, OldFlatHistogramKeysAreReadWithAWarning) {
   EXPECT_EQ(error_of("features: {kind: none, histogram: {hue_bins: 0}}\n"), "");
 }
 
+// detector.darknet_cfg and the other Darknet keys were flat: read for one release, as detector.darknet.*.
+TEST(Config, OldFlatDarknetKeysAreReadWithAWarning) {
+  const std::string file = (std::filesystem::temp_directory_path() / "cuetrack-config-darknet.cfg").string();
+  std::ofstream(file) << "[net]\n";
+  const Config c = parse_config("detector:\n  kind: darknet\n  darknet_cfg: " + file + "\n  darknet_weights: " + file +
+                                    "\n  darknet_class: 2\n",
+                                "old.yaml");
+  EXPECT_EQ(c.detector.darknet.cfg, file);
+  EXPECT_EQ(c.detector.darknet.weights, file);
+  EXPECT_EQ(c.detector.darknet.person_class, 2);
+  EXPECT_EQ(c.detector.darknet.input, 320);
+  ASSERT_EQ(c.warnings.size(), 3u);
+  EXPECT_EQ(c.warnings[0], "old.yaml:3: detector.darknet_cfg is deprecated and read as detector.darknet.cfg; rename it");
+  EXPECT_EQ(c.warnings[2], "old.yaml:5: detector.darknet_class is deprecated and read as detector.darknet.class; rename it");
+  EXPECT_TRUE(c.detector == parse_config("detector: {kind: darknet, darknet: {cfg: " + file + ", weights: " + file +
+                                             ", class: 2}}\n",
+                                         "new.yaml")
+                                .detector);
+  std::filesystem::remove(file);
+  // Errors name the new key at the old key's line; both spellings at once are refused.
+  EXPECT_EQ(error_of("detector:\n  kind: darknet\n  darknet_input: 100\n"),
+            "test.yaml: detector.darknet.cfg: required when detector.kind is 'darknet'");
+  EXPECT_EQ(error_of("detector:\n  kind: darknet\n  darknet_cfg: a\n  darknet_weights: b\n  darknet_input: 100\n"),
+            "test.yaml:5: detector.darknet.input: must be a positive multiple of 32, got 100");
+  EXPECT_EQ(error_of("detector: {darknet_nms: 0.5, darknet: {nms: 0.4}}\n"),
+            "test.yaml: detector.darknet_nms: is the old name of detector.darknet.nms, which is given too: keep one");
+  // The section is checked when the detector is Darknet, as the builtin's is.
+  EXPECT_EQ(error_of("detector: {kind: builtin, darknet: {nms: 0}}\n"), "");
+  EXPECT_EQ(error_of("detector: {kind: darknet, darknet: {cfg: a, weights: b, nms: 0}}\n"),
+            "test.yaml:1: detector.darknet.nms: must be in (0, 1], got 0");
+}
+
 TEST(Config, EqualConfigsCompareEqual) {
   const std::string yaml = "tracker: {lifecycle: mdp, mdp: {max_lost: 20}}\n";
   EXPECT_TRUE(parse_config(yaml, "a").top_feed() == parse_config(yaml, "b").top_feed());
@@ -382,8 +414,8 @@ TEST(Config, KindNamesComeFromTheRegistries) {
   const std::string darknet = (std::filesystem::temp_directory_path() / "cuetrack-config-test.cfg").string();
   std::ofstream(darknet) << "[net]\n";  // validation checks the files are there, not what they hold
   for (const std::string& k : detector_kinds())
-    EXPECT_EQ(error_of("detector: {kind: " + k + ", det_file: d.txt, darknet_cfg: " + darknet + ", darknet_weights: " +
-                       darknet + "}\n"),
+    EXPECT_EQ(error_of("detector: {kind: " + k + ", det_file: d.txt, darknet: {cfg: " + darknet + ", weights: " + darknet +
+                       "}}\n"),
               "")
         << k;
   std::filesystem::remove(darknet);

@@ -70,18 +70,22 @@ TEST(MakeDetector, BadValuesNameTheKey) {
   m = msg_for([](DetectorConfig& c) { c.builtin.max_learning_rate = 0; });
   EXPECT_NE(m.find("detector.builtin.max_learning_rate"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) { c.kind = "darknet"; });
-  EXPECT_NE(m.find("detector.darknet_cfg"), std::string::npos) << m;
+  EXPECT_NE(m.find("detector.darknet.cfg: required when detector.kind is 'darknet'"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) {
     c.kind = "darknet";
-    c.darknet_cfg = "a.cfg";
-    c.darknet_weights = "a.weights";
-    c.darknet_input = 100;
+    c.darknet.cfg = "a.cfg";
+    c.darknet.weights = "a.weights";
+    c.darknet.input = 100;
   });
-  EXPECT_NE(m.find("detector.darknet_input"), std::string::npos) << m;
+  EXPECT_NE(m.find("detector.darknet.input: must be a positive multiple of 32, got 100"), std::string::npos) << m;
   m = msg_for([](DetectorConfig& c) {
     c.kind = "darknet";
-    c.darknet_cfg = "/nonexistent/a.cfg";
-    c.darknet_weights = "/nonexistent/a.weights";
+    c.darknet.cfg = "/nonexistent/a.cfg";
+    c.darknet.weights = "/nonexistent/a.weights";
   });
-  EXPECT_NE(m.find("detector.darknet_cfg: cannot read '/nonexistent/a.cfg'"), std::string::npos) << m;
+  // The words of config validation's file check (docs/detector.md quotes them).
+  EXPECT_NE(m.find("detector.darknet.cfg: cannot open '/nonexistent/a.cfg' (no such file)"), std::string::npos) << m;
+  // The darknet section is checked when the kind is darknet (DarknetDetector checks it whatever the kind).
+  m = msg_for([](DetectorConfig& c) { c.darknet.nms = 0; });
+  EXPECT_EQ(m, cuetrack::testing::kNoInputError) << m;
 }
