@@ -23,7 +23,7 @@ std::string error_of(const std::string& yaml) {
   return m == cuetrack::testing::kNoInputError ? "" : m;
 }
 
-// Checks that each YAML text is refused with exactly the message beside it.
+// Checks that each YAML text is refused with exactly the message beside it ("": it loads).
 struct ErrorCase {
   std::string yaml;
   std::string message;
@@ -336,12 +336,14 @@ TEST(Config, OldFlatHistogramKeysAreReadWithAWarning) {
   EXPECT_EQ(c.warnings[0], "old.yaml:3: features.hue_bins is deprecated and read as features.histogram.hue_bins; rename it");
   EXPECT_EQ(c.warnings[1], "old.yaml:4: features.grain is deprecated and read as features.histogram.grain; rename it");
   EXPECT_TRUE(c.features == parse_config("features: {histogram: {hue_bins: 16, grain: 2}}\n", "new.yaml").features);
-  // Errors name the new key at the old key's line; both spellings at once are refused.
-  EXPECT_EQ(error_of("features:\n  val_bins: 0\n"), "test.yaml:2: features.histogram.val_bins: must be in [1, 64], got 0");
-  EXPECT_EQ(error_of("features: {sat_bins: 2, histogram: {sat_bins: 3}}\n"),
-            "test.yaml: features.sat_bins: is the old name of features.histogram.sat_bins, which is given too: keep one");
-  // The section is checked when the histogram runs, as the tracker's are.
-  EXPECT_EQ(error_of("features: {kind: none, histogram: {hue_bins: 0}}\n"), "");
+  expect_errors({
+      // Errors name the new key at the old key's line; both spellings at once are refused.
+      {"features:\n  val_bins: 0\n", "test.yaml:2: features.histogram.val_bins: must be in [1, 64], got 0"},
+      {"features: {sat_bins: 2, histogram: {sat_bins: 3}}\n",
+       "test.yaml: features.sat_bins: is the old name of features.histogram.sat_bins, which is given too: keep one"},
+      // The section is checked when the histogram runs, as the tracker's are.
+      {"features: {kind: none, histogram: {hue_bins: 0}}\n", ""},
+  });
 }
 
 // detector.darknet_cfg and the other Darknet keys were flat: read for one release, as detector.darknet.*.

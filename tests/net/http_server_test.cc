@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -201,32 +202,21 @@ TEST(HttpServer, TooManyClientsGet503) {
 }
 
 TEST(HttpServer, ConfigErrorsNameTheKey) {
-  auto expect_key = [](HttpConfig c, const std::string& key) {
+  // The defaults with one change: the error starts with its key.
+  auto expect_key = [](const std::function<void(HttpConfig&)>& edit, const std::string& key) {
+    HttpConfig c;
+    edit(c);
     const std::string m = message_of([&] { validate(c); });
     EXPECT_EQ(m.rfind(key + ":", 0), 0u) << m;
   };
-  HttpConfig c;
-  EXPECT_NO_THROW(validate(c));
-  c.port = 70000;
-  expect_key(c, "http.port");
-  c = HttpConfig{};
-  c.viewer_fps = 0;
-  expect_key(c, "http.viewer_fps");
-  c = HttpConfig{};
-  c.jpeg_quality = 101;
-  expect_key(c, "http.jpeg_quality");
-  c = HttpConfig{};
-  c.max_clients = 0;
-  expect_key(c, "http.max_clients");
-  c = HttpConfig{};
-  c.host = "";
-  expect_key(c, "http.host");
-  c = HttpConfig{};
-  c.viewer_max_width = 5;
-  expect_key(c, "http.viewer_max_width");
-  c = HttpConfig{};
-  c.viewer_trail = -1;
-  expect_key(c, "http.viewer_trail");
+  EXPECT_NO_THROW(validate(HttpConfig{}));
+  expect_key([](HttpConfig& c) { c.port = 70000; }, "http.port");
+  expect_key([](HttpConfig& c) { c.viewer_fps = 0; }, "http.viewer_fps");
+  expect_key([](HttpConfig& c) { c.jpeg_quality = 101; }, "http.jpeg_quality");
+  expect_key([](HttpConfig& c) { c.max_clients = 0; }, "http.max_clients");
+  expect_key([](HttpConfig& c) { c.host = ""; }, "http.host");
+  expect_key([](HttpConfig& c) { c.viewer_max_width = 5; }, "http.viewer_max_width");
+  expect_key([](HttpConfig& c) { c.viewer_trail = -1; }, "http.viewer_trail");
 
   HttpServer first(test_config(), nullptr);
   HttpConfig same = test_config();

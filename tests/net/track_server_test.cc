@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <functional>
 #include <thread>
 #include <vector>
 
@@ -267,30 +268,26 @@ TEST(TrackServer, BindFailureNamesThePort) {
 }
 
 TEST(TrackServer, BadConfigNamesTheKey) {
-  auto expect_key = [](ServerConfig cfg, const std::string& key) {
+  // test_config() with the changes `edit` makes: the server refuses it, its error starting with the key.
+  auto expect_key = [](const std::function<void(ServerConfig&)>& edit, const std::string& key) {
+    ServerConfig cfg = test_config();
+    edit(cfg);
     const std::string m = message_of([&] { TrackServer s(cfg); });
     EXPECT_EQ(m.rfind(key + ":", 0), 0u) << m;
   };
-  ServerConfig c = test_config();
-  c.slow_client_policy = "block";
-  expect_key(c, "server.slow_client_policy");
-  c = test_config();
-  c.host = "192.0.2.1";  // TEST-NET-1: a valid address that is not local
-  expect_key(c, "server.token");  // no token for a non-loopback bind
-  c.token = "secret";
-  expect_key(c, "server.host");
-  c = test_config();
-  c.auth_timeout_ms = 0;
-  expect_key(c, "server.auth_timeout_ms");
-  c = test_config();
-  c.port = 70000;
-  expect_key(c, "server.port");
-  c = test_config();
-  c.client_queue = 0;
-  expect_key(c, "server.client_queue");
-  c = test_config();
-  c.max_clients = 0;
-  expect_key(c, "server.max_clients");
+  expect_key([](ServerConfig& c) { c.slow_client_policy = "block"; }, "server.slow_client_policy");
+  // TEST-NET-1: a valid address that is not local, and no token for a non-loopback bind.
+  expect_key([](ServerConfig& c) { c.host = "192.0.2.1"; }, "server.token");
+  expect_key(
+      [](ServerConfig& c) {
+        c.host = "192.0.2.1";
+        c.token = "secret";
+      },
+      "server.host");
+  expect_key([](ServerConfig& c) { c.auth_timeout_ms = 0; }, "server.auth_timeout_ms");
+  expect_key([](ServerConfig& c) { c.port = 70000; }, "server.port");
+  expect_key([](ServerConfig& c) { c.client_queue = 0; }, "server.client_queue");
+  expect_key([](ServerConfig& c) { c.max_clients = 0; }, "server.max_clients");
 }
 
 // --- shared token -----------------------------------------------------------
