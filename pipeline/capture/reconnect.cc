@@ -12,8 +12,7 @@ ReconnectingSource::ReconnectingSource(SourceOpener open, ReconnectPolicy policy
                                        double nominal_fps, const Clock& clock)
     : open_(std::move(open)), policy_(policy), what_(std::move(what)), clock_(clock), description_(what_),
       fps_(nominal_fps) {
-  if (policy_.initial_ms < 1) policy_.initial_ms = 1;
-  if (policy_.max_ms < policy_.initial_ms) policy_.max_ms = policy_.initial_ms;
+  validate_options("source", policy_);  // initial_ms >= 1, max_ms >= initial_ms: no 0 ms wait, no busy loop
   backoff_ms_ = policy_.initial_ms;
   try {
     auto s = open_();

@@ -32,14 +32,18 @@ class SourceLost : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// What source.reconnect, reconnect_initial_ms and reconnect_max_ms say (their defaults and ranges:
-// SourceConfig, source.h).
+// What source.reconnect, reconnect_initial_ms and reconnect_max_ms say (their defaults: SourceConfig; their
+// ranges, declared once for both: visit_reconnect_keys, source.h).
 struct ReconnectPolicy {
   bool enabled;
-  int initial_ms;  // first wait after a loss
-  int max_ms;      // the wait doubles up to this
+  int initial_ms;  // first wait after a loss, >= 1
+  int max_ms;      // the wait doubles up to this, >= initial_ms
 
   static ReconnectPolicy of(const SourceConfig& c) { return {c.reconnect, c.reconnect_initial_ms, c.reconnect_max_ms}; }
+  template <class V>
+  void visit(V& v) {
+    visit_reconnect_keys(v, enabled, initial_ms, max_ms);
+  }
 };
 
 // Opens the inner source: throws SourceLost when the feed is not reachable
@@ -52,7 +56,9 @@ class ReconnectingSource final : public FrameSource {
   // InputError when reconnecting is off; with it on, the source starts in
   // "reconnecting" and read() keeps trying. `what` names the feed in
   // describe() and errors ("v4l2 /dev/video0"). The backoff waits on
-  // `clock` (tests pass a fake one).
+  // `clock` (tests pass a fake one). A policy out of its keys' ranges is an
+  // InputError naming the key ("source.reconnect_initial_ms: must be in
+  // [1, 3.6e+06], got 0"), before anything is opened.
   ReconnectingSource(SourceOpener open, ReconnectPolicy policy, std::string what, double nominal_fps = 0,
                      const Clock& clock = steady_clock());
   ~ReconnectingSource() override;

@@ -25,6 +25,20 @@ namespace cuetrack {
 // The kinds open_source() knows ("auto" first: it picks one from the URI), from its one registry.
 std::vector<std::string> source_kinds();
 
+// The keys source.reconnect, reconnect_initial_ms and reconnect_max_ms, their ranges and their rule, declared
+// once: SourceConfig lists them, and ReconnectPolicy (reconnect.h), which a ReconnectingSource checks with them,
+// so a policy built without a SourceConfig cannot wait 0 ms (a busy loop) either.
+template <class V>
+void visit_reconnect_keys(V& v, bool& enabled, int& initial_ms, int& max_ms) {
+  v.field("reconnect", enabled,
+          "live sources: re-open a lost device or stream with backoff (false: a loss ends the feed, \"failed\")");
+  v.field("reconnect_initial_ms", initial_ms, closed(1, 3600000), "first wait after a loss; doubles per failed attempt");
+  v.field("reconnect_max_ms", max_ms, closed(1, 3600000), "ceiling of the wait, >= `reconnect_initial_ms`");
+  v.check("reconnect_max_ms", max_ms >= initial_ms ? ""
+                                                   : "must be >= reconnect_initial_ms (" + std::to_string(initial_ms) +
+                                                         "), got " + std::to_string(max_ms));
+}
+
 struct SourceConfig {
   std::string name;
   std::string uri;
@@ -62,15 +76,7 @@ struct SourceConfig {
     v.field("pixel_format", pixel_format, Choices{{"auto", "mjpeg", "yuyv"}},
             "V4L2: `auto` or `mjpeg` prefer MJPEG, `yuyv` prefers YUYV; the other is the fallback");
     v.field("buffers", buffers, closed(2, 32), "V4L2: mmap buffers queued in the driver");
-    v.field("reconnect", reconnect,
-            "live sources: re-open a lost device or stream with backoff (false: a loss ends the feed, \"failed\")");
-    v.field("reconnect_initial_ms", reconnect_initial_ms, closed(1, 3600000),
-            "first wait after a loss; doubles per failed attempt");
-    v.field("reconnect_max_ms", reconnect_max_ms, closed(1, 3600000), "ceiling of the wait, >= `reconnect_initial_ms`");
-    v.check("reconnect_max_ms", reconnect_max_ms >= reconnect_initial_ms
-                                    ? ""
-                                    : "must be >= reconnect_initial_ms (" + std::to_string(reconnect_initial_ms) +
-                                          "), got " + std::to_string(reconnect_max_ms));
+    visit_reconnect_keys(v, reconnect, reconnect_initial_ms, reconnect_max_ms);
     v.field("read_timeout_ms", read_timeout_ms, closed(1, 3600000), "no frame for this long: the feed is lost");
     v.field("open_timeout_ms", open_timeout_ms, closed(1, 3600000),
             "bound on opening (FFmpeg connect, V4L2 first frame)");

@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "tests/support/fake_clock.h"
+#include "tests/support/input_error.h"
 
 using namespace cuetrack;
 using namespace std::chrono_literals;
@@ -158,6 +159,20 @@ TEST(Reconnect, OffALossEndsTheFeedAsFailed) {
   EXPECT_EQ(h.reconnects, 0u);
   EXPECT_NE(h.last_error.find("lost after 2 frames"), std::string::npos);
   EXPECT_EQ(sc.attempts.size(), 1u);
+}
+
+// A policy built without a SourceConfig is held to the source.reconnect_* keys' ranges (visit_reconnect_keys):
+// no 0 ms wait, no ceiling below the first wait; refused before anything is opened.
+TEST(Reconnect, PolicyOutOfTheKeysRangesIsRefused) {
+  Script sc;
+  sc.steps = {1};
+  EXPECT_EQ(cuetrack::testing::message_of([&] { ReconnectingSource(sc.opener(), {true, 0, 10}, "test"); }),
+            "source.reconnect_initial_ms: must be in [1, 3.6e+06], got 0");
+  EXPECT_EQ(cuetrack::testing::message_of([&] { ReconnectingSource(sc.opener(), {true, 20, 10}, "test"); }),
+            "source.reconnect_max_ms: must be >= reconnect_initial_ms (20), got 10");
+  EXPECT_TRUE(sc.attempts.empty());
+  // What a validated SourceConfig gives is accepted, its defaults included.
+  EXPECT_EQ(ReconnectingSource(sc.opener(), ReconnectPolicy::of(SourceConfig{}), "test").next_backoff_ms(), 500);
 }
 
 TEST(Reconnect, FirstOpenFailure) {
