@@ -9,7 +9,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <regex>
 #include <set>
 #include <thread>
 #include <tuple>
@@ -24,6 +23,7 @@
 
 namespace fs = std::filesystem;
 using testing_util::LineClient;
+using testing_util::eventually;
 using testing_util::port_from_log;
 using testing_util::Process;
 
@@ -109,17 +109,7 @@ void expect_same_tracks(std::vector<Row> a, std::vector<Row> b) {
   }
 }
 
-// Polls `pred` every 20 ms until it holds or `timeout_s` passes. Deadlines
-// are generous: the suite also runs under sanitizers (5-15x slower).
-template <class Pred>
-bool eventually(Pred pred, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return pred();
-}
+// Deadlines of eventually() are generous: the suite also runs under sanitizers (5-15x slower).
 
 // SIGTERM: the daemon drains, flushes and exits 0 within timeout_s.
 void expect_clean_stop(Process& d, double timeout_s = 30) {
@@ -130,13 +120,8 @@ void expect_clean_stop(Process& d, double timeout_s = 30) {
 }
 
 // The HTTP port the daemon logs once it serves ("http: metrics, health and
-// viewer on http://HOST:PORT/"); 0 when it logs none within 30 s.
-int http_port_from_log(Process& d) {
-  const std::regex re("http: metrics, health and viewer on http://[^:]+:([0-9]+)/");
-  std::smatch m;
-  std::string err;
-  return eventually([&] { return std::regex_search(err = d.err(), m, re); }, 30) ? std::stoi(m[1].str()) : 0;
-}
+// viewer on http://HOST:PORT/"); -1 when it logs none within 30 s.
+int http_port_from_log(Process& d) { return testing_util::port_logged(d, testing_util::kHttpPortLine, 30); }
 
 // Why the MQTT tests cannot run here ("" when they can).
 std::string mosquitto_missing() {

@@ -116,10 +116,7 @@ TEST(Faults, VideoFileMovedAwayMidStreamIsReadToItsEnd) {
              "--quiet"},
             (dir / "o").string(), (dir / "e").string());
   // Moved once the run is under way (results flow; 40 frames at 10 fps take 4 s).
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (testing_util::read_file(res).empty() && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_FALSE(testing_util::read_file(res).empty()) << t.err();
+  ASSERT_TRUE(testing_util::eventually([&] { return !testing_util::read_file(res).empty(); }, 60)) << t.err();
   fs::rename(video, dir / "moved.avi");
   fs::remove(dir / "moved.avi");
   auto rc = t.wait(60);

@@ -30,7 +30,6 @@
 #include <fstream>
 #include <mutex>
 #include <numeric>
-#include <regex>
 
 #include <nlohmann/json.hpp>
 
@@ -155,18 +154,6 @@ double metric(const std::string& text, const std::string& name) {
   return std::atof(text.c_str() + at + name.size() + 2);
 }
 
-int port_from_log(Process& p, const std::string& pattern, double timeout_s) {
-  const std::regex re(pattern);
-  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  while (Clock::now() < deadline) {
-    std::smatch m;
-    const std::string err = p.err();
-    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return -1;
-}
-
 struct Window {
   double t0 = 0, t1 = 0;            // s since base
   double frames0 = 0, frames1 = 0;  // cuetrack_frames_total at t0, t1
@@ -205,9 +192,9 @@ void run_load(const std::string& policy) {
   Process d({kBin + "/cuetrackd", "--config", cfg, "--wait-for-clients", std::to_string(kReaders)},
             (dir / "o").string(), (dir / "e").string());
   ASSERT_TRUE(d.started());
-  const int port = port_from_log(d, "serving tracks on [^ ]+:([0-9]+)", 30);
+  const int port = testing_util::port_from_log(d, 30);
   ASSERT_GT(port, 0) << d.err();
-  const int http_port = port_from_log(d, "http: metrics, health and viewer on http://[^:]+:([0-9]+)/", 30);
+  const int http_port = testing_util::port_logged(d, testing_util::kHttpPortLine, 30);
   ASSERT_GT(http_port, 0) << d.err();
   auto frames_total = [&] {
     auto r = cuetrack::testing::http_request(http_port, "/metrics");

@@ -138,18 +138,32 @@ class LineClient {
   std::string buf_;
 };
 
-// The stream port a cuetrackd started with `server.port: 0` logged
-// ("serving tracks on HOST:PORT"), or -1 after timeout_s.
-inline int port_from_log(Process& p, double timeout_s) {
-  const std::regex re("serving tracks on [^ ]+:([0-9]+)");
+// Polls `pred` every 20 ms until it holds or `timeout_s` passes (real
+// time: the process under test is real); returns whether it held.
+template <class Pred>
+bool eventually(Pred pred, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   while (std::chrono::steady_clock::now() < deadline) {
-    std::smatch m;
-    const std::string err = p.err();
-    if (std::regex_search(err, m, re)) return std::stoi(m[1]);
+    if (pred()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  return -1;
+  return pred();
 }
+
+// The port (the first group of `pattern`) a process logged on stderr, or -1
+// when it logged none within timeout_s.
+inline int port_logged(Process& p, const std::string& pattern, double timeout_s) {
+  const std::regex re(pattern);
+  std::smatch m;
+  std::string err;
+  return eventually([&] { return std::regex_search(err = p.err(), m, re); }, timeout_s) ? std::stoi(m[1].str()) : -1;
+}
+
+inline constexpr const char* kStreamPortLine = "serving tracks on [^ ]+:([0-9]+)";
+inline constexpr const char* kHttpPortLine = "http: metrics, health and viewer on http://[^:]+:([0-9]+)/";
+
+// The stream port a cuetrackd started with `server.port: 0` logged
+// ("serving tracks on HOST:PORT"), or -1 after timeout_s.
+inline int port_from_log(Process& p, double timeout_s) { return port_logged(p, kStreamPortLine, timeout_s); }
 
 }  // namespace testing_util
