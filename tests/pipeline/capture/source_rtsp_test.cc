@@ -1,7 +1,8 @@
 // RTSP through OpenCV's FFmpeg backend against a real GStreamer RTSP server
 // on loopback (tests/tools/rtsp_server.py serving vtest.avi): frames flow,
-// the server dies, the source reports "reconnecting", the server comes back
-// and frames flow again with their numbering continued.
+// the server dies, the source reports "reconnecting" and backs off (on a
+// fake clock the test advances), the server comes back and frames flow
+// again with their numbering continued.
 // Skips when GStreamer's RTSP server (or a decoder for vtest.avi) is missing.
 #include <gtest/gtest.h>
 
@@ -29,6 +30,7 @@
 
 #include "core/error.h"
 #include "pipeline/capture/source.h"
+#include "tests/support/fake_clock.h"
 #include "tests/support/input_error.h"
 
 using namespace cuetrack;
@@ -237,7 +239,8 @@ TEST(Rtsp, ReconnectsAfterTheServerRestarts) {
   auto server = start_server(port);
   ASSERT_TRUE(server);
 
-  auto src = open_source(stream_config(port));
+  testing_util::FakeClock clock;  // the reconnect backoff's: the test passes each wait
+  auto src = open_source(stream_config(port), clock);
   ASSERT_TRUE(src->live());
   EXPECT_EQ(src->health().state, "streaming");
   EXPECT_NEAR(src->fps(), 10, 0.5);
@@ -246,18 +249,25 @@ TEST(Rtsp, ReconnectsAfterTheServerRestarts) {
   Reader reader(*src);
   ASSERT_TRUE(wait_until([&] { return reader.count() >= 5; }, 10000)) << "no frames from the server";
 
-  server->stop();  // the feed dies
-  ASSERT_TRUE(wait_until([&] { return src->health().state == "reconnecting"; }, 10000))
-      << "state stayed " << src->health().state;
+  server->stop();  // the feed dies: the source waits its first backoff (100 ms) to re-open
+  const auto first = clock.next_wakeup();
+  ASSERT_TRUE(first) << "the source never waited to re-open; state " << src->health().state;
+  EXPECT_EQ(*first - clock.now(), std::chrono::milliseconds(100));
   const SourceHealth lost = src->health();
+  EXPECT_EQ(lost.state, "reconnecting");
   EXPECT_GE(lost.failures, 1u);
   EXPECT_NE(lost.last_error.find("rtsp://127.0.0.1"), std::string::npos) << lost.last_error;
   const std::size_t before = reader.count();
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a failed re-open or two
+  clock.advance_to(*first);  // a re-open while the server is down fails: the next wait is twice as long
+  const auto second = clock.next_wakeup();
+  ASSERT_TRUE(second) << "state " << src->health().state;
+  EXPECT_EQ(*second - clock.now(), std::chrono::milliseconds(200));
+  EXPECT_EQ(src->health().failures, lost.failures + 1);
   EXPECT_EQ(reader.count(), before);
 
   server = start_server(port);
   ASSERT_TRUE(server);
+  clock.advance_to(*second);  // the next re-open finds it
   ASSERT_TRUE(wait_until([&] { return reader.count() >= before + 5; }, 15000)) << "no frames after the restart";
   const SourceHealth back = src->health();
   EXPECT_EQ(back.state, "streaming");
