@@ -44,8 +44,8 @@ SEQS_BOX = ["MOT17-02-DPM", "MOT17-10-DPM"]
 # The thresholds bench/tune_tracker.py chose for the MDP with the hand-crafted similarity on the training sequences
 # (docs/tracker-tuning.md), where they differ from the code's defaults (the full model's choice). The shipped
 # config holds them too while it runs that row.
-HANDCRAFTED_TUNED = {"mdp.search_widths": 2.0, "mdp.search_growth": 0.0, "mdp.ambiguity_weight": 0.0,
-                     "mdp.track_min_iou": 0.3}
+HANDCRAFTED_TUNED = {"mdp.search_widths": 2.0, "mdp.ambiguity_weight": 0.0,
+                     "mdp.track_min_iou": 0.3, "mdp.camera_motion_min_targets": 3}
 
 # name, label, paper table, tracker keys, relative to `tracker:` and dotted by section ("learned.cues")
 # (features kind cnn whenever the similarity is learned).

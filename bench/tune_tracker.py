@@ -54,9 +54,10 @@ BASE_HANDCRAFTED = {"lifecycle": "mdp", "similarity": "handcrafted"}  # the row 
 
 # key -> values tried, the current default first (the reference).
 KEYS = [
+    ("mdp.camera_motion_min_targets", [4, 0, 1, 2, 3, 5]),
     ("learned.min_prob", [0.9, 0.6, 0.7, 0.8]),
     ("mdp.search_widths", [1.0, 2.0, 3.0]),
-    ("mdp.search_growth", [0.05, 0.0, 0.1]),
+    ("mdp.search_growth", [0.0, 0.05, 0.1]),
     ("mdp.ambiguity_weight", [0.25, 0.0, 0.5]),
     ("mdp.max_unsupported_no_pixels", [2, 0, 1]),
     ("mdp.track_min_iou", [0.4, 0.3, 0.5]),
@@ -65,6 +66,7 @@ KEYS = [
 # accuracy_report.HANDCRAFTED_TUNED), and its own gates in place of the learned p(match) floor (a hand-crafted
 # pair is accepted when it passes them).
 KEYS_HANDCRAFTED = [
+    ("mdp.camera_motion_min_targets", [0, 1, 2, 3, 4, 5]),
     ("mdp.search_widths", [2.0, 1.0, 3.0]),
     ("mdp.search_growth", [0.0, 0.05, 0.1]),
     ("mdp.ambiguity_weight", [0.0, 0.25, 0.5]),

@@ -308,7 +308,8 @@ Config default_product_config() {
   // model (features.kind cnn, similarity learned) with the committed models.
   // Its MDP thresholds are the ones bench/tune_tracker.py chose for it on the training sequences.
   return parse_config("features:\n  kind: histogram\ntracker:\n  lifecycle: mdp\n  similarity: handcrafted\n"
-                      "  mdp:\n    search_widths: 2\n    search_growth: 0\n    ambiguity_weight: 0\n    track_min_iou: 0.3\n",
+                      "  mdp:\n    search_widths: 2\n    ambiguity_weight: 0\n    track_min_iou: 0.3\n"
+                      "    camera_motion_min_targets: 3\n",
                       "built-in defaults");
 }
 

@@ -25,9 +25,9 @@ tracker:
   # Chosen for this row by bench/tune_tracker.py on the training sequences (docs/tracker-tuning.md).
   mdp:
     search_widths: 2
-    search_growth: 0
     ambiguity_weight: 0
     track_min_iou: 0.3
+    camera_motion_min_targets: 3
 
 pipeline:
   max_in_flight: 4

@@ -36,7 +36,7 @@ struct MdpParams {
   // acceptance threshold (learned: 1 - learned.min_prob). search_widths / _growth and
   // ambiguity_weight: chosen by bench/tune_tracker.py on the training sequences (docs/tracker-tuning.md).
   double search_widths = 1.0;
-  double search_growth = 0.05;
+  double search_growth = 0.0;
   double search_min_height_ratio = 0.6;
   // Tracked targets where geometry is ambiguous: pairs with IoU(Kalman box, detection) >=
   // ambiguity_min_iou link targets and detections; in a group of more than one target or detection
@@ -45,6 +45,12 @@ struct MdpParams {
   double ambiguity_min_iou = 0.3;
   double ambiguity_weight = 0.25;
   double birth_max_iou = 0.5;
+  // The camera's image motion, estimated from the boxes alone: before the Tracked pass, the median offset (detection centre -
+  // predicted centre) of the Tracked targets and detections that overlap each other best (mutually, IoU above
+  // kMdpCameraMinIou), when there are at least this many such pairs, shifts every target's prediction (and the
+  // similarity's positions: the learned motion cue's observations). 0: off. 4: chosen by bench/tune_tracker.py
+  // on the training sequences (docs/tracker-tuning.md).
+  int camera_motion_min_targets = 4;
   // Templates a Tracked target without a detection is followed from: 1, from the previous frame's
   // box; MDP's 10 (its agreement rule, mdp_tracker.h) measured lower on the image sequences (docs/mdp.md).
   int templates = 1;
@@ -87,6 +93,11 @@ struct MdpParams {
             "the training sequences, docs/tracker-tuning.md)");
     v.field("birth_max_iou", birth_max_iou, left_open(0, 1),
             "a detection overlapping a Tracked box more than this starts no new target");
+    v.field("camera_motion_min_targets", camera_motion_min_targets, closed(0, 1000),
+            "Tracked targets needed to estimate the camera's image motion: before the Tracked pass, the median "
+            "offset between each Tracked target's prediction and the detection it overlaps best (each the other's "
+            "best) shifts every target's prediction and the learned motion cue's positions; `0`: off (4 chosen on the "
+            "training sequences, docs/tracker-tuning.md)");
     v.field("templates", templates, closed(1, 10),  // kMdpTemplates (mdp_tracker.h)
             "templates a Tracked target without a detection is followed from by the flow: 1, from the previous "
             "frame's box; up to MDP's 10, from its boxes of the last 10 frames a detection supported, with MDP's "

@@ -269,6 +269,78 @@ void MdpTracker::absorb(Target& t, const Detection& d, int frame) {
   t.score = d.score;
 }
 
+namespace {
+
+// The median of the sorted v[0..n) without its element at rank `skip` (n - 1 values; skip >= n: all n).
+double median_without(const std::vector<double>& v, std::size_t skip) {
+  const std::size_t n = v.size(), m = skip < n ? n - 1 : n;
+  auto at = [&](std::size_t r) { return v[skip < n && r >= skip ? r + 1 : r]; };  // rank r of the rest
+  return m % 2 ? at(m / 2) : 0.5 * (at(m / 2 - 1) + at(m / 2));
+}
+
+}  // namespace
+
+void MdpTracker::compensate_camera(const std::vector<Detection>& dets) {
+  const int need = cfg_.mdp.camera_motion_min_targets;
+  if (need <= 0 || dets.empty() || live_.empty()) return;
+  const std::size_t n = live_.size(), nd = dets.size();
+  // Each Tracked target and the detection that overlaps its prediction most, kept when each is the other's best.
+  best_det_.assign(n, -1);
+  best_of_det_.assign(nd, -1);
+  best_iou_.assign(nd, kMdpCameraMinIou);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (live_[i].state != MdpState::Tracked) continue;
+    double bo = kMdpCameraMinIou;
+    for (std::size_t j = 0; j < nd; ++j) {
+      if (!usable_box(dets[j].box)) continue;
+      const double o = iou(live_[i].pred, dets[j].box);
+      if (o > bo) bo = o, best_det_[i] = int(j);
+      if (o > best_iou_[j]) best_iou_[j] = o, best_of_det_[j] = int(i);
+    }
+  }
+  cam_dx_.clear();
+  cam_dy_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const int j = best_det_[i];
+    if (j < 0 || best_of_det_[std::size_t(j)] != int(i)) {
+      best_det_[i] = -1;
+      continue;
+    }
+    const Box& d = dets[std::size_t(j)].box;
+    cam_dx_.push_back(d.cx() - live_[i].pred.cx());
+    cam_dy_.push_back(d.cy() - live_[i].pred.cy());
+  }
+  const std::size_t k = cam_dx_.size();
+  if (k == 0 || int(k) < need) return;
+  // A target of the estimate moves with the others' (so a target alone keeps its own motion in its velocity).
+  sorted_dx_ = cam_dx_;
+  sorted_dy_ = cam_dy_;
+  std::sort(sorted_dx_.begin(), sorted_dx_.end());
+  std::sort(sorted_dy_.begin(), sorted_dy_.end());
+  const double dx = median_without(sorted_dx_, k), dy = median_without(sorted_dy_, k);
+  ++camera_shifts_;
+  last_cam_dx_ = dx, last_cam_dy_ = dy;
+  std::size_t q = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double sx = dx, sy = dy;
+    if (best_det_[i] >= 0) {
+      const double ox = cam_dx_[q], oy = cam_dy_[q];
+      ++q;
+      if (int(k) - 1 < need) continue;  // too few others
+      sx = median_without(sorted_dx_, std::size_t(std::lower_bound(sorted_dx_.begin(), sorted_dx_.end(), ox) - sorted_dx_.begin()));
+      sy = median_without(sorted_dy_, std::size_t(std::lower_bound(sorted_dy_.begin(), sorted_dy_.end(), oy) - sorted_dy_.begin()));
+    }
+    Slot& s = live_[i];
+    Target& t = *s.t;
+    t.kalman.mean(0) += sx;
+    t.kalman.mean(1) += sy;
+    t.predicted = t.kalman.box();
+    s.pred.x += sx;
+    s.pred.y += sy;
+    sim_->on_target_shifted(t.id, sx, sy);
+  }
+}
+
 void MdpTracker::update(FramePacket& p) {
   double scoring_ms = 0;
   const int steps = clock_.advance(p);
@@ -309,6 +381,9 @@ void MdpTracker::update(FramePacket& p) {
   det_of_slot_.assign(n, -1);
   slot_of_det_.assign(dets.size(), -1);
   lost_claims_.assign(dets.size(), 0);
+
+  // 1b. The camera's image motion, from the boxes: shifts every prediction before the passes.
+  compensate_camera(dets);
 
   // 2. Match in the MDP's order: (0) Tracked targets take the detection that
   //    overlaps their motion-predicted box best, the similarity deciding

@@ -30,6 +30,10 @@
 //            -> Inactive. A detection a Lost target accepts starts nothing.
 //   Inactive ended: a TrackEnd once (when it was ever reported Tracked).
 //
+// Before the passes, the camera's image motion, estimated from the boxes alone (the median offset between
+// the Tracked targets' predictions and the detections that overlap them best), moves every target's
+// prediction with the scene (mdp_camera_motion_min_targets; compensate_camera()).
+//
 // Streamed as Active -> Tentative (id 0: no public id yet), Tracked ->
 // Tracked, Lost -> Lost; a target gets its public id (1, 2, ... per tracker)
 // at its first Tracked frame. See docs/mdp.md for the per-frame order, the
@@ -68,6 +72,9 @@ enum class MdpState : int { Active = 0, Tracked, Lost, Inactive };
 inline constexpr int kMdpTemplates = 10;
 inline constexpr double kMdpFbFactor = 30.0;
 inline constexpr double kMdpTemplateOverlap = 0.8;
+// The camera's image motion (tracker.mdp.camera_motion_min_targets): a Tracked target and a detection are a pair
+// of the estimate when each overlaps the other best and their IoU is above this.
+inline constexpr double kMdpCameraMinIou = 0.1;
 const char* mdp_state_name(MdpState s);
 
 class MdpTracker final : public Tracker {
@@ -97,6 +104,10 @@ class MdpTracker final : public Tracker {
   long flow_tracked() const { return flow_tracked_; }
   // Frames in which the anchor's flow held but the templates disagreed (-> Lost).
   long template_rejects() const { return template_rejects_; }
+  // Frames in which the camera's image motion was estimated and applied, and the last shift (pixels).
+  long camera_shifts() const { return camera_shifts_; }
+  double last_camera_dx() const { return last_cam_dx_; }
+  double last_camera_dy() const { return last_cam_dy_; }
 
   // The Active -> Tracked | Inactive decision from the target's detections so far
   // (t.history, newest last; the last `hits` of them in consecutive frames, birth included)
@@ -142,6 +153,11 @@ class MdpTracker final : public Tracker {
   // Pass 1: follows s from its templates to cur_ (MDP's rule above); sets s.pred, s.flow_ok.
   void follow_templates(Slot& s, int frame);
   void absorb(Target& t, const Detection& d, int frame);
+  // Before pass 0 (mdp.camera_motion_min_targets > 0): the camera's image motion, the median offset of the
+  // mutually best-overlapping (Tracked target prediction, detection) pairs, shifts every target (Kalman state,
+  // prediction, the similarity's positions) when there are enough pairs; a target of a pair by the median
+  // of the others' offsets (when there are enough others), so its own motion stays in its velocity.
+  void compensate_camera(const std::vector<Detection>& dets);
 
   TrackerConfig cfg_;
   KalmanBoxFilter kf_;
@@ -163,6 +179,8 @@ class MdpTracker final : public Tracker {
   FrameClock clock_;
   long flow_tracked_ = 0;
   long template_rejects_ = 0;
+  long camera_shifts_ = 0;
+  double last_cam_dx_ = 0, last_cam_dy_ = 0;
 
   // Per-frame buffers, reused.
   std::vector<const Target*> group_;
@@ -176,6 +194,8 @@ class MdpTracker final : public Tracker {
   std::vector<int> parent_, rows_in_, cols_in_;
   std::vector<const Target*> sub_group_;
   std::vector<int> sub_rows_;
+  std::vector<double> cam_dx_, cam_dy_, sorted_dx_, sorted_dy_, best_iou_;
+  std::vector<int> best_det_, best_of_det_;
 };
 
 }  // namespace cuetrack

@@ -487,6 +487,17 @@ void LearnedSimilarity::on_target_updated(const Target& t, const Detection* det)
   s.push(s.slots[std::size_t(slot)], *det);
 }
 
+void LearnedSimilarity::on_target_shifted(int id, double dx, double dy) {
+  Impl& s = *impl_;
+  const int slot = s.find(id);
+  if (slot < 0) return;
+  Slot& sl = s.slots[std::size_t(slot)];
+  for (int k = 0; k < sl.n; ++k) {
+    sl.obs[std::size_t(k)].cx += dx;
+    sl.obs[std::size_t(k)].cy += dy;
+  }
+}
+
 void LearnedSimilarity::on_target_removed(int id) {
   Impl& s = *impl_;
   auto it = std::lower_bound(s.by_id.begin(), s.by_id.end(), std::make_pair(id, -1));

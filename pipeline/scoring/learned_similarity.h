@@ -108,6 +108,8 @@ class LearnedSimilarity final : public Similarity {
   void on_target_created(const Target& t, const Detection& det) override;
   void on_target_updated(const Target& t, const Detection* det) override;
   void on_target_removed(int id) override;
+  // Shifts the target's observations (the motion cue's positions; its history velocities stay as they are).
+  void on_target_shifted(int id, double dx, double dy) override;
   // The target's observation window: frame, centre, height, feature and occupancy grid of each step.
   void save_target(int id, std::vector<double>& out) const override;
   void restore_target(const Target& t, const double* data, std::size_t n) override;

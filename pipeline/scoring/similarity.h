@@ -51,6 +51,9 @@ class Similarity {
   virtual void on_target_created(const Target& t, const Detection& det) {}
   // End of the frame for a live target: matched to `det`, or missed (nullptr).
   virtual void on_target_updated(const Target& t, const Detection* det) {}
+  // The image moved under target `id` (the camera, estimated by the tracker): what the similarity keeps of
+  // its positions shifts by (dx, dy) pixels. Default: nothing.
+  virtual void on_target_shifted(int id, double dx, double dy) {}
   // The target died; its id is never used again.
   virtual void on_target_removed(int id) {}
 

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -73,6 +74,7 @@ TEST(MdpConfig, ValidatesItsKeysByName) {
   expect_bad([](TrackerConfig& c) { c.mdp.flow.max_scale_change = 0.9; }, "mdp.flow.max_scale_change");
   expect_bad([](TrackerConfig& c) { c.mdp.templates = 0; }, "mdp.templates");
   expect_bad([](TrackerConfig& c) { c.mdp.templates = 11; }, "mdp.templates");
+  expect_bad([](TrackerConfig& c) { c.mdp.camera_motion_min_targets = -1; }, "mdp.camera_motion_min_targets");
   expect_bad([](TrackerConfig& c) { c.lifecycle = "mdpx"; }, "lifecycle");
   // The baseline does not read the MDP keys.
   TrackerConfig b;
@@ -331,6 +333,63 @@ TEST(MdpOcclusion, HiddenUpToSixFramesKeepsItsIdWithPixels) {
     SCOPED_TRACE(h);
     occlusion_keeps_ids(true, h);
   }
+}
+
+// The camera pans while a target is hidden (no pixels): the scene moves by -6 px a frame in the image from
+// frame 15 on, with three people standing still in it. C is hidden in frames 12..30 and comes back 96 px
+// left of where it was last seen, 2.4 target widths, outside the Lost search region around its Kalman
+// prediction. With the camera's image motion estimated from A and B (mdp.camera_motion_min_targets) its
+// prediction follows the scene and it comes back with its id; without, it is born again with a new one.
+struct PanResult {
+  int id_before = 0, id_after = 0;
+  long shifts = 0;
+  double last_dx = 0, last_dy = 0;
+  int ids = 0;
+};
+
+PanResult pan_while_hidden(int camera_motion_min_targets) {
+  TrackerConfig c = mdp_cfg();
+  c.mdp.camera_motion_min_targets = camera_motion_min_targets;
+  auto tr = make_mdp(c);
+  const double world_x[3] = {150, 300, 450};
+  auto cam = [](int f) { return f > 14 ? 6.0 * (f - 14) : 0.0; };
+  PanResult r;
+  for (int f = 1; f <= 40; ++f) {
+    std::vector<Detection> dets;
+    for (int k = 0; k < 3; ++k)
+      if (k != 2 || f < 12 || f > 30) dets.push_back(det(world_x[k] - cam(f), 200 + 100 * k));
+    FramePacket p = step(*tr, f, dets);
+    const double cx = world_x[2] - cam(f);
+    for (const TrackOutput& t : p.tracks) {
+      if (t.state != TrackState::Tracked || std::abs(t.box.cx() - cx) > 5 || std::abs(t.box.cy() - 400) > 5) continue;
+      if (f == 10) r.id_before = t.id;
+      if (f == 40) r.id_after = t.id;
+    }
+  }
+  r.shifts = tr->camera_shifts();
+  r.last_dx = tr->last_camera_dx(), r.last_dy = tr->last_camera_dy();
+  r.ids = tr->ids_issued();
+  return r;
+}
+
+TEST(MdpCamera, TheCameraMotionOfTheTrackedTargetsCarriesALostTargetWithIt) {
+  const PanResult on = pan_while_hidden(1);
+  ASSERT_GT(on.id_before, 0);
+  EXPECT_EQ(on.id_after, on.id_before) << "C came back with another id under a panning camera";
+  EXPECT_EQ(on.ids, 3);
+  EXPECT_GT(on.shifts, 0);
+  EXPECT_NEAR(on.last_dx, -6.0, 0.5);  // the pan, not absorbed into the Kalman velocities
+  EXPECT_NEAR(on.last_dy, 0.0, 0.5);
+
+  const PanResult off = pan_while_hidden(0);
+  ASSERT_GT(off.id_before, 0);
+  EXPECT_GT(off.id_after, 0);
+  EXPECT_NE(off.id_after, off.id_before) << "without the camera's motion C stays where it was last seen";
+  EXPECT_EQ(off.ids, 4);
+  EXPECT_EQ(off.shifts, 0);
+
+  // It needs that many mutually best-overlapping Tracked pairs: A and B are only two.
+  EXPECT_NE(pan_while_hidden(3).id_after, on.id_before);
 }
 
 TEST(MdpFlow, OpticalFlowCarriesATrackedTargetThroughMissedDetections) {

@@ -188,6 +188,44 @@ TEST(LearnedSimilarity, InputsFollowTheTrainingDefinitions) {
   for (int c = 0; c < 49; ++c) EXPECT_EQ(in.cgrid[std::size_t(c)], c == 3 * 7 + 1 ? 1.f : 0.f) << c;
 }
 
+// The camera's image motion (the MDP's estimate) shifts what the similarity keeps of a target's positions: the
+// history velocities stay, the candidate's velocity is measured from the shifted last observation, and a
+// target it does not know is ignored.
+TEST(LearnedSimilarity, AShiftMovesTheObservationsNotTheirVelocities) {
+  RandomModelSpec s;
+  s.cues = "MI";
+  LearnedParams lp;
+  lp.model = testing::write_random_model(s, "shift.ctw");
+  lp.fps = 10;
+  lp.prefilter = false;
+  LearnedSimilarity sim(lp);
+  Target t;
+  t.id = 5;
+  FramePacket p;
+  p.width = 1500;
+  p.height = 750;
+  for (int f = 1; f <= 3; ++f) {
+    p.frame = f;
+    p.detections = {det_at(100 + 10 * f, 200, 100)};
+    sim.begin_frame(p);
+    if (f == 1) sim.on_target_created(t, p.detections[0]);
+    else sim.on_target_updated(t, &p.detections[0]);
+  }
+  p.frame = 4;
+  p.detections = {det_at(140, 200, 100), det_at(100, 230, 100)};
+  sim.begin_frame(p);
+  const PairInputs before = sim.pair_inputs(5, 0, p.detections, false);
+  sim.on_target_shifted(5, -40, 30);
+  sim.on_target_shifted(99, 1000, 1000);  // no such target: nothing
+  const PairInputs after = sim.pair_inputs(5, 1, p.detections, false);
+  ASSERT_EQ(before.L, after.L);
+  for (std::size_t k = 0; k < before.vel.size(); ++k) EXPECT_FLOAT_EQ(after.vel[k], before.vel[k]) << k;
+  // (100, 230) from the shifted (130 - 40, 200 + 30) is what (140, 200) was from (130, 200).
+  EXPECT_FLOAT_EQ(after.cvel[0], before.cvel[0]);
+  EXPECT_FLOAT_EQ(after.cvel[1], before.cvel[1]);
+  EXPECT_GT(before.cvel[0], 0.f);
+}
+
 TEST(LearnedSimilarity, PrefilterGatesFarPairsAndMinProbForbids) {
   RandomModelSpec s;
   s.cues = "MI";
