@@ -1,5 +1,6 @@
 // Time for code whose behaviour depends on it: the pipeline's live queue and
-// stage timing, the reconnect backoff of live sources, the viewer's rate
+// stage timing, a realtime source's pacing and the reconnect backoff of live
+// sources (open_source, open_v4l2_source), the viewer's rate
 // limit, the MQTT publisher's reconnect timing, and the daemon's own loops
 // (its fps gauge and uptime, the snapshot interval and a snapshot's age). Each takes a Clock,
 // steady_clock() by default; tests pass a fake one (tests/support/
