@@ -191,13 +191,7 @@ void BaselineTracker::update(FramePacket& p) {
       out.box = t.predicted;
       out.score = t.score * std::pow(cfg_.lost_score_decay, t.time_since_update);
     }
-    out.id = report_id(t, out.state, next_public_id_);
-    if (out.state == TrackState::Tracked) {
-      if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
-      t.last_tracked_frame = p.frame;
-      ++t.tracked_frames;
-    }
-    p.tracks.push_back(out);
+    report_track(t, out, p, next_public_id_);
     const int di = det_of_target_[i];
     sim_->on_target_updated(t, di >= 0 ? &dets[std::size_t(di)] : nullptr);
   }
@@ -223,12 +217,7 @@ void BaselineTracker::update(FramePacket& p) {
     out.score = dets[j].score;
     const bool tracked = t.status == TargetStatus::Confirmed || clock_.frames_seen <= cfg_.baseline.min_hits;
     out.state = tracked ? TrackState::Tracked : TrackState::Tentative;
-    out.id = report_id(t, out.state, next_public_id_);
-    if (tracked) {
-      t.first_tracked_frame = t.last_tracked_frame = p.frame;
-      t.tracked_frames = 1;
-    }
-    p.tracks.push_back(out);
+    report_track(t, out, p, next_public_id_);
   }
 
   p.stage_ms[int(Stage::Scoring)] = scoring_ms;  // the caller books the rest as association

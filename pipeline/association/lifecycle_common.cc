@@ -53,6 +53,16 @@ int report_id(Target& t, TrackState s, int& next_public_id) {
   return t.public_id;
 }
 
+void report_track(Target& t, TrackOutput out, FramePacket& p, int& next_public_id) {
+  out.id = report_id(t, out.state, next_public_id);
+  if (out.state == TrackState::Tracked) {
+    if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
+    t.last_tracked_frame = p.frame;
+    ++t.tracked_frames;
+  }
+  p.tracks.push_back(out);
+}
+
 void end_target(const Target& t, Similarity& sim, FramePacket& p) {
   if (t.tracked_frames > 0) p.ended.push_back(TrackEnd{t.public_id, t.first_tracked_frame, t.last_tracked_frame, t.tracked_frames});
   sim.on_target_removed(t.id);

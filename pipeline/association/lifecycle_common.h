@@ -47,6 +47,11 @@ void push_observation(Target& t, const Detection& d, int frame, double feature_m
 // none); 0 (no id yet) for a tentative target.
 int report_id(Target& t, TrackState s, int& next_public_id);
 
+// Reports `out` (its state, box and score the caller's) for the target in
+// p.tracks: out.id from report_id, and a Tracked report counts towards the
+// target's TrackEnd (first and last Tracked frame, Tracked frames).
+void report_track(Target& t, TrackOutput out, FramePacket& p, int& next_public_id);
+
 // The target's end: a TrackEnd in p.ended when it was ever reported Tracked
 // (a target that never got there ends silently), and the similarity forgets it.
 void end_target(const Target& t, Similarity& sim, FramePacket& p);

@@ -504,13 +504,7 @@ void MdpTracker::update(FramePacket& p) {
         break;
       default: out.state = TrackState::Lost, out.score = t.score * std::pow(cfg_.lost_score_decay, t.time_since_update);
     }
-    out.id = report_id(t, out.state, next_public_id_);
-    if (out.state == TrackState::Tracked) {
-      if (t.tracked_frames == 0) t.first_tracked_frame = p.frame;
-      t.last_tracked_frame = p.frame;
-      ++t.tracked_frames;
-    }
-    p.tracks.push_back(out);
+    report_track(t, out, p, next_public_id_);
     sim_->on_target_updated(t, d);
   }
 
@@ -553,12 +547,7 @@ void MdpTracker::update(FramePacket& p) {
     out.box = dets[j].box;
     out.score = dets[j].score;
     out.state = s.state == MdpState::Tracked ? TrackState::Tracked : TrackState::Tentative;
-    out.id = report_id(t, out.state, next_public_id_);
-    if (out.state == TrackState::Tracked) {
-      t.first_tracked_frame = t.last_tracked_frame = p.frame;
-      t.tracked_frames = 1;
-    }
-    p.tracks.push_back(out);
+    report_track(t, out, p, next_public_id_);
   }
 
   // 6. This frame's grey image (and pyramid, if built) goes into the ring, in place of the frame

@@ -135,39 +135,39 @@ class Reader {
   std::size_t pos_ = 0;
 };
 
+// The fields Target and TargetSnapshot share by name (all but the history, a
+// ring in one and a vector in the other, and the lifecycle's state code): one
+// list that snapshot_target and restore_target both copy through, so a field
+// cannot be saved and not restored.
+template <class From, class To>
+void copy_shared_fields(const From& a, To& b) {
+  b.id = a.id;
+  b.public_id = a.public_id;
+  b.kalman = a.kalman;
+  b.predicted = a.predicted;
+  b.feature = a.feature;
+  b.birth_frame = a.birth_frame, b.last_seen_frame = a.last_seen_frame, b.hits = a.hits, b.hit_streak = a.hit_streak;
+  b.time_since_update = a.time_since_update, b.age = a.age;
+  b.first_tracked_frame = a.first_tracked_frame, b.last_tracked_frame = a.last_tracked_frame;
+  b.tracked_frames = a.tracked_frames;
+  b.score = a.score;
+}
+
 }  // namespace
 
 TargetSnapshot snapshot_target(const Target& t, int state) {
   TargetSnapshot s;
-  s.id = t.id;
-  s.public_id = t.public_id;
+  copy_shared_fields(t, s);
   s.state = state;
-  s.kalman = t.kalman;
-  s.predicted = t.predicted;
   s.history.reserve(t.history.size());
   for (std::size_t i = 0; i < t.history.size(); ++i) s.history.push_back(t.history[i]);
-  s.feature = t.feature;
-  s.birth_frame = t.birth_frame, s.last_seen_frame = t.last_seen_frame, s.hits = t.hits, s.hit_streak = t.hit_streak;
-  s.time_since_update = t.time_since_update, s.age = t.age;
-  s.first_tracked_frame = t.first_tracked_frame, s.last_tracked_frame = t.last_tracked_frame;
-  s.tracked_frames = t.tracked_frames;
-  s.score = t.score;
   return s;
 }
 
 void restore_target(const TargetSnapshot& s, Target& t) {
-  t.id = s.id;
-  t.public_id = s.public_id;
-  t.kalman = s.kalman;
-  t.predicted = s.predicted;
+  copy_shared_fields(s, t);
   t.history.clear();
   for (const TargetObservation& o : s.history) t.history.push() = o;  // the ring keeps the newest
-  t.feature = s.feature;
-  t.birth_frame = s.birth_frame, t.last_seen_frame = s.last_seen_frame, t.hits = s.hits, t.hit_streak = s.hit_streak;
-  t.time_since_update = s.time_since_update, t.age = s.age;
-  t.first_tracked_frame = s.first_tracked_frame, t.last_tracked_frame = s.last_tracked_frame;
-  t.tracked_frames = s.tracked_frames;
-  t.score = s.score;
 }
 
 std::string encode_snapshot(const TrackerSnapshot& s) {

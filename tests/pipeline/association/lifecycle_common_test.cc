@@ -24,6 +24,13 @@ FramePacket packet(int frame) {
   return p;
 }
 
+TrackOutput output(TrackState state, Box box, double score) {
+  TrackOutput o;
+  o.id = 99;  // report_track sets it
+  o.state = state, o.box = box, o.score = score;
+  return o;
+}
+
 TEST(FrameClock, CountsStepsAndRejectsFramesThatDoNotIncrease) {
   FrameClock c;
   EXPECT_EQ(c.advance(packet(5)), 1);  // the first frame is one step, whatever its number
@@ -114,6 +121,39 @@ TEST(LifecycleCommon, PublicIdsAreGivenAtTheFirstTrackedReportWithoutGaps) {
   init_target(a, 9, Detection{Box{0, 0, 10, 20}, 1.0, {}}, 1, KalmanBoxFilter(KalmanParams{0.05, 0.00625}), 0.9);
   EXPECT_EQ(a.public_id, 0);
   EXPECT_EQ(c.public_id, 0);
+}
+
+TEST(LifecycleCommon, ReportTrackGivesTheIdAndCountsOnlyTrackedFrames) {
+  Target t(2);
+  int next = 4;
+  FramePacket p = packet(10);
+  report_track(t, output(TrackState::Tentative, Box{1, 2, 10, 20}, 0.5), p, next);
+  ASSERT_EQ(p.tracks.size(), 1u);
+  EXPECT_EQ(p.tracks[0].id, 0);
+  EXPECT_EQ(p.tracks[0].box.x, 1);
+  EXPECT_EQ(p.tracks[0].score, 0.5);
+  EXPECT_EQ(t.tracked_frames, 0) << "a tentative report does not count";
+  for (int frame : {11, 12}) {
+    p = packet(frame);
+    report_track(t, output(TrackState::Tracked, Box{}, 1.0), p, next);
+    ASSERT_EQ(p.tracks.size(), 1u);
+    EXPECT_EQ(p.tracks[0].id, 4);
+  }
+  p = packet(13);
+  report_track(t, output(TrackState::Lost, Box{}, 0.9), p, next);
+  EXPECT_EQ(p.tracks[0].id, 4) << "a Lost report keeps the id";
+  p = packet(15);
+  report_track(t, output(TrackState::Tracked, Box{}, 1.0), p, next);
+  EXPECT_EQ(next, 5);
+  EXPECT_EQ(t.first_tracked_frame, 11);
+  EXPECT_EQ(t.last_tracked_frame, 15);
+  EXPECT_EQ(t.tracked_frames, 3) << "Lost and tentative frames are not Tracked frames";
+  // What end_target reports from these counts.
+  RemovalLog sim;
+  end_target(t, sim, p);
+  ASSERT_EQ(p.ended.size(), 1u);
+  EXPECT_EQ(p.ended[0].id, 4);
+  EXPECT_EQ(p.ended[0].length, 3);
 }
 
 }  // namespace
