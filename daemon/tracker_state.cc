@@ -44,6 +44,10 @@ class SnapshottingTracker final : public Tracker {
   }
   TrackerSnapshot snapshot() const override { return inner_->snapshot(); }
   void restore(const TrackerSnapshot& s) override { inner_->restore(s); }
+  void set_clock(const Clock& c) override {
+    Tracker::set_clock(c);
+    inner_->set_clock(c);
+  }
 
  private:
   std::unique_ptr<Tracker> inner_;

@@ -112,6 +112,7 @@ class LiveQueue {
 Pipeline::Pipeline(const PipelineConfig& cfg, PipelineStages stages) : cfg_(cfg), st_(std::move(stages)) {
   validate(cfg_);
   if (!st_.source || !st_.detector || !st_.tracker) throw std::invalid_argument("Pipeline: source, detector and tracker are required");
+  st_.tracker->set_clock(*st_.clock);  // its scoring time on the stage clock
 }
 
 Pipeline::~Pipeline() = default;

@@ -11,11 +11,6 @@
 #include "pipeline/targets/geometry.h"
 
 namespace cuetrack {
-namespace {
-
-double ms_since(Clock::time_point t0) { return steady_clock().ms_since(t0); }  // core/clock.h
-
-}  // namespace
 
 BaselineTracker::BaselineTracker(const TrackerConfig& cfg, std::unique_ptr<Similarity> similarity)
     : cfg_(cfg),
@@ -115,9 +110,9 @@ void BaselineTracker::update(FramePacket& p) {
   const std::vector<Detection>& dets = p.detections;
 
   {
-    const auto t0 = steady_clock().now();
+    const auto t0 = stage_clock().now();
     sim_->begin_frame(p);
-    scoring_ms += ms_since(t0);
+    scoring_ms += stage_clock().ms_since(t0);
   }
 
   // 1. Predict every target to this frame. Beyond max_age + 1 steps the
@@ -152,10 +147,10 @@ void BaselineTracker::update(FramePacket& p) {
       group_idx_.push_back(int(i));
     }
     if (group_.empty() || dets.empty()) continue;
-    const auto t0 = steady_clock().now();
+    const auto t0 = stage_clock().now();
     if (pass < 2) sim_->score(group_, dets, cost_);
     else last_box_iou_cost(group_, dets, cfg_.baseline.second_stage_min_iou, cost_);
-    scoring_ms += ms_since(t0);
+    scoring_ms += stage_clock().ms_since(t0);
     match_group();
   }
 

@@ -12,8 +12,6 @@
 namespace cuetrack {
 namespace {
 
-double ms_since(Clock::time_point t0) { return steady_clock().ms_since(t0); }  // core/clock.h
-
 static_assert(kMdpTemplates == 10, "mdp_params.h validates tracker.mdp.templates in [1, 10]");
 
 // Frame f's place in a ring of n frames.
@@ -350,9 +348,9 @@ void MdpTracker::update(FramePacket& p) {
   if (policy_) policy_->begin_frame(dets, p.height, p.frame);
 
   {
-    const auto t0 = steady_clock().now();
+    const auto t0 = stage_clock().now();
     sim_->begin_frame(p);
-    scoring_ms += ms_since(t0);
+    scoring_ms += stage_clock().ms_since(t0);
   }
 
   // 0. The frame in grey; its pyramid is built only when a target needs the
@@ -407,11 +405,11 @@ void MdpTracker::update(FramePacket& p) {
       for (int i : group_idx_) follow_templates(live_[std::size_t(i)], p.frame);
     }
     if (group_.empty() || dets.empty()) continue;
-    const auto t0 = steady_clock().now();
+    const auto t0 = stage_clock().now();
     if (pass == 0) tracked_cost(dets);
     else if (pass == 2) lost_cost(dets);
     else iou_cost(dets);
-    scoring_ms += ms_since(t0);
+    scoring_ms += stage_clock().ms_since(t0);
     if (pass == 2) {
       for (std::size_t j = 0; j < cost_.cols; ++j)
         for (std::size_t i = 0; i < cost_.rows && !lost_claims_[j]; ++i) lost_claims_[j] = std::isfinite(cost_.at(i, j));

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/clock.h"
 #include "core/options.h"
 #include "pipeline/association/baseline_params.h"
 #include "pipeline/association/mdp_params.h"
@@ -103,6 +104,17 @@ class Tracker {
   // (a snapshot without targets restores ids alone). Throws InputError when
   // `s` is another lifecycle's, or its extra state does not fit this tracker.
   virtual void restore(const TrackerSnapshot& s) = 0;
+
+  // The clock the tracker times its sub-steps on (p.stage_ms[Scoring]):
+  // steady_clock() until the pipeline runner gives it its own
+  // (PipelineStages::clock), so a test's fake clock (tests/support/
+  // fake_clock.h) drives the stage times. A tracker that wraps another
+  // passes it on. Before the first update().
+  virtual void set_clock(const Clock& c) { stage_clock_ = &c; }
+  const Clock& stage_clock() const { return *stage_clock_; }
+
+ private:
+  const Clock* stage_clock_ = &steady_clock();
 };
 
 // similarity: learned — the model file and the fallback model for pairs without appearance ("" = none).

@@ -9,7 +9,11 @@
 #include <vector>
 
 #include "core/error.h"
+#include "pipeline/association/baseline_tracker.h"
+#include "pipeline/association/mdp_tracker.h"
+#include "tests/support/fake_clock.h"
 #include "tests/support/input_error.h"
+#include "tests/support/pipeline_harness.h"
 
 namespace cuetrack {
 namespace {
@@ -57,6 +61,37 @@ TEST(TrackerConfig, BadValuesNameTheirKey) {
   c = {}; c.handcrafted.gate_min_appearance = 1.1; expect_key(c, "tracker.handcrafted.gate_min_appearance");
   c = {}; c.similarity = "lstm"; expect_key(c, "tracker.similarity");
   c = {}; c.lifecycle = "sort"; expect_key(c, "tracker.lifecycle");
+}
+
+// A similarity whose frame set-up takes 3 ms of a fake clock.
+struct SlowBeginFrame final : Similarity {
+  explicit SlowBeginFrame(testing_util::FakeClock& c) : clock(c) {}
+  testing_util::FakeClock& clock;
+  void begin_frame(const FramePacket&) override { clock.advance(std::chrono::milliseconds(3)); }
+  void score(const std::vector<const Target*>&, const std::vector<Detection>&, CostMatrix&) override {}
+};
+
+TEST(Tracker, TimesItsScoringOnThePipelinesClock) {
+  for (const std::string lifecycle : {"baseline", "mdp"}) {
+    SCOPED_TRACE(lifecycle);
+    testing_util::FakeClock clock;
+    TrackerConfig cfg;
+    cfg.lifecycle = lifecycle;
+    auto sim = std::make_unique<SlowBeginFrame>(clock);
+    std::unique_ptr<Tracker> tracker;
+    if (lifecycle == "mdp") tracker = std::make_unique<MdpTracker>(cfg, std::move(sim));
+    else tracker = std::make_unique<BaselineTracker>(cfg, std::move(sim));
+    testing_util::VectorSink sink;
+    PipelineStages st = testing_util::harness_stages(testing_util::numbered_packets(3), std::move(tracker), sink);
+    st.clock = &clock;  // the runner hands it to the tracker
+    testing_util::run_pipeline(std::move(st));
+    const auto packets = sink.packets();
+    ASSERT_EQ(packets.size(), 3u);
+    for (const FramePacket& p : packets) {
+      EXPECT_DOUBLE_EQ(p.stage_ms[int(Stage::Scoring)], 3.0);  // the fake time, not the microseconds that passed
+      EXPECT_DOUBLE_EQ(p.stage_ms[int(Stage::Association)], 0.0);
+    }
+  }
 }
 
 }  // namespace
