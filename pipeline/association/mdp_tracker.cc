@@ -214,7 +214,7 @@ void MdpTracker::follow_templates(Slot& s, int frame) {
     }
     return;
   }
-  // MDP's templates: the newest mdp_templates whose frame the ring still holds; the anchor is the newest.
+  // MDP's templates: the newest mdp.templates whose frame the ring still holds; the anchor is the newest.
   int first = std::max(0, s.n_tpl - cfg_.mdp.templates);
   while (first < s.n_tpl && ring_frame(s.tpl[std::size_t(first)].frame) == nullptr) ++first;
   if (first == s.n_tpl) return;  // none: the flow fails
@@ -534,7 +534,7 @@ void MdpTracker::update(FramePacket& p) {
     if (policy_) s.prob_sum = policy_->probability(j);
     const ActiveDecision at_birth = decide_active(t, s.active_hits, s.prob_sum / s.active_hits);
     if (at_birth == ActiveDecision::Reject) {
-      // Rejected at once (mdp_active_frames 1 and a low score): never reported.
+      // Rejected at once (mdp.active_frames 1 and a low score): never reported.
       end_target(t, *sim_, p);
       spare_.push_back(std::move(s.t));
       live_.pop_back();

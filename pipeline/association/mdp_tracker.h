@@ -4,35 +4,35 @@
 // states Active, Tracked, Lost and Inactive.
 //
 //   Active   a detection no target explains. decide_active() accepts it
-//            (-> Tracked) once it was matched mdp_active_frames frames in a
+//            (-> Tracked) once it was matched mdp.active_frames frames in a
 //            row and the learned Active policy's mean probability over
 //            those frames reaches its threshold (active_policy.h; or their
-//            mean score >= a finite mdp_accept_min_score), and rejects it
+//            mean score >= a finite mdp.accept_min_score), and rejects it
 //            (-> Inactive) when it misses a frame before that, or the policy
 //            (the score floor) says no.
 //   Tracked  corrected by the detection that overlaps its predicted box
 //            best (Kalman first; where geometry is ambiguous, two
 //            detections on one box or one on two, the similarity weighs in;
 //            when none overlaps, the median-flow single-object tracker
-//            follows it from its last box, or with mdp_templates > 1 from
+//            follows it from its last box, or with mdp.templates > 1 from
 //            its templates, MDP's way (below), and the flow box may still
 //            find its detection); -> Lost when the flow fails
-//            or no detection supports it for more than mdp_max_unsupported
+//            or no detection supports it for more than mdp.max_unsupported
 //            frames (no pixels: Kalman stands in for the flow,
-//            mdp_max_unsupported_no_pixels).
+//            mdp.max_unsupported_no_pixels).
 //   Lost     every unclaimed detection in MDP's search region (a few target
 //            widths around the predicted centre, similar height) is scored
 //            by Similarity::score_candidates (the hand-crafted or the
 //            learned phi(t, d)); the Hungarian minimises the total cost, an
 //            unmatched target costing the similarity's acceptance threshold;
-//            a match -> Tracked with its old id; more than mdp_max_lost
+//            a match -> Tracked with its old id; more than mdp.max_lost
 //            frames (scaled by the frame rate) Lost, or leaving the image
 //            -> Inactive. A detection a Lost target accepts starts nothing.
 //   Inactive ended: a TrackEnd once (when it was ever reported Tracked).
 //
 // Before the passes, the camera's image motion, estimated from the boxes alone (the median offset between
 // the Tracked targets' predictions and the detections that overlap them best), moves every target's
-// prediction with the scene (mdp_camera_motion_min_targets; compensate_camera()).
+// prediction with the scene (mdp.camera_motion_min_targets; compensate_camera()).
 //
 // Streamed as Active -> Tentative (id 0: no public id yet), Tracked ->
 // Tracked, Lost -> Lost; a target gets its public id (1, 2, ... per tracker)
@@ -67,7 +67,7 @@ enum class MdpState : int { Active = 0, Tracked, Lost, Inactive };
 // does and the templates agree: the mean over the templates of
 // exp(-median FB error / kMdpFbFactor) * IoU(template's flow box, anchor's)
 // (0 for a template whose flow failed) reaches kMdpTemplateOverlap. With
-// mdp_templates 1 (the default) the flow runs from the previous frame's box.
+// mdp.templates 1 (the default) the flow runs from the previous frame's box.
 // docs/mdp.md.
 inline constexpr int kMdpTemplates = 10;
 inline constexpr double kMdpFbFactor = 30.0;
@@ -99,7 +99,7 @@ class MdpTracker final : public Tracker {
   std::size_t pooled_targets() const { return spare_.size(); }
   int next_id() const { return next_id_; }  // internal keys (every Active target takes one)
   int ids_issued() const { return next_public_id_ - 1; }  // public ids given: 1..ids_issued()
-  int max_lost_frames() const { return max_lost_; }  // mdp_max_lost scaled by the frame rate
+  int max_lost_frames() const { return max_lost_; }  // mdp.max_lost scaled by the frame rate
   // Frames in which a Tracked target was moved by the optical flow (not Kalman).
   long flow_tracked() const { return flow_tracked_; }
   // Frames in which the anchor's flow held but the templates disagreed (-> Lost).
@@ -148,7 +148,7 @@ class MdpTracker final : public Tracker {
   static void add_template(Slot& s, int frame, const Box& box);
   // The ring frame holding `frame`'s pixels at this frame's size, or null.
   FlowFrame* ring_frame(int frame);
-  // Frames the ring keeps: the templates' (mdp_templates > 1), else the previous one alone.
+  // Frames the ring keeps: the templates' (mdp.templates > 1), else the previous one alone.
   int ring_size() const { return cfg_.mdp.templates > 1 ? kMdpTemplates : 1; }
   // Pass 1: follows s from its templates to cur_ (MDP's rule above); sets s.pred, s.flow_ok.
   void follow_templates(Slot& s, int frame);
@@ -175,7 +175,7 @@ class MdpTracker final : public Tracker {
   std::vector<std::unique_ptr<Target>> spare_;  // ended targets, reused
   int next_id_ = 1;
   int next_public_id_ = 1;
-  int max_lost_ = 0;  // mdp_max_lost at this source's frame rate
+  int max_lost_ = 0;  // mdp.max_lost at this source's frame rate
   FrameClock clock_;
   long flow_tracked_ = 0;
   long template_rejects_ = 0;

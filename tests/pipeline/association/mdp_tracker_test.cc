@@ -190,12 +190,12 @@ TEST(MdpTransitions, TrackedLostTrackedLostInactive) {
 }
 
 // Tracked / Lost -> Inactive when the target leaves the image: at once by MDP's exit rule
-// (less than mdp_exit_min_inside of an unsupported box inside), or by kill_outside_frame
+// (less than mdp.exit_min_inside of an unsupported box inside), or by kill_outside_frame
 // (the box wholly outside), long before mdp_max_lost; without either rule it stays Lost for
 // mdp_max_lost frames.
 TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
   {
-    TrackerConfig c = mdp_cfg();  // mdp_exit_min_inside 0.95
+    TrackerConfig c = mdp_cfg();  // mdp.exit_min_inside 0.95
     c.mdp.max_lost = 40;
     auto tr = make_mdp(c);
     int f = 1;
