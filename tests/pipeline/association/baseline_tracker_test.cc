@@ -308,7 +308,9 @@ TEST(Tracker, IdsAreUniquePerFrameAndNeverComeBackAfterTheirEnd) {
     EXPECT_EQ(tracked_count.begin()->first, 1);
     EXPECT_EQ(tracked_count.rbegin()->first, int(tracked_count.size()));
     for (const auto& [id, f] : first_tracked)
-      if (first_tracked.count(id + 1)) EXPECT_LE(f, first_tracked[id + 1]) << id;
+      if (first_tracked.count(id + 1)) {
+        EXPECT_LE(f, first_tracked[id + 1]) << id;
+      }
     auto* bt = dynamic_cast<BaselineTracker*>(tr.get());
     EXPECT_EQ(bt->live_targets(), 0u);
     EXPECT_LE(bt->pooled_targets(), 60u) << "the pool is bounded by the peak live count";

@@ -226,7 +226,9 @@ TEST(MdpTransitions, LeavingTheImageEndsTheTargetBeforeMaxLost) {
         EXPECT_EQ(e.last_frame, 21 + c.mdp.max_unsupported_no_pixels);
         ended_at = f, ++ends;
       }
-      if (ended_at) EXPECT_EQ(find_id(p, 1), nullptr);
+      if (ended_at) {
+        EXPECT_EQ(find_id(p, 1), nullptr);
+      }
     }
     EXPECT_EQ(ends, 1) << kill;
     if (kill) {
@@ -310,14 +312,18 @@ void occlusion_keeps_ids(bool pixels, int hidden_frames) {
     }
     if (f > 5) {
       EXPECT_EQ(id_near(p, ms[1].box(f), TrackState::Tracked), id1) << "frame " << f;
-      if (!ms[0].hidden(f)) EXPECT_EQ(id_near(p, ms[0].box(f), TrackState::Tracked), id0) << "frame " << f;
+      if (!ms[0].hidden(f)) {
+        EXPECT_EQ(id_near(p, ms[0].box(f), TrackState::Tracked), id0) << "frame " << f;
+      }
     }
     if (ms[0].hidden(f) && tr->state_of(id0) == MdpState::Lost) saw_lost = true;
     EXPECT_TRUE(p.ended.empty()) << "frame " << f;
   }
   // Hidden longer than its unsupported frames (Kalman or flow alone), it went Lost and came back.
   const int unsupported = pixels ? cfg.mdp.max_unsupported : cfg.mdp.max_unsupported_no_pixels;
-  if (hidden_frames > unsupported) EXPECT_TRUE(saw_lost);
+  if (hidden_frames > unsupported) {
+    EXPECT_TRUE(saw_lost);
+  }
   EXPECT_EQ(tr->next_id(), 3);  // nothing else was ever started
 }
 
