@@ -9,8 +9,10 @@
 #include "core/error.h"
 #include "pipeline/association/active_policy.h"
 #include "pipeline/association/tracker.h"
+#include "pipeline/capture/source.h"
 #include "pipeline/detection/detector.h"
 #include "pipeline/features/appearance.h"
+#include "pipeline/scoring/learned_similarity.h"
 
 namespace cuetrack {
 namespace fs = std::filesystem;
@@ -42,6 +44,17 @@ std::string detections_of(FeedConfig& cfg) {
   return "detections from the " + cfg.detector.kind + " detector";
 }
 
+// Which similarity runs, and under `similarity: learned` which model file: a source without pixels (a
+// MOTChallenge folder without images) has no appearance, so the learned similarity scores its pairs with
+// the pixel-free model (tracker.learned.model_no_appearance, target_<cues without A> by default).
+std::string similarity_of(const FeedConfig& cfg) {
+  if (cfg.tracker.similarity != "learned") return "; similarity " + cfg.tracker.similarity;
+  if (source_has_pixels(cfg.source)) return "; similarity learned: " + learned_model_path(cfg.tracker.learned);
+  const std::string m = learned_model_no_appearance_path(cfg.tracker.learned);
+  return "; similarity learned, the source has no pixels: " +
+         (m.empty() ? std::string("no pixel-free model (tracker.learned.model_no_appearance)") : "pixel-free model " + m);
+}
+
 }  // namespace
 
 std::string resolve_feed(FeedConfig& cfg, double source_fps) {
@@ -51,6 +64,7 @@ std::string resolve_feed(FeedConfig& cfg, double source_fps) {
   // source's frame rate unless the config gives one (PETS09 runs at 7 fps,
   // MOT17 at 14-30; 25 would misread their speeds).
   if (cfg.tracker.learned.fps == 0 && source_fps > 0) cfg.tracker.learned.fps = source_fps;
+  what += similarity_of(cfg);
   if (uses_active_policy(cfg)) {
     const ActivePolicyChoice c =
         choose_active_policy(cfg.detector.family, cfg.detector.kind, cfg.detector.det_file, cfg.detector.policy_dir);

@@ -19,7 +19,9 @@ namespace cuetrack {
 // MOTChallenge folder's det/det.txt when no detections are given (kind
 // "file"), tracker.learned.fps from the source's frame rate when it is 0
 // (source_fps 0: not known yet), and the MDP's Active policy from
-// detector.family. Returns a description of what was chosen. Running it
+// detector.family. Returns a description of what was chosen, naming the
+// similarity that runs (under `learned`, its model file, or the pixel-free
+// one where the source has no pixels: source_has_pixels). Running it
 // again (build_pipeline does, with the source's rate) changes nothing else.
 std::string resolve_feed(FeedConfig& cfg, double source_fps = 0);
 inline std::string resolve_detections(FeedConfig& cfg) { return resolve_feed(cfg); }

@@ -228,6 +228,18 @@ std::string resolve_source_kind(const SourceConfig& cfg) {
   return cfg.kind == "auto" ? resolve_source_kind(cfg.uri) : cfg.kind;
 }
 
+bool source_has_pixels(const SourceConfig& cfg) {
+  if (resolve_source_kind(cfg) != "mot") return true;
+  const fs::path dir(cfg.uri);
+  SeqInfo info;
+  try {
+    info = read_seqinfo((dir / "seqinfo.ini").string());
+  } catch (const InputError&) {
+    return true;  // not readable: opening the source says why
+  }
+  return !list_images(dir / info.im_dir).empty();
+}
+
 void validate(const SourceConfig& cfg) { validate_options("source", cfg); }
 
 std::unique_ptr<FrameSource> open_source(const SourceConfig& cfg, const Clock& clock) {

@@ -148,4 +148,9 @@ std::string resolve_source_kind(const std::string& uri);
 // The kind a source opens as: cfg.kind, or what "auto" resolves to for cfg.uri.
 std::string resolve_source_kind(const SourceConfig& cfg);
 
+// Whether the source's frames carry pixels: false only for a MOTChallenge folder without images in its
+// seqinfo.ini's imDir (it yields pixel-less packets); true for every other kind, and for a folder whose
+// seqinfo.ini cannot be read (opening it reports that).
+bool source_has_pixels(const SourceConfig& cfg);
+
 }  // namespace cuetrack

@@ -1,6 +1,6 @@
 // daemon/app: what cuetrack and cuetrackd share: the one pass that resolves a
 // feed (source name, a MOTChallenge folder's det.txt, the learned cue's
-// frame rate), building a pipeline that runs, and the run summary in words
+// frame rate, which similarity and model run), building a pipeline that runs, and the run summary in words
 // and as JSON.
 #include "daemon/app.h"
 
@@ -58,6 +58,43 @@ TEST(ResolveFeed, TheLearnedCueTakesTheSourceRateUnlessTheConfigGivesOne) {
   EXPECT_EQ(c.tracker.learned.fps, 14);
   resolve_feed(c, 30);  // given (or resolved once): kept
   EXPECT_EQ(c.tracker.learned.fps, 14);
+}
+
+// The feed's line says which similarity runs; under the learned one, which model file: the pixel-free one
+// where the source has no pixels.
+TEST(ResolveFeed, SaysWhichSimilarityRunsAndWithoutPixelsThePixelFreeModel) {
+  const fs::path models = testing_util::scratch_dir("app_test", "models");
+  std::ofstream(models / "target_AMI.ctw") << "x";
+  FeedConfig c;
+  c.tracker.similarity = "learned";
+  c.tracker.learned.model_dir = models.string();
+  c.source.uri = make_sequence("seq-no-pixels", 2).string();
+  FeedConfig none = c;
+  std::string what = resolve_feed(none);
+  EXPECT_NE(what.find("; similarity learned, the source has no pixels: no pixel-free model"), std::string::npos)
+      << what;
+  std::ofstream(models / "target_MI.ctw") << "x";
+  FeedConfig found = c;
+  what = resolve_feed(found);
+  EXPECT_NE(what.find("; similarity learned, the source has no pixels: pixel-free model " +
+                      (models / "target_MI.ctw").string()),
+            std::string::npos)
+      << what;
+  EXPECT_EQ(found.tracker.similarity, "learned");  // nothing changes: the learned similarity picks the model
+
+  const fs::path images = testing_util::scratch_dir("app_test", "seq-images");
+  testing_util::write_mot_sequence(images, 2, 14, true);
+  FeedConfig with = c;
+  with.source.uri = images.string();
+  what = resolve_feed(with);
+  EXPECT_NE(what.find("; similarity learned: " + (models / "target_AMI.ctw").string()), std::string::npos) << what;
+  EXPECT_EQ(what.find("pixel-free"), std::string::npos) << what;
+
+  FeedConfig hand = c;
+  hand.tracker.similarity = "handcrafted";
+  what = resolve_feed(hand);
+  EXPECT_NE(what.find("; similarity handcrafted"), std::string::npos) << what;
+  EXPECT_EQ(what.find("pixel-free"), std::string::npos) << what;
 }
 
 TEST(BuildPipeline, RunsAResolvedFeedAndRefusesABadOneNamingTheKey) {

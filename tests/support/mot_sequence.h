@@ -1,5 +1,6 @@
 // Scratch folders and synthetic MOTChallenge sequences for the tests that
-// run feeds end to end (tests/daemon/, tests/integration/).
+// run feeds end to end (tests/daemon/, tests/integration/) or read MOTChallenge
+// folders (tests/pipeline/capture/).
 #pragma once
 
 #include <unistd.h>

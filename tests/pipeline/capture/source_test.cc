@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "tests/support/fake_clock.h"
 #include "tests/support/input_error.h"
+#include "tests/support/mot_sequence.h"
 
 using namespace cuetrack;
 using cuetrack::testing::message_of;
@@ -93,6 +94,31 @@ TEST(Source, ResolvesKinds) {
   EXPECT_EQ(resolve_source_kind(c), "v4l2");
   c.kind = "video";
   EXPECT_EQ(resolve_source_kind(c), "video");
+}
+
+TEST(Source, HasPixelsUnlessItIsAMotFolderWithoutImages) {
+  const fs::path with = testing_util::scratch_dir("source_test", "mot-images");
+  testing_util::write_mot_sequence(with, 3, 10, true);
+  const fs::path without = testing_util::scratch_dir("source_test", "mot-det-only");
+  testing_util::write_mot_sequence(without, 3, 10, false);
+  SourceConfig c;
+  c.uri = without.string();
+  EXPECT_FALSE(source_has_pixels(c));
+  FramePacket p;
+  ASSERT_TRUE(open_source(c)->read(p));
+  EXPECT_FALSE(p.has_pixels());  // what the source then yields
+  c.uri = with.string();
+  EXPECT_TRUE(source_has_pixels(c));
+  ASSERT_TRUE(open_source(c)->read(p));
+  EXPECT_TRUE(p.has_pixels());
+  // Every other kind has pixels; so has a folder whose seqinfo.ini is unreadable (opening it says why).
+  c.uri = "clip.mp4";
+  EXPECT_TRUE(source_has_pixels(c));
+  c.uri = "/dev/video0";
+  EXPECT_TRUE(source_has_pixels(c));
+  c.uri = without.string();
+  c.kind = "images";
+  EXPECT_TRUE(source_has_pixels(c));
 }
 
 TEST(Source, MissingInputNamesThePath) {
