@@ -46,7 +46,7 @@ TEST(LearnedHotPath, ScoreAndHooksDoNotAllocateOnceWarm) {
       p.frame = f;
       for (int i = 0; i < n; ++i) {
         Detection& d = p.detections[std::size_t(i)];
-        d.box = {100.0 + 200 * i + 3 * f, 300 + (f % 3), 60, 150};
+        d.box = {100.0 + 200 * i + 3 * f, 300.0 + (f % 3), 60, 150};
         if (d.feature.empty()) d.feature.assign(16, 0.25f);
         d.feature[std::size_t(i % 16)] = 0.5f + 0.01f * float(f % 5);
       }
