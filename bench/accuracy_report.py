@@ -423,7 +423,7 @@ def write_report(a, rows, seqs, results, models, log, cuetrack, sp):
         L.append("")
         L.append("`vtest.avi` (768x576, %d frames) with its public `det.txt`, the `full` row's config (CNN on every"
                  " detection, MDP with optical flow, learned A+M+I), `--threads 2`, best of %d runs: **%.1f Hz** of wall time"
-                 " (goal: >= 100 Hz); the run took %.1f s of CPU (both threads, start-up and model loading"
+                 " (goal: >= 130 Hz); the run took %.1f s of CPU (both threads, start-up and model loading"
                  " included), i.e. %.1f frames per CPU second, which two otherwise idle cores can at best double."
                  % (sp["frames"], a.speed_repeats, sp["hz"], sp["cpu_s"], sp["frames"] / max(sp["cpu_s"], 1e-9)))
         L.append("")
